@@ -1,0 +1,211 @@
+"""Observables of the fluid, sampled every `every` steps after equilibration.
+
+Each observer is created only when the scene asks for it (so unrequested observables cost
+nothing) and keeps a time series; `summary()` gives mean and block-averaging error.
+Units a0 = m0 = kBT = 1 unless the scene says otherwise; V = number of cells.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .cells import cell_sum
+from .stats import block_error
+
+
+class Observer:
+    name = "observer"
+    needs_pre_collision = False   # wants the velocities just before the collision
+    columns: tuple = ()
+
+    def __init__(self):
+        self.steps: list[int] = []
+        self.values: list = []
+
+    def record(self, step, value):
+        self.steps.append(step)
+        self.values.append(value)
+
+    def series(self) -> np.ndarray:
+        return np.asarray(self.values, dtype=np.float64)
+
+    def summary(self) -> dict:
+        a = self.series()
+        out = {}
+        if a.size == 0:
+            return out
+        if a.ndim == 1:
+            a = a[:, None]
+        cols = self.columns or tuple(f"{self.name}_{i}" for i in range(a.shape[1]))
+        for i, c in enumerate(cols):
+            m, e = block_error(a[:, i])
+            out[c] = m
+            out[c + "_err"] = e
+        return out
+
+    def state(self):
+        return {"steps": list(self.steps), "values": [np.asarray(v).tolist() for v in self.values]}
+
+    def load_state(self, st):
+        self.steps = list(st["steps"])
+        self.values = [np.asarray(v) for v in st["values"]]
+
+    def buffer_bytes(self, M, C, itemsize) -> dict:
+        return {}
+
+
+class Temperature(Observer):
+    """kBT from velocities relative to the cell mean: m sum|v - u_xi|^2 / (3 sum(n_xi - 1)),
+    valid under flow (shear, Poiseuille) too; plus the global value relative to the total mean."""
+    name = "temperature"
+    columns = ("kT_cell", "kT_global")
+
+    def measure(self, sim, pre=None):
+        v = sim.v_fluid
+        b = sim.bins
+        N = v.shape[1]
+        cell = b.cell[:N]
+        cnt = torch.bincount(cell, minlength=b.n_cells).to(v.dtype)
+        sv = cell_sum(v, cell, b.n_cells)
+        s2 = (v * v).sum()
+        e_rel = s2 - ((sv * sv).sum(0) / cnt.clamp(min=1)).sum()
+        dof = (cnt - 1).clamp(min=0).sum()
+        m = sim.scene.fluid.mass
+        vm = v.mean(1, keepdim=True)
+        kT_glob = m * ((v - vm) ** 2).sum() / (3 * (N - 1))
+        return [float(m * e_rel / (3 * dof)), float(kT_glob)]
+
+    def buffer_bytes(self, M, C, itemsize):
+        return {"temperature cell sums (4, C)": 4 * C * itemsize}
+
+
+class Momentum(Observer):
+    """Total momentum m sum v of the fluid (3 components)."""
+    name = "momentum"
+    columns = ("px", "py", "pz")
+
+    def measure(self, sim, pre=None):
+        return (sim.v_fluid.double().sum(1) * sim.scene.fluid.mass).tolist()
+
+
+class Pressure(Observer):
+    """P = P_kin + P_coll. Kinetic: m sum v^2 / (3V). Collisional: momentum transferred across a
+    plane during the collision, eq. (11) of paper I (thesis L6232), averaged over plane positions
+    y0 in each cell and over the three orientations: P_coll = m sum_i dv_i . r_i / (3 V dt),
+    r_i the position inside the cell (sum_i dv_i = 0 per cell makes the origin irrelevant)."""
+    name = "pressure"
+    needs_pre_collision = True
+    columns = ("P", "P_kin", "P_coll")
+
+    def measure(self, sim, pre):
+        N = sim.n_fluid
+        v = sim.v_all[:, :N]
+        dv = v - pre[:, :N]
+        r = sim.bins.r[:, :N]
+        f = sim.scene.fluid
+        V = sim.volume
+        p_coll = f.mass * float((dv * r).sum()) / (3 * V * f.dt)
+        vm = v.mean(1, keepdim=True)
+        p_kin = f.mass * float(((v - vm) ** 2).sum()) / (3 * V)
+        return [p_kin + p_coll, p_kin, p_coll]
+
+    def buffer_bytes(self, M, C, itemsize):
+        return {"pre-collision velocities (3, M)": 3 * M * itemsize}
+
+
+class ShearStress(Observer):
+    """Shear stress sigma_xy under Lees-Edwards shear (flow x, gradient y).
+    Kinetic (streaming) part, eq. (34) paper I (thesis L6751): (m/V) sum (rate dt/2 v_y^2 - dv_x v_y)
+    with dv_x = v_x - rate (y - Ly/2), taken after the collision (= before streaming).
+    Collisional part, eq. (24) (thesis L6445): momentum x carried down across planes y = y0 in the
+    collision, -(m/(V dt)) sum_i dv_x,i r_y,i. eta = sigma / rate."""
+    name = "shear_stress"
+    needs_pre_collision = True
+    columns = ("sigma_kin", "sigma_coll", "sigma")
+
+    def measure(self, sim, pre):
+        N = sim.n_fluid
+        f = sim.scene.fluid
+        V = sim.volume
+        rate = sim.scene.boundaries.lees_edwards.shear_rate
+        v = sim.v_all[:, :N]
+        dvx = v[0] - pre[0, :N]
+        s_coll = -f.mass * float((dvx * sim.bins.r[1, :N]).sum()) / (V * f.dt)
+        # the LE images' v_x is still shifted by -rate*Ly here: undo for the kinetic part
+        vx = v[0].clone()
+        if sim.bins.le_index is not None and sim.bins.le_index.numel():
+            vx[sim.bins.le_index] += sim.bins.le_dvx
+        Ly = sim.scene.box.cells[1]
+        pec = vx - rate * (sim.x_fluid[1] - 0.5 * Ly)
+        vy = v[1]
+        s_kin = f.mass * float((0.5 * rate * f.dt * vy * vy - pec * vy).sum()) / V
+        return [s_kin, s_coll, s_kin + s_coll]
+
+    def buffer_bytes(self, M, C, itemsize):
+        return {"pre-collision velocities (3, M)": 3 * M * itemsize}
+
+
+class CollisionRate(Observer):
+    """Extended rule: fraction of occupied cells that collided, <chi> (compare Gamma, eq. C6)."""
+    name = "collision_rate"
+    columns = ("chi",)
+
+    def measure(self, sim, pre=None):
+        chi = sim.last_chi
+        occ = sim.bins.counts > 1
+        return [float(chi[occ].double().mean())]
+
+
+class Profile(Observer):
+    """Density or velocity component binned along an axis (fluid particles only)."""
+    name = "profile"
+
+    def __init__(self, spec, cells):
+        super().__init__()
+        self.spec = spec
+        self.axis = "xyz".index(spec.axis)
+        self.L = cells[self.axis]
+        self.bins = spec.bins or self.L
+        self.name = f"profile_{spec.quantity}_{spec.axis}"
+        self.bin_volume = cells[0] * cells[1] * cells[2] / self.bins
+
+    def measure(self, sim, pre=None):
+        x = sim.x_fluid[self.axis]
+        k = torch.floor(x * (self.bins / self.L)).to(torch.int64).clamp_(0, self.bins - 1)
+        cnt = torch.bincount(k, minlength=self.bins).to(torch.float64)
+        if self.spec.quantity == "density":
+            return (cnt / self.bin_volume).tolist()
+        comp = "xyz".index(self.spec.quantity[1])
+        s = torch.zeros(self.bins, dtype=torch.float64, device=x.device).index_add_(0, k, sim.v_fluid[comp].double())
+        return (s / cnt.clamp(min=1)).tolist()
+
+    def centres(self):
+        return (np.arange(self.bins) + 0.5) * self.L / self.bins
+
+    def summary(self):
+        a = self.series()
+        if a.size == 0:
+            return {}
+        m, e = block_error(a)
+        return {self.name: np.asarray(m).tolist(), self.name + "_err": np.asarray(e).tolist()}
+
+    def buffer_bytes(self, M, C, itemsize):
+        return {f"{self.name} bin index (M)": 8 * M}
+
+
+def make_observers(scene):
+    o = scene.observables
+    obs = []
+    if o.temperature:
+        obs.append(Temperature())
+    if o.momentum:
+        obs.append(Momentum())
+    if o.pressure:
+        obs.append(Pressure())
+    if o.shear_stress:
+        obs.append(ShearStress())
+    if o.collision_rate:
+        obs.append(CollisionRate())
+    for p in o.profiles:
+        obs.append(Profile(p, scene.box.cells))
+    return obs

@@ -1,0 +1,152 @@
+"""Compile a scene into the ordered step plan: only what the scene needs is in it.
+
+No walls -> no wall bounce-back, no ghosts; MPCD-AT -> no inertia tensors; no observer asked
+for -> nothing is measured. `Plan.describe()` is what `mpcd plan` prints, with a memory
+estimate that counts only the buffers of the operations in the plan.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .grid import cell_layers
+from .observables import make_observers
+
+
+@dataclass
+class Operation:
+    name: str
+    what: str                       # physics, with equation / thesis line
+    buffers: dict = field(default_factory=dict)   # name -> bytes
+    when: str = "every step"
+
+
+@dataclass
+class Plan:
+    ops: list
+    n_particles: int
+    n_ghost_max: int
+    n_cells: int
+    dtype: str
+
+    @property
+    def names(self):
+        return [op.name for op in self.ops]
+
+    def memory_bytes(self) -> int:
+        return sum(sum(op.buffers.values()) for op in self.ops)
+
+    def buffer_names(self):
+        return [b for op in self.ops for b in op.buffers]
+
+    def describe(self) -> str:
+        lines = [f"step plan: {self.n_particles} fluid particles, up to {self.n_ghost_max} ghosts, "
+                 f"{self.n_cells} collision cells, {self.dtype}"]
+        for i, op in enumerate(self.ops, 1):
+            mem = sum(op.buffers.values())
+            mtxt = f"  [{mem / 2**20:.1f} MiB]" if mem else ""
+            lines.append(f"{i:2d}. {op.name:<28s} {op.what} ({op.when}){mtxt}")
+            for b, nbytes in op.buffers.items():
+                lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB")
+        lines.append(f"memory estimate: {self.memory_bytes() / 2**20:.1f} MiB")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {"operations": [{"name": o.name, "what": o.what, "when": o.when, "buffers": o.buffers}
+                               for o in self.ops],
+                "n_particles": self.n_particles, "n_ghost_max": self.n_ghost_max,
+                "n_cells": self.n_cells, "dtype": self.dtype, "memory_bytes": self.memory_bytes()}
+
+
+RULE_WHAT = {
+    "srd": "SRD rotation of relative velocities, eq. (3.2) thesis L2712",
+    "at": "MPCD-AT, eq. (3.3) thesis L2790",
+    "at_a": "MPCD-AT+a with angular-momentum conservation, thesis L2797",
+    "extended": "extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090",
+}
+
+
+def max_ghosts(scene) -> int:
+    """Upper bound used for the ghost buffers: the two cut layers hold n0 Lx Ly ghosts on
+    average (fractions s and 1 - s); allow 6 sigma of Poisson fluctuation."""
+    if not scene.boundaries.walls.enabled:
+        return 0
+    Lx, Ly, _ = scene.box.cells
+    mean = scene.fluid.n0 * Lx * Ly
+    return int(mean + 6 * mean ** 0.5 + 16)
+
+
+def compile_plan(scene) -> Plan:
+    f, bd, obs = scene.fluid, scene.boundaries, scene.observables
+    isz = 4 if scene.run.dtype == "float32" else 8
+    N = scene.n_particles
+    G = max_ghosts(scene)
+    M = N + G
+    C = 1
+    for n in cell_layers(scene.box.cells, bd.walls.enabled):
+        C *= n
+    ops = []
+    state = {"positions x (3, N+G)": 3 * M * isz, "velocities v (3, N+G)": 3 * M * isz}
+    le = bd.lees_edwards.shear_rate != 0.0
+    force = bd.body_force.kind != "none" and any(g != 0.0 for g in bd.body_force.g)
+    if force:
+        ops.append(Operation("stream_accelerated", f"free flight under body force ({bd.body_force.kind}), "
+                             "x += v dt + g dt^2/2, v += g dt", state))
+    else:
+        ops.append(Operation("stream", "free flight x += v dt, eq. (1) paper I", state))
+    if le:
+        ops.append(Operation("lees_edwards_boundary", "Lees-Edwards images in y, x -= offset, "
+                             "v_x -= rate Ly (thesis L6907); periodic x, z"))
+    else:
+        ops.append(Operation("wrap_periodic", "fold into the periodic box" +
+                             (" (x, y)" if bd.walls.enabled else " (x, y, z)")))
+    if bd.walls.enabled:
+        ops.append(Operation("bounce_back_walls", "no-slip bounce-back at z = 0, Lz at the crossing point "
+                             "(thesis L3225)"))
+    ops.append(Operation("grid_shift", "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"))
+    if bd.walls.enabled:
+        ops.append(Operation("wall_ghosts", "ghost particles in the wall parts of cut cells, eq. (3.16) "
+                             "thesis L3260", {"ghost random numbers (6, G)": 6 * G * isz}))
+    ops.append(Operation("bin_cells", "cell index and position inside the cell" +
+                         (", Lees-Edwards images" if le else ""),
+                         {"cell index (N+G) int64": 8 * M, "position in cell (3, N+G)": 3 * M * isz,
+                          "cell counts (C) int64": 8 * C}))
+    observers = make_observers(scene) if obs.any() else []
+    if any(o.needs_pre_collision for o in observers):
+        ops.append(Operation("record_pre_collision", "velocities before the collision for the "
+                             "collisional momentum flux", {"pre-collision velocities (3, N+G)": 3 * M * isz},
+                             when=f"every {obs.every} steps"))
+    rule_buf = {
+        "srd": {"cell mean velocity + axis (6, C)": 6 * C * isz,
+                "gathered u, axis, relative and rotated velocities (12, N+G)": 12 * M * isz},
+        "at": {"thermal draws (3, N+G)": 3 * M * isz, "cell means (3, C)": 3 * C * isz,
+               "gathered means (3, N+G)": 3 * M * isz},
+        "at_a": {"thermal draws (3, N+G)": 3 * M * isz,
+                 "moments, inertia tensor, angular momentum rows (15, N+G)": 15 * M * isz,
+                 "cell sums incl. inertia tensors (15, C)": 15 * C * isz,
+                 "gathered mean, omega, centre (9, N+G)": 9 * M * isz},
+        "extended": {"plane normals and projections (5, N+G)": 5 * M * isz,
+                     "cell sums (6, C)": 6 * C * isz,
+                     "colliding particles' draws and kicks (~0.3 x 8, N+G)": int(0.3 * 8 * M * isz)},
+    }[f.rule]
+    if f.rule == "srd" and f.srd_thermostat:
+        rule_buf["cell energies and Gamma draws (3, C)"] = 3 * C * isz
+        what = RULE_WHAT["srd"] + " + cell thermostat (thesis L2751)"
+    elif f.rule == "extended":
+        what = RULE_WHAT["extended"] + f", {f.probability} probability" + \
+            (", angular-momentum correction" if f.angular_momentum else "")
+        if f.angular_momentum:
+            rule_buf["inertia tensors of colliding cells (9, C)"] = 9 * C * isz
+    else:
+        what = RULE_WHAT[f.rule]
+    ops.append(Operation(f"collide_{f.rule}", what, rule_buf))
+    for o in observers:
+        ops.append(Operation(f"measure_{o.name}", (o.__doc__ or "").strip().split("\n")[0],
+                             o.buffer_bytes(M, C, isz), when=f"every {obs.every} steps after "
+                             f"{scene.run.equilibration} equilibration steps"))
+    if le:
+        ops.append(Operation("lees_edwards_unbin", "restore v_x of the Lees-Edwards image particles"))
+    if scene.run.sort_every:
+        ops.append(Operation("sort_by_cell", "reorder particles by cell for memory locality",
+                             {"permutation (N) int64": 8 * N, "sort scratch (3, N)": 3 * N * isz},
+                             when=f"every {scene.run.sort_every} steps"))
+    return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=C, dtype=scene.run.dtype)

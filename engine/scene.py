@@ -1,0 +1,281 @@
+"""Declarative, validated scene description (box, boundaries, fluid, observables, run).
+
+A scene is plain data; `engine.plan.compile_plan` turns it into the ordered step plan.
+Scenes load from YAML/dicts with `Scene.from_dict`; every field is checked with a message
+naming the field and the allowed values (`engine.errors.InputError`).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import InputError
+
+RULES = ("srd", "at", "at_a", "extended")
+PROBABILITIES = ("bounded", "linear")  # eq. (5) and eq. (6) of paper I, thesis L6160-L6170
+DTYPES = ("float32", "float64")
+AXES = ("x", "y", "z")
+
+
+@dataclass
+class Box:
+    """Simulation box in units of the cell size a0 (whole numbers of cells)."""
+    cells: tuple = (16, 16, 16)
+
+    def validate(self):
+        if not isinstance(self.cells, (list, tuple)) or len(self.cells) != 3:
+            raise InputError("box.cells", "a list of three whole numbers of cells [Lx, Ly, Lz]", self.cells)
+        out = []
+        for i, c in enumerate(self.cells):
+            if isinstance(c, bool) or not float(c).is_integer():
+                raise InputError(f"box.cells[{i}]", "a whole number of cells (the box must be a whole number of cells a0)", c)
+            if int(c) < 1:
+                raise InputError(f"box.cells[{i}]", "an integer >= 1", c)
+            out.append(int(c))
+        self.cells = tuple(out)
+
+
+@dataclass
+class Walls:
+    """No-slip slit walls normal to z at z = 0 and z = Lz (bounce-back + ghost particles)."""
+    enabled: bool = False
+
+
+@dataclass
+class LeesEdwards:
+    """Lees-Edwards shear: gradient along y, flow along x; v_x(y) = shear_rate (y - Ly/2)."""
+    shear_rate: float = 0.0
+
+
+@dataclass
+class BodyForce:
+    """Constant acceleration g per particle. kind 'uniform': g everywhere;
+    'double_poiseuille': +g_x for y < Ly/2 and -g_x above (physics.md sec. 1, thesis L6935)."""
+    kind: str = "none"   # none | uniform | double_poiseuille
+    g: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Boundaries:
+    walls: Walls = field(default_factory=Walls)
+    lees_edwards: LeesEdwards = field(default_factory=LeesEdwards)
+    body_force: BodyForce = field(default_factory=BodyForce)
+
+    def validate(self, box: Box):
+        if self.walls.enabled and box.cells[2] < 2:
+            raise InputError("box.cells[2]", "at least 2 cells between the slit walls (wall gap below one cell is not a fluid)", box.cells[2])
+        le = self.lees_edwards.shear_rate
+        if not _finite(le):
+            raise InputError("boundaries.lees_edwards.shear_rate", "a finite number", le)
+        if le != 0.0 and self.walls.enabled:
+            raise InputError("boundaries.lees_edwards", "off when slit walls are on (shear is along y, walls normal to z; combine them in a later version)", le)
+        bf = self.body_force
+        if bf.kind not in ("none", "uniform", "double_poiseuille"):
+            raise InputError("boundaries.body_force.kind", "one of none, uniform, double_poiseuille", bf.kind)
+        if not isinstance(bf.g, (list, tuple)) or len(bf.g) != 3 or not all(_finite(x) for x in bf.g):
+            raise InputError("boundaries.body_force.g", "three finite numbers [gx, gy, gz]", bf.g)
+        bf.g = tuple(float(x) for x in bf.g)
+        if bf.kind == "double_poiseuille" and (bf.g[1] != 0 or bf.g[2] != 0):
+            raise InputError("boundaries.body_force.g", "[g, 0, 0] for double_poiseuille (flow along x, gradient along y)", bf.g)
+        if bf.kind == "double_poiseuille" and box.cells[1] % 2:
+            raise InputError("box.cells[1]", "an even number of cells for double_poiseuille", box.cells[1])
+
+
+@dataclass
+class Fluid:
+    """The MPCD fluid: density n0 (particles per cell), kBT, particle mass m0, time step dt,
+    collision rule and its parameters."""
+    n0: float = 10.0
+    kT: float = 1.0
+    mass: float = 1.0
+    dt: float = 0.1
+    rule: str = "at"
+    # SRD
+    srd_angle: float = 130.0          # degrees
+    srd_thermostat: bool = False      # cell-level Gamma-distribution rescaling (thesis L2751)
+    # extended MPCD (paper I)
+    c: float = 0.01                   # collision parameter, eq. (5)
+    probability: str = "bounded"      # bounded = eq. (5), linear = eq. (6)
+    angular_momentum: bool = True     # second line of eq. (2) (also used by rule at_a)
+    thermostat: bool = True           # extended: Maxwell-Boltzmann part of eq. (8)
+
+    def validate(self):
+        if self.rule not in RULES:
+            raise InputError("fluid.rule", "one of " + ", ".join(RULES), self.rule)
+        if not _finite(self.n0) or self.n0 <= 0:
+            raise InputError("fluid.n0", "a positive number of particles per cell (> 0)", self.n0)
+        if not _finite(self.kT) or self.kT <= 0:
+            raise InputError("fluid.kT", "a positive temperature (> 0)", self.kT)
+        if not _finite(self.mass) or self.mass <= 0:
+            raise InputError("fluid.mass", "a positive particle mass (> 0)", self.mass)
+        if not _finite(self.dt) or self.dt <= 0:
+            raise InputError("fluid.dt", "a positive time step (> 0)", self.dt)
+        if not _finite(self.srd_angle) or not (0 < self.srd_angle < 180):
+            raise InputError("fluid.srd_angle", "an angle in degrees in (0, 180)", self.srd_angle)
+        if not _finite(self.c) or self.c <= 0:
+            raise InputError("fluid.c", "a positive collision parameter (> 0), e.g. 0.01", self.c)
+        if self.probability not in PROBABILITIES:
+            raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", self.probability)
+
+
+@dataclass
+class Profile:
+    """A binned profile of a per-particle quantity along an axis, time-averaged."""
+    quantity: str = "vx"   # density | vx | vy | vz
+    axis: str = "y"
+    bins: int = 0          # 0: one bin per cell
+
+    def validate(self, i):
+        if self.quantity not in ("density", "vx", "vy", "vz"):
+            raise InputError(f"observables.profiles[{i}].quantity", "one of density, vx, vy, vz", self.quantity)
+        if self.axis not in AXES:
+            raise InputError(f"observables.profiles[{i}].axis", "one of x, y, z", self.axis)
+        if not isinstance(self.bins, int) or self.bins < 0:
+            raise InputError(f"observables.profiles[{i}].bins", "an integer >= 0 (0 = one bin per cell)", self.bins)
+
+
+@dataclass
+class Observables:
+    """What to measure, every `every` steps after `equilibration` steps. Nothing listed → nothing measured."""
+    every: int = 10
+    temperature: bool = False
+    momentum: bool = False
+    pressure: bool = False        # kinetic n kBT + collisional momentum flux, eq. (11) paper I
+    shear_stress: bool = False    # kinetic eq. (34) + collisional eq. (24) of paper I
+    collision_rate: bool = False  # extended rule: fraction of cells that collide, <chi>
+    profiles: list = field(default_factory=list)
+
+    def validate(self):
+        if not isinstance(self.every, int) or self.every < 1:
+            raise InputError("observables.every", "an integer >= 1", self.every)
+        self.profiles = [p if isinstance(p, Profile) else _build(Profile, p, f"observables.profiles[{i}]")
+                         for i, p in enumerate(self.profiles)]
+        for i, p in enumerate(self.profiles):
+            p.validate(i)
+
+    def any(self) -> bool:
+        return bool(self.temperature or self.momentum or self.pressure or self.shear_stress
+                    or self.collision_rate or self.profiles)
+
+
+@dataclass
+class Run:
+    steps: int = 1000
+    equilibration: int = 0
+    seed: int = 1
+    device: str = "cpu"
+    dtype: str = "float32"
+    checkpoint_every: int = 0     # steps; 0 = only at the end
+    write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
+    sort_every: int = 0           # reorder particles by cell every N steps (0 = never)
+
+    def validate(self):
+        for name in ("steps", "equilibration", "checkpoint_every", "write_every", "sort_every"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+                raise InputError(f"run.{name}", "an integer >= 0", val)
+        if self.dtype not in DTYPES:
+            raise InputError("run.dtype", "one of float32, float64", self.dtype)
+        if not (self.device == "cpu" or self.device.startswith("cuda")):
+            raise InputError("run.device", "cpu or cuda[:N]", self.device)
+
+
+@dataclass
+class Scene:
+    box: Box = field(default_factory=Box)
+    boundaries: Boundaries = field(default_factory=Boundaries)
+    fluid: Fluid = field(default_factory=Fluid)
+    observables: Observables = field(default_factory=Observables)
+    run: Run = field(default_factory=Run)
+
+    def validate(self) -> "Scene":
+        self.box.validate()
+        self.fluid.validate()
+        self.boundaries.validate(self.box)
+        self.observables.validate()
+        self.run.validate()
+        if self.observables.collision_rate and self.fluid.rule != "extended":
+            raise InputError("observables.collision_rate", "used only with fluid.rule = extended", self.fluid.rule)
+        return self
+
+    # ---- construction ----
+    @classmethod
+    def from_dict(cls, d: dict) -> "Scene":
+        if not isinstance(d, dict):
+            raise InputError("scene", "a mapping with keys box, boundaries, fluid, observables, run", type(d).__name__)
+        return _build(cls, d, "").validate()
+
+    @classmethod
+    def from_yaml(cls, path) -> "Scene":
+        import yaml
+        with open(path) as fh:
+            return cls.from_dict(yaml.safe_load(fh) or {})
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def n_particles(self) -> int:
+        Lx, Ly, Lz = self.box.cells
+        return int(round(self.fluid.n0 * Lx * Ly * Lz))
+
+
+def _finite(x) -> bool:
+    try:
+        import math
+        return not isinstance(x, bool) and math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _build(cls, d: Any, prefix: str):
+    """Build dataclass `cls` from dict `d`, rejecting unknown keys by name."""
+    if isinstance(d, cls):
+        return d
+    if d is None:
+        d = {}
+    if not isinstance(d, dict):
+        raise InputError(prefix or cls.__name__.lower(), "a mapping", d)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, val in d.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if key not in fields:
+            raise InputError(name, "a known key: one of " + ", ".join(fields), "unknown key")
+        ftype = fields[key].default_factory if fields[key].default_factory is not dataclasses.MISSING else None
+        if ftype is not None and dataclasses.is_dataclass(ftype):
+            if isinstance(val, bool) and "enabled" in {g.name for g in dataclasses.fields(ftype)}:
+                kwargs[key] = ftype(enabled=val)       # shorthand `walls: true`
+            else:
+                kwargs[key] = _build(ftype, val, name)
+        elif key == "profiles":
+            if not isinstance(val, list):
+                raise InputError(name, "a list of {quantity, axis, bins} mappings", val)
+            kwargs[key] = val
+        elif key in ("cells", "g"):
+            kwargs[key] = val
+        else:
+            kwargs[key] = _coerce(fields[key], val, name)
+    return cls(**kwargs)
+
+
+def _coerce(f, val, name):
+    default = f.default
+    if isinstance(default, bool):
+        if not isinstance(val, bool):
+            raise InputError(name, "true or false", val)
+        return val
+    if isinstance(default, int) and not isinstance(default, bool):
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not float(val).is_integer():
+            raise InputError(name, "an integer", val)
+        return int(val)
+    if isinstance(default, float):
+        if isinstance(val, bool) or not isinstance(val, (int, float)):
+            raise InputError(name, "a number", val)
+        return float(val)
+    if isinstance(default, str):
+        if not isinstance(val, str):
+            raise InputError(name, "a string", val)
+        return val
+    return val

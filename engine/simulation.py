@@ -1,0 +1,267 @@
+"""A simulation executes the compiled step plan on tensors of one device.
+
+    from engine import Scene, Simulation
+    sim = Simulation(Scene.from_dict({"box": {"cells": [16, 16, 16]}, "fluid": {"rule": "at"}}))
+    sim.run(100)
+
+State: fluid particles x, v as (3, N) tensors (a (3, N + G) buffer whose tail holds the ghost
+particles of the current step), a seeded torch.Generator, the step counter, the Lees-Edwards
+offset and the observers' time series. Checkpoints hold all of it, so a resumed CPU run equals
+an uninterrupted one.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import torch
+
+from .collision import collide_at, collide_at_a, collide_extended, collide_srd
+from .errors import InputError, SimulationError
+from .grid import bin_particles, fill_wall_ghosts, unbin_lees_edwards
+from .observables import make_observers
+from .plan import compile_plan
+from .streaming import (body_force_acceleration, bounce_back_walls, lees_edwards_wrap, stream,
+                        stream_accelerated, wrap_periodic)
+
+DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def resolve_device(name: str) -> torch.device:
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError("run.device", "cpu here (no CUDA device is available)", name)
+    return torch.device(name)
+
+
+class Simulation:
+    def __init__(self, scene, init: bool = True):
+        self.scene = scene.validate()
+        self.plan = compile_plan(scene)
+        self.device = resolve_device(scene.run.device)
+        self.dtype = DTYPES[scene.run.dtype]
+        self.gen = torch.Generator(device=self.device)
+        self.gen.manual_seed(int(scene.run.seed))
+        f = scene.fluid
+        self.cells = scene.box.cells
+        self.volume = float(self.cells[0] * self.cells[1] * self.cells[2])
+        self.n_fluid = self.plan.n_particles
+        self.n_ghost = 0
+        cap = self.n_fluid + self.plan.n_ghost_max
+        self._x = torch.zeros(3, cap, dtype=self.dtype, device=self.device)
+        self._v = torch.zeros(3, cap, dtype=self.dtype, device=self.device)
+        self.step_count = 0
+        self.time = 0.0
+        self.le_offset = 0.0
+        self.le_momentum = 0.0        # x momentum per mass added by the Lees-Edwards boundary
+        self.bins = None
+        self.last_chi = None
+        self._pre = None
+        self.observers = make_observers(scene) if scene.observables.any() else []
+        self._ops = [getattr(self, "_op_" + op.name) for op in self.plan.ops
+                     if not op.name.startswith("measure_")]
+        self._walls = scene.boundaries.walls.enabled
+        self._le_rate = scene.boundaries.lees_edwards.shear_rate
+        self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
+        self.wall_s = 0.0
+        if init:
+            self._initialise()
+        self._rule_kw = dict(kT=f.kT, mass=f.mass)
+
+    # ---------------------------------------------------------------- views
+    @property
+    def x_fluid(self):
+        return self._x[:, :self.n_fluid]
+
+    @property
+    def v_fluid(self):
+        return self._v[:, :self.n_fluid]
+
+    @property
+    def x_all(self):
+        return self._x[:, :self.n_fluid + self.n_ghost]
+
+    @property
+    def v_all(self):
+        return self._v[:, :self.n_fluid + self.n_ghost]
+
+    # ---------------------------------------------------------------- set-up
+    def _initialise(self):
+        """Uniform random positions, Maxwell-Boltzmann velocities with zero total momentum;
+        under Lees-Edwards shear the linear profile v_x = rate (y - Ly/2) is added (thesis L6953)."""
+        f = self.scene.fluid
+        N = self.n_fluid
+        L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        x = torch.rand(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * L
+        if self._walls:
+            x[2].clamp_(1e-6, self.cells[2] - 1e-6)
+        v = torch.randn(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * math.sqrt(f.kT / f.mass)
+        v -= v.mean(1, keepdim=True)
+        if self._le_rate:
+            v[0] += self._le_rate * (x[1] - 0.5 * self.cells[1])
+        self.x_fluid.copy_(x)
+        self.v_fluid.copy_(v)
+
+    # ---------------------------------------------------------------- operations
+    def _op_stream(self):
+        stream(self.x_fluid, self.v_fluid, self.scene.fluid.dt)
+
+    def _op_stream_accelerated(self):
+        bf = self.scene.boundaries.body_force
+        if self._walls:  # bounce-back needs the acceleration of this step
+            self._accel_x = (bf.g[0] if bf.kind == "uniform" else
+                             body_force_acceleration(self.x_fluid, bf.kind, bf.g, self.cells[1]))
+        stream_accelerated(self.x_fluid, self.v_fluid, self.scene.fluid.dt, bf.kind, bf.g, self.cells[1])
+
+    def _op_wrap_periodic(self):
+        x = self.x_fluid
+        for d in (0, 1) if self._walls else (0, 1, 2):
+            wrap_periodic(x, self.cells[d], d)
+
+    def _op_lees_edwards_boundary(self):
+        t = self.time + self.scene.fluid.dt
+        Lx, Ly, _ = self.cells
+        self.le_offset = math.fmod(self._le_rate * Ly * t, Lx)
+        self.le_momentum += lees_edwards_wrap(self.x_fluid, self.v_fluid, self.cells, self.le_offset, self._le_rate)
+
+    def _op_bounce_back_walls(self):
+        accel = getattr(self, "_accel_x", None)
+        bounce_back_walls(self.x_fluid, self.v_fluid, float(self.cells[2]), self.scene.fluid.dt, accel)
+
+    def _op_grid_shift(self):
+        self._shift = torch.rand(3, generator=self.gen, dtype=self.dtype, device=self.device)
+
+    def _op_wall_ghosts(self):
+        f = self.scene.fluid
+        gx, gv = fill_wall_ghosts(self.cells, self._shift.tolist(), f.n0, f.kT, f.mass, self.gen,
+                                  self.dtype, self.device)
+        ng = gx.shape[1]
+        cap = self._x.shape[1] - self.n_fluid
+        if ng > cap:
+            raise SimulationError(f"step {self.step_count}: {ng} ghost particles exceed the buffer of {cap}")
+        self.n_ghost = ng
+        self._x[:, self.n_fluid:self.n_fluid + ng] = gx
+        self._v[:, self.n_fluid:self.n_fluid + ng] = gv
+
+    def _op_bin_cells(self):
+        self.bins = bin_particles(self.x_all, self._shift, self.cells, self._walls,
+                                  le_offset=self.le_offset if self._le_rate else 0.0,
+                                  le_dvx=self._le_rate * self.cells[1], v=self.v_all)
+
+    def _sampling(self) -> bool:
+        s = self.step_count + 1
+        eq = self.scene.run.equilibration
+        return s > eq and (s - eq) % self.scene.observables.every == 0
+
+    def _op_record_pre_collision(self):
+        if self._sampling():
+            self._pre = self.v_all.clone()
+
+    def _op_collide_srd(self):
+        f = self.scene.fluid
+        collide_srd(self.v_all, self.bins, self.gen, f.srd_angle, f.srd_thermostat, **self._rule_kw)
+        self._after_collision()
+
+    def _op_collide_at(self):
+        collide_at(self.v_all, self.bins, self.gen, **self._rule_kw)
+        self._after_collision()
+
+    def _op_collide_at_a(self):
+        collide_at_a(self.v_all, self.bins, self.gen, **self._rule_kw)
+        self._after_collision()
+
+    def _op_collide_extended(self):
+        f = self.scene.fluid
+        self.last_chi = collide_extended(self.v_all, self.bins, self.gen, f.c, f.probability,
+                                         f.angular_momentum, **self._rule_kw)
+        self._after_collision()
+
+    def _after_collision(self):
+        if self.observers and self._sampling():
+            for o in self.observers:
+                o.record(self.step_count + 1, o.measure(self, self._pre))
+        self._pre = None
+
+    def _op_lees_edwards_unbin(self):
+        unbin_lees_edwards(self.v_all, self.bins)
+
+    def _op_sort_by_cell(self):
+        if (self.step_count + 1) % self.scene.run.sort_every:
+            return
+        perm = torch.argsort(self.bins.cell[:self.n_fluid])
+        self.x_fluid.copy_(self.x_fluid.index_select(1, perm))
+        self.v_fluid.copy_(self.v_fluid.index_select(1, perm))
+
+    # ---------------------------------------------------------------- driving
+    def step(self):
+        for op in self._ops:
+            op()
+        self.n_ghost = 0
+        self.step_count += 1
+        self.time += self.scene.fluid.dt
+
+    def run(self, steps: int, progress: bool = False, callback=None, callback_every: int = 0):
+        """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr."""
+        t0 = time.perf_counter()
+        last = t0
+        for i in range(steps):
+            self.step()
+            if callback is not None and callback_every and (i + 1) % callback_every == 0:
+                callback(self)
+            if progress:
+                now = time.perf_counter()
+                if now - last > 5.0 or i + 1 == steps:
+                    rate = (i + 1) / (now - t0)
+                    left = (steps - i - 1) / rate
+                    print(f"step {self.step_count} ({i + 1}/{steps}) {rate:.1f} steps/s, "
+                          f"{rate * self.n_fluid:.3g} particle-steps/s, {left:.0f} s left",
+                          file=sys.stderr, flush=True)
+                    last = now
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        self.wall_s += time.perf_counter() - t0
+
+    # ---------------------------------------------------------------- checks
+    def total_momentum(self):
+        return self.v_fluid.double().sum(1) * self.scene.fluid.mass
+
+    def kinetic_energy(self):
+        return 0.5 * self.scene.fluid.mass * float((self.v_fluid.double() ** 2).sum())
+
+    def summary(self) -> dict:
+        out = {}
+        for o in self.observers:
+            out.update(o.summary())
+        return out
+
+    # ---------------------------------------------------------------- checkpoints
+    def state_dict(self) -> dict:
+        return {"x": self.x_fluid.cpu().clone(), "v": self.v_fluid.cpu().clone(),
+                "step": self.step_count, "time": self.time, "le_offset": self.le_offset,
+                "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
+                "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
+                "wall_s": self.wall_s}
+
+    def load_state_dict(self, st: dict):
+        if st["x"].shape[1] != self.n_fluid:
+            raise InputError("checkpoint", f"a checkpoint of a scene with {self.n_fluid} particles", st["x"].shape[1])
+        self.x_fluid.copy_(st["x"].to(self.device, self.dtype))
+        self.v_fluid.copy_(st["v"].to(self.device, self.dtype))
+        self.step_count = int(st["step"])
+        self.time = float(st["time"])
+        self.le_offset = float(st["le_offset"])
+        self.le_momentum = float(st["le_momentum"])
+        self.gen.set_state(st["generator"])
+        self.wall_s = float(st.get("wall_s", 0.0))
+        for o, s in zip(self.observers, st["observers"]):
+            o.load_state(s)
+
+    def save_checkpoint(self, path):
+        """Atomic: write a temporary file, then rename over the old checkpoint."""
+        tmp = f"{path}.tmp"
+        torch.save(self.state_dict(), tmp)
+        os.replace(tmp, path)
+
+    def load_checkpoint(self, path):
+        self.load_state_dict(torch.load(path, map_location="cpu", weights_only=False))
