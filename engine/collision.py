@@ -1,7 +1,9 @@
 """The four MPCD collision rules, vectorised over all cells (no loops over cells or particles).
 
 Every rule acts in place on v (3, M) of all collision particles (fluid + ghosts), binned by
-`engine.grid.bin_particles`. Rules draw their random numbers from one torch.Generator.
+`engine.grid.bin_particles`; per-cell sums are `index_add_` reductions (`Binning.cell_sum`),
+per-particle values of cell quantities are `index_select` gathers (`Binning.gather`).
+Scratch tensors come from a `Workspace` so that no large buffer is allocated per step.
 Rule names as on the command line: srd, at, at_a, extended.
 """
 from __future__ import annotations
@@ -10,73 +12,165 @@ import math
 
 import torch
 
-from .cells import cell_sum, cross, inertia_about_com, solve_inertia
 from .grid import Binning
+from .workspace import Workspace
 
 
-def collide_srd(v, b: Binning, gen, angle_deg: float, thermostat: bool = False, kT: float = 1.0,
-                mass: float = 1.0):
+def cross(a: torch.Tensor, b: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+    """Cross product of (3, M) tensors (row layout; torch.linalg.cross wants the dim last)."""
+    if out is None:
+        out = torch.empty(3, a.shape[1], dtype=a.dtype, device=a.device)
+    for i, (j, k) in enumerate(((1, 2), (2, 0), (0, 1))):
+        torch.mul(a[j], b[k], out=out[i])
+        out[i].addcmul_(a[k], b[j], value=-1.0)
+    return out
+
+
+def inertia_about_com(n, s_r, s_rr):
+    """Moment-of-inertia tensor (per unit mass) of each cell about its centre of mass.
+
+    n (C,), s_r = sum r (3, C), s_rr = sums (xx, yy, zz, xy, xz, yz) (6, C) about the cell corner.
+    Returns the six independent components (Ixx, Iyy, Izz, Ixy, Ixz, Iyz) and the centre xc.
+    I = sum(|r|^2 1 - r r^T) - n(|xc|^2 1 - xc xc^T) (parallel-axis theorem)."""
+    nn = n.clamp(min=1)
+    xc = s_r / nn
+    cxx = s_rr[0] - nn * xc[0] * xc[0]
+    cyy = s_rr[1] - nn * xc[1] * xc[1]
+    czz = s_rr[2] - nn * xc[2] * xc[2]
+    cxy = s_rr[3] - nn * xc[0] * xc[1]
+    cxz = s_rr[4] - nn * xc[0] * xc[2]
+    cyz = s_rr[5] - nn * xc[1] * xc[2]
+    I = torch.stack((cyy + czz, cxx + czz, cxx + cyy, -cxy, -cxz, -cyz))
+    return I, xc
+
+
+def solve_inertia(I: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
+    """omega = I^{-1} L per cell, I given by its six components (6, C), L (3, C).
+
+    Closed-form adjugate inverse; cells whose inertia tensor is singular (n < 3 or collinear
+    particles) use the pseudo-inverse, which for n = 2 restores the angular momentum about every
+    axis it can carry; empty and single-particle cells get omega = 0 (no NaN)."""
+    a, b, c, d, e, f = I  # xx, yy, zz, xy, xz, yz
+    A00 = b * c - f * f
+    A01 = e * f - d * c
+    A02 = d * f - b * e
+    A11 = a * c - e * e
+    A12 = d * e - a * f
+    A22 = a * b - d * d
+    det = a * A00 + d * A01 + e * A02
+    scale = (a + b + c).abs() ** 3
+    tiny = torch.finfo(I.dtype).eps * 1e3
+    good = det > tiny * scale
+    inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
+    w0 = (A00 * L[0] + A01 * L[1] + A02 * L[2]) * inv_det
+    w1 = (A01 * L[0] + A11 * L[1] + A12 * L[2]) * inv_det
+    w2 = (A02 * L[0] + A12 * L[1] + A22 * L[2]) * inv_det
+    omega = torch.stack((w0, w1, w2))
+    bad = torch.nonzero(~good & (scale > 0)).squeeze(1)
+    if bad.numel():
+        Ib = I[:, bad].double()
+        M = torch.stack((torch.stack((Ib[0], Ib[3], Ib[4]), -1),
+                         torch.stack((Ib[3], Ib[1], Ib[5]), -1),
+                         torch.stack((Ib[4], Ib[5], Ib[2]), -1)), -2)
+        wb = (torch.linalg.pinv(M, hermitian=True) @ L[:, bad].T.double().unsqueeze(-1)).squeeze(-1)
+        omega[:, bad] = wb.T.to(I.dtype)
+    return omega
+
+
+def _inv_counts(b: Binning, dtype):
+    return 1.0 / b.counts.to(dtype).clamp(min=1)
+
+
+def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat: bool = False,
+                kT: float = 1.0, mass: float = 1.0):
     """Stochastic rotation dynamics, eq. (3.2), thesis L2712: v' = u + R(n, alpha)(v - u),
     random axis n per cell. With `thermostat`, the relative velocities of each cell are rescaled
     to a kinetic energy drawn from the Gamma distribution of 3(n-1) degrees of freedom (L2751)."""
-    C = b.n_cells
-    cnt = b.counts.to(v.dtype)
-    u = cell_sum(v, b.cell, C) / cnt.clamp(min=1)
-    axis = torch.randn(3, C, generator=gen, dtype=v.dtype, device=v.device)
-    axis /= axis.norm(dim=0).clamp(min=1e-30)
-    uu = u.index_select(1, b.cell)
-    w = v - uu
-    nn = axis.index_select(1, b.cell)
+    C, M = b.n_cells, v.shape[1]
+    dt_, dev = v.dtype, v.device
+    u = b.cell_sum(v, out=ws.get("srd_u", (3, C)))
+    u.mul_(_inv_counts(b, dt_))
+    axis = torch.randn(3, C, generator=gen, dtype=dt_, device=dev)
+    axis.div_(axis.norm(dim=0).clamp(min=1e-30))
+    b.grid.mirror(axis)
+    uu = b.gather(u, out=ws.get("srd_uu", (3, M)))
+    nn = b.gather(axis, out=ws.get("srd_nn", (3, M)))
+    w = ws.get("srd_w", (3, M))
+    torch.sub(v, uu, out=w)
+    tmp = ws.get("srd_tmp", (3, M))
+    ndw = ws.get("srd_ndw", (M,))
+    torch.mul(nn, w, out=tmp)
+    torch.sum(tmp, 0, out=ndw)
+    cr = cross(nn, w, out=tmp)
     ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
-    # Rodrigues: R w = w cos + (n x w) sin + n (n.w)(1 - cos)
-    ndotw = (nn * w).sum(0)
-    w_rot = w * ca + cross(nn, w) * sa + nn * (ndotw * (1.0 - ca))
+    # Rodrigues: R w = w cos + (n x w) sin + n (n.w)(1 - cos), stored back into w
+    w.mul_(ca).add_(cr, alpha=sa).addcmul_(nn, ndw.expand(3, M), value=1.0 - ca)
     if thermostat:
-        e_old = cell_sum((w * w).sum(0, keepdim=True), b.cell, C)[0] * (0.5 * mass)
+        cnt = b.counts.to(dt_)
+        torch.mul(w, w, out=tmp)
+        torch.sum(tmp, 0, out=ndw)
+        e_old = b.cell_sum(ndw.view(1, M))[0] * (0.5 * mass)
         dof_half = 1.5 * (cnt - 1.0)
         ok = dof_half > 0
         e_new = torch._standard_gamma(torch.where(ok, dof_half, torch.ones_like(dof_half)), generator=gen) * kT
+        b.grid.mirror(e_new)
         scale = torch.where(ok & (e_old > 0), torch.sqrt(e_new / e_old.clamp(min=1e-30)), torch.ones_like(e_old))
-        w_rot *= scale.index_select(0, b.cell)
-    torch.add(uu, w_rot, out=v)
+        w.mul_(b.gather(scale.view(1, C), out=ndw.view(1, M)))
+    torch.add(uu, w, out=v)
     return None
 
 
-def collide_at(v, b: Binning, gen, kT: float = 1.0, mass: float = 1.0):
+def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
     """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
     Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
-    dv = torch.randn(v.shape, generator=gen, dtype=v.dtype, device=v.device)
-    dv *= math.sqrt(kT / mass)
-    cnt = b.counts.to(v.dtype)
-    mean = cell_sum(v - dv, b.cell, b.n_cells) / cnt.clamp(min=1)
-    torch.add(dv, mean.index_select(1, b.cell), out=v)
+    C, M = b.n_cells, v.shape[1]
+    dv = ws.get("at_dv", (3, M))
+    torch.randn(3, M, generator=gen, out=dv)
+    if kT != mass:
+        dv.mul_(math.sqrt(kT / mass))
+    w = ws.get("at_w", (3, M))
+    torch.sub(v, dv, out=w)
+    mean = b.cell_sum(w, out=ws.get("at_mean", (3, C)))
+    mean.mul_(_inv_counts(b, v.dtype))
+    b.gather(mean, out=w)
+    torch.add(dv, w, out=v)
     return None
 
 
-def _position_moments(r):
-    """Per-particle rows [x, y, z, xx, yy, zz, xy, xz, yz] used for centres and inertia tensors."""
-    return torch.cat((r, r * r, torch.stack((r[0] * r[1], r[0] * r[2], r[1] * r[2]))), 0)
+def _position_moments(r, out):
+    """Rows [x, y, z, xx, yy, zz, xy, xz, yz] of (3, M) positions r, written into out (9, M)."""
+    out[0:3].copy_(r)
+    torch.mul(r, r, out=out[3:6])
+    torch.mul(r[0], r[1], out=out[6])
+    torch.mul(r[0], r[2], out=out[7])
+    torch.mul(r[1], r[2], out=out[8])
+    return out
 
 
-def collide_at_a(v, b: Binning, gen, kT: float = 1.0, mass: float = 1.0):
+def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
     """MPCD-AT+a, thesis L2797: v' = u + dv - <dv> + omega x x_c with
     I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged)."""
-    C = b.n_cells
-    dv = torch.randn(v.shape, generator=gen, dtype=v.dtype, device=v.device)
-    dv *= math.sqrt(kT / mass)
-    w = v - dv
-    rows = torch.cat((_position_moments(b.r), w, cross(b.r, w)), 0)  # 15 rows
-    s = cell_sum(rows, b.cell, C)
+    C, M = b.n_cells, v.shape[1]
+    dv = ws.get("at_dv", (3, M))
+    torch.randn(3, M, generator=gen, out=dv)
+    if kT != mass:
+        dv.mul_(math.sqrt(kT / mass))
+    rows = ws.get("ata_rows", (15, M))
+    _position_moments(b.r, rows[0:9])
+    w = rows[9:12]
+    torch.sub(v, dv, out=w)
+    cross(b.r, w, out=rows[12:15])
+    s = b.cell_sum(rows, out=ws.get("ata_sums", (15, C)))
     cnt = b.counts.to(v.dtype)
     I, xc = inertia_about_com(cnt, s[0:3], s[3:9])
-    nn = cnt.clamp(min=1)
-    W = s[9:12] / nn
+    W = s[9:12] * _inv_counts(b, v.dtype)
     L = s[12:15] - cross(xc, s[9:12])          # sum (r - xc) x (v - dv)
     omega = solve_inertia(I, L)
-    g = torch.cat((W, omega, xc), 0).index_select(1, b.cell)   # (9, M)
-    v.copy_(dv)
-    v += g[0:3]
-    v += cross(g[3:6], b.r - g[6:9])
+    g = b.gather(torch.cat((W, omega, xc), 0), out=ws.get("ata_g", (9, M)))
+    rel = g[6:9]
+    torch.sub(b.r, rel, out=rel)              # x_c = r - x_xi
+    torch.add(dv, g[0:3], out=v)
+    v.add_(cross(g[3:6], rel, out=rows[0:3]))
     return None
 
 
@@ -101,39 +195,52 @@ def collision_probability(du, nA, nB, c: float, probability: str):
     return rate.clamp(max=1.0)
 
 
-def collide_extended(v, b: Binning, gen, c: float = 0.01, probability: str = "bounded",
+def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
                      angular_momentum: bool = True, kT: float = 1.0, mass: float = 1.0):
     """Extended MPCD with a non-ideal equation of state, eq. (2)-(9) of paper I (thesis L6090-L6185).
 
     Per cell: a random normal n out of 13, plane through the centre of mass, halves A (n points
-    into A) and B. Mean normal velocities relative to n.u: vA, vB; du = vB - vA. With probability
-    p(du) the cell collides: A takes over B's normal momentum and vice versa (eq. 7), plus
-    Maxwell-Boltzmann noise with its mean per half removed (eqs. 8-9); then the angular-momentum
-    correction (second line of eq. 2). Tangential components are untouched.
+    into A) and B. Mean normal velocities relative to n.u: vA, vB; du = vB - vA (eq. 3). With
+    probability p(du) the cell collides: A takes over B's normal momentum and vice versa (eq. 7),
+    plus Maxwell-Boltzmann noise with its mean per half removed (eqs. 8-9), then the
+    angular-momentum correction (second line of eq. 2). Tangential components are untouched.
     Returns chi (n_cells,) bool, the cells that collided."""
-    C = b.n_cells
+    C, M = b.n_cells, v.shape[1]
     dtype, dev = v.dtype, v.device
     dirs = EXTENDED_DIRECTIONS.to(dtype=dtype, device=dev)
     k = torch.randint(0, 13, (C,), generator=gen, device=dev)
+    b.grid.mirror(k)
     cnt = b.counts.to(dtype)
-    nn = cnt.clamp(min=1)
-    xc = cell_sum(b.r, b.cell, C) / nn
-    kc = k.index_select(0, b.cell)
-    nhat = dirs.index_select(1, kc)                                  # (3, M)
-    xcn = (xc * dirs.index_select(1, k)).sum(0)                      # n . x_xi per cell
-    proj = (b.r * nhat).sum(0) - xcn.index_select(0, b.cell)         # n . (x_i - x_xi)
-    inA = proj > 0
-    wn = (v * nhat).sum(0)                                           # normal velocity
-    inAf = inA.to(dtype)
-    s = cell_sum(torch.stack((inAf, inAf * wn, wn)), b.cell, C)
+    inv_n = _inv_counts(b, dtype)
+    xc = b.cell_sum(b.r, out=ws.get("ext_xc", (3, C)))
+    xc.mul_(inv_n)
+    ncell = dirs.index_select(1, k)                                  # (3, C)
+    nhat = ws.get("ext_nhat", (3, M))
+    torch.index_select(ncell, 1, b.cell, out=nhat)
+    xcn = (xc * ncell).sum(0)                                        # n . x_xi per cell
+    tmp = ws.get("ext_tmp", (3, M))
+    proj = ws.get("ext_proj", (M,))
+    torch.mul(b.r, nhat, out=tmp)
+    torch.sum(tmp, 0, out=proj)
+    proj.sub_(b.gather(xcn.view(1, C), out=ws.get("ext_g1", (1, M)))[0])   # n . (x_i - x_xi)
+    rows = ws.get("ext_rows", (3, M))
+    inA = ws.get("ext_inA", (M,), torch.bool)
+    torch.gt(proj, 0, out=inA)
+    rows[0].copy_(inA)
+    torch.mul(v, nhat, out=tmp)
+    torch.sum(tmp, 0, out=rows[2])                                   # normal velocity w_n
+    torch.mul(rows[0], rows[2], out=rows[1])
+    s = b.cell_sum(rows, out=ws.get("ext_s", (3, C)))
     nA, WA, W = s[0], s[1], s[2]
     nB = cnt - nA
-    un = W / nn                                                      # n . u_xi
+    un = W * inv_n                                                   # n . u_xi
     vA = torch.where(nA > 0, WA / nA.clamp(min=1) - un, torch.zeros_like(un))
     vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1) - un, torch.zeros_like(un))
     du = vB - vA                                                     # eq. (3)
     p = collision_probability(du, nA, nB, c, probability)
-    chi = torch.rand(C, generator=gen, dtype=dtype, device=dev) < p
+    chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
+    b.grid.mirror(chi_draw)
+    chi = chi_draw < p
     # only particles of colliding cells change
     idx = torch.nonzero(chi.index_select(0, b.cell)).squeeze(1)
     if idx.numel() == 0:
@@ -141,24 +248,31 @@ def collide_extended(v, b: Binning, gen, c: float = 0.01, probability: str = "bo
     cs = b.cell.index_select(0, idx)
     a_s = inA.index_select(0, idx)
     half = cs * 2 + a_s.to(torch.int64)                               # (cell, half) bins
-    mb = torch.randn(idx.numel(), generator=gen, dtype=dtype, device=dev) * math.sqrt(kT / mass)
+    mb = torch.randn(idx.numel(), generator=gen, dtype=dtype, device=dev)
+    if kT != mass:
+        mb.mul_(math.sqrt(kT / mass))
     nhalf = torch.stack((nB, nA), 1).reshape(-1)                      # index 2c: B, 2c+1: A
-    mb_mean = torch.zeros(2 * C, dtype=dtype, device=dev).index_add_(0, half, mb) / nhalf.clamp(min=1)
-    # eq. (7): A particles get (nB/nA) vB, B particles (nA/nB) vA; eq. (8): + dv_MB - <dv_MB>_half
-    ratio_other = torch.where(a_s, (nB / nA.clamp(min=1)).index_select(0, cs) * vB.index_select(0, cs),
-                              (nA / nB.clamp(min=1)).index_select(0, cs) * vA.index_select(0, cs))
-    wn_new = un.index_select(0, cs) + ratio_other + mb - mb_mean.index_select(0, half)
-    dw = wn_new - wn.index_select(0, idx)
-    ns = nhat.index_select(1, idx)
-    dv = ns * dw
+    mb_sum = torch.zeros(2 * C, dtype=dtype, device=dev).index_add_(0, half, mb)
+    b.grid.fold(mb_sum.view(C, 2).T)
+    mb_mean = mb_sum / nhalf.clamp(min=1)
+    # eq. (7): A particles take (nB/nA) vB, B particles (nA/nB) vA; eq. (8): + dv_MB - <dv_MB>_half
+    gainA = nB / nA.clamp(min=1) * vB
+    gainB = nA / nB.clamp(min=1) * vA
+    gain = torch.stack((gainB, gainA), 1).reshape(-1)
+    wn_new = un.index_select(0, cs) + gain.index_select(0, half) + mb - mb_mean.index_select(0, half)
+    dw = wn_new - rows[2].index_select(0, idx)
+    dv = nhat.index_select(1, idx) * dw
     if angular_momentum:
-        # second line of eq. (2): remove the angular momentum the normal kicks carry, I^-1 dL x x_c
+        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c
         rs = b.r.index_select(1, idx) - xc.index_select(1, cs)
-        rows = torch.cat((_position_moments(rs)[3:], cross(rs, dv)), 0)   # 6 + 3 rows about x_xi
-        sc = cell_sum(rows, cs, C)
+        mom = torch.empty(12, idx.numel(), dtype=dtype, device=dev)
+        _position_moments(rs, mom[0:9])
+        cross(rs, dv, out=mom[9:12])
+        sc = torch.zeros(9, C, dtype=dtype, device=dev).index_add_(1, cs, mom[3:12])
+        b.grid.fold(sc)
         zero = torch.zeros(3, C, dtype=dtype, device=dev)
         I, _ = inertia_about_com(cnt, zero, sc[0:6])
         omega = solve_inertia(I, sc[6:9])
-        dv -= cross(omega.index_select(1, cs), rs)
+        dv.sub_(cross(omega.index_select(1, cs), rs))
     v.index_add_(1, idx, dv)
     return chi

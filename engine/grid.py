@@ -5,11 +5,16 @@ particle at x lies in cell floor(x + s); `r = x + s - floor(x + s)` is its posit
 cell, in [0, 1)^3. Using r (not x) for centres of mass and inertia tensors makes cells that
 wrap across the periodic boundary consistent without any unwrapping.
 
+Periodic directions use an *extended* index range: x in [0, L) gives floor(x + s) in [0, L+1],
+so the grid has L + 2 layers and the per-cell sums of layers L, L+1 are folded onto layers 0, 1
+(`Grid.fold`) and copied back (`Grid.mirror`) before they are gathered. This avoids a modulo
+per particle in the hot path.
+
 With slit walls (normal z, at z = 0 and z = Lz) the z direction is not periodic: there are
 Lz + 1 cell layers, the first and the last cut by the walls; the wall parts of cut cells are
 filled with ghost particles (`fill_wall_ghosts`).
-With Lees-Edwards shear, particles whose shifted y wraps into the first layer are binned as
-the image below the box: x - offset and v_x - shear_rate*Ly (thesis L6915).
+With Lees-Edwards shear, particles whose shifted y lands in the top layer(s) are binned as the
+image below the box: x - offset and v_x - shear_rate*Ly (thesis L6915).
 """
 from __future__ import annotations
 
@@ -18,59 +23,129 @@ from dataclasses import dataclass
 import torch
 
 
+class Grid:
+    """Collision grid of a box of `cells` with optional slit walls normal to z."""
+
+    def __init__(self, cells, walls: bool):
+        self.cells = tuple(int(c) for c in cells)
+        self.walls = walls
+        Lx, Ly, Lz = self.cells
+        self.periodic = (True, True, not walls)
+        # index range per direction (extended by 2 layers where periodic, Lz + 1 layers in a slit)
+        self.shape = (Lx + 2, Ly + 2, Lz + 2 if not walls else Lz + 1)
+        nx, ny, nz = self.shape
+        self.n_cells = nx * ny * nz
+        self.n_physical = Lx * Ly * (Lz if not walls else Lz + 1)
+        self.strides = (1, nx, nx * ny)
+
+    def _view(self, t):
+        nx, ny, nz = self.shape
+        return t.view(*t.shape[:-1], nz, ny, nx)
+
+    def fold(self, sums: torch.Tensor) -> torch.Tensor:
+        """Add the extended layers onto their periodic images, then copy the totals back, so
+        every index of a physical cell holds that cell's sum. sums: (..., n_cells), in place."""
+        v = self._view(sums)
+        for d, periodic in enumerate(self.periodic):
+            if not periodic:
+                continue
+            L = self.cells[d]
+            ax = v.dim() - 1 - d            # x is the last axis
+            for k in (0, 1):
+                v.select(ax, k).add_(v.select(ax, L + k))
+        self.mirror(sums)
+        return sums
+
+    def mirror(self, t: torch.Tensor) -> torch.Tensor:
+        """Copy physical layers 0, 1 into the extended layers L, L+1 (per-cell random numbers
+        and derived per-cell quantities must agree on every index of a cell)."""
+        v = self._view(t)
+        for d, periodic in enumerate(self.periodic):
+            if not periodic:
+                continue
+            L = self.cells[d]
+            ax = v.dim() - 1 - d
+            for k in (0, 1):
+                v.select(ax, L + k).copy_(v.select(ax, k))
+        return t
+
+    def physical_mask(self, device) -> torch.Tensor:
+        """Bool (n_cells,) true on one index per physical cell (for cell statistics)."""
+        m = torch.zeros(self.shape[::-1], dtype=torch.bool, device=device)
+        Lx, Ly, Lz = self.cells
+        m[: (Lz if not self.walls else Lz + 1), :Ly, :Lx] = True
+        return m.reshape(-1)
+
+
 @dataclass
 class Binning:
-    cell: torch.Tensor      # (M,) int64 linear cell index of every collision particle
+    cell: torch.Tensor      # (M,) int64 cell index of every collision particle
     r: torch.Tensor         # (3, M) position inside the cell, [0, 1)^3
     n_cells: int
-    counts: torch.Tensor    # (n_cells,) particles per cell (fluid + ghosts)
+    counts: torch.Tensor    # (n_cells,) particles per cell (fluid + ghosts), folded
+    grid: Grid
     le_index: torch.Tensor | None = None   # particles binned as Lees-Edwards images
     le_dvx: float = 0.0
 
+    def cell_sum(self, values: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """Per-cell sums of (K, M) values, folded over the periodic images: (K, n_cells)."""
+        if out is None:
+            out = torch.zeros(values.shape[0], self.n_cells, dtype=values.dtype, device=values.device)
+        else:
+            out.zero_()
+        out.index_add_(1, self.cell, values)
+        return self.grid.fold(out)
 
-def cell_layers(cells, walls: bool):
-    """Number of cell layers along x, y, z for the collision grid."""
-    Lx, Ly, Lz = cells
-    return (Lx, Ly, Lz + 1 if walls else Lz)
+    def gather(self, per_cell: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """Per-particle values of per-cell (K, n_cells) quantities: (K, M)."""
+        if out is None:
+            return per_cell.index_select(per_cell.dim() - 1, self.cell)
+        return torch.index_select(per_cell, per_cell.dim() - 1, self.cell, out=out)
 
 
-def bin_particles(x: torch.Tensor, shift: torch.Tensor, cells, walls: bool,
+def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
                   le_offset: float = 0.0, le_dvx: float = 0.0, v: torch.Tensor | None = None) -> Binning:
-    """Bin collision particles at positions x (3, M) (fluid in [0, L), ghosts in the walls) into
-    the shifted grid. With Lees-Edwards (le_dvx != 0) the image particles' v_x is shifted in place
-    by -le_dvx; `unbin_lees_edwards` undoes it after the collision."""
-    Lx, Ly, Lz = cells
-    nx, ny, nz = cell_layers(cells, walls)
-    xs = x + shift.view(3, 1)
-    c = torch.floor(xs)
-    r = xs - c
-    ci = c.to(torch.int64)
+    """Bin collision particles at x (3, M) (fluid in the box, ghosts in the walls) into the
+    shifted grid. With Lees-Edwards shear (le_dvx != 0) the image particles' v_x is shifted in
+    place by -le_dvx; `unbin_lees_edwards` undoes it after the collision."""
+    M = x.shape[1]
+    Lx, Ly, Lz = grid.cells
+    nx, ny, nz = grid.shape
+    r = ws.get("bin_r", (3, M))
+    c = ws.get("bin_c", (3, M))
+    torch.add(x, shift.view(3, 1), out=r)
+    torch.floor(r, out=c)
+    r.sub_(c)
     le_index = None
     if le_dvx != 0.0 or le_offset != 0.0:
-        wrap = ci[1] >= Ly
-        le_index = torch.nonzero(wrap).squeeze(1)
+        le_index = torch.nonzero(c[1] >= Ly).squeeze(1)
         if le_index.numel():
-            xi = xs[0, le_index] - le_offset
+            xi = (x[0, le_index] + shift[0]) - le_offset
             xi = xi - Lx * torch.floor(xi / Lx)
             cx = torch.floor(xi)
             r[0, le_index] = xi - cx
-            ci[0, le_index] = cx.to(torch.int64)
+            c[0, le_index] = cx
             if v is not None and le_dvx != 0.0:
                 v[0, le_index] -= le_dvx
-    # periodic wrap of the cell index (x + s < L + 1, so one subtraction suffices)
-    cx = ci[0]
-    cx -= Lx * (cx >= Lx)
-    cy = ci[1]
-    cy -= Ly * (cy >= Ly)
-    cz = ci[2]
-    if not walls:
-        cz -= Lz * (cz >= Lz)
-    else:
-        cz.clamp_(0, Lz)  # layers 0..Lz; guards float rounding of ghosts at a layer's edge
-    cell = cx + nx * (cy + ny * cz)
-    n_cells = nx * ny * nz
-    counts = torch.bincount(cell, minlength=n_cells)
-    return Binning(cell=cell, r=r, n_cells=n_cells, counts=counts, le_index=le_index, le_dvx=le_dvx)
+    if grid.walls:
+        c[2].clamp_(0, Lz)     # guards float rounding of ghosts at a layer's edge
+    cell = ws.get("bin_cell", (M,), torch.int64)
+    if grid.n_cells < 2 ** 24 or x.dtype == torch.float64:
+        cf = ws.get("bin_cellf", (M,))
+        torch.add(c[0], c[1], alpha=nx, out=cf)
+        cf.add_(c[2], alpha=nx * ny)
+        cell.copy_(cf)
+    else:  # float32 cannot hold the index exactly
+        ci = ws.get("bin_ci", (M,), torch.int64)
+        cell.copy_(c[0])
+        ci.copy_(c[1])
+        cell.add_(ci, alpha=nx)
+        ci.copy_(c[2])
+        cell.add_(ci, alpha=nx * ny)
+    counts = torch.bincount(cell, minlength=grid.n_cells)
+    grid.fold(counts)
+    return Binning(cell=cell, r=r, n_cells=grid.n_cells, counts=counts, grid=grid,
+                   le_index=le_index, le_dvx=le_dvx)
 
 
 def unbin_lees_edwards(v: torch.Tensor, b: Binning):
@@ -79,12 +154,11 @@ def unbin_lees_edwards(v: torch.Tensor, b: Binning):
 
 
 def wall_ghost_layers(cells, shift_z: float):
-    """The two cut cell layers of a slit and the wall fraction of each: [(layer, z_lo, z_hi)],
-    z_lo..z_hi being the part of the layer inside a wall (thesis eq. 3.16, L3260)."""
+    """The two cut cell layers of a slit and the part of each inside a wall: [(layer, z_lo, z_hi)]
+    (thesis eq. 3.16, L3260). Layer 0 spans z in [-s, 1 - s), layer Lz spans [Lz - s, Lz + 1 - s)."""
     Lz = cells[2]
     out = []
     if 0.0 < shift_z < 1.0:
-        # layer 0 spans z in [-s, 1 - s): wall part [-s, 0); layer Lz spans [Lz - s, Lz + 1 - s)
         out.append((0, -shift_z, 0.0))
         out.append((Lz, float(Lz), Lz + 1.0 - shift_z))
     return out

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .cells import cell_sum
 from .stats import block_error
 
 
@@ -65,11 +64,13 @@ class Temperature(Observer):
         b = sim.bins
         N = v.shape[1]
         cell = b.cell[:N]
-        cnt = torch.bincount(cell, minlength=b.n_cells).to(v.dtype)
-        sv = cell_sum(v, cell, b.n_cells)
-        s2 = (v * v).sum()
-        e_rel = s2 - ((sv * sv).sum(0) / cnt.clamp(min=1)).sum()
-        dof = (cnt - 1).clamp(min=0).sum()
+        phys = b.grid.physical_mask(v.device)
+        cnt = b.grid.fold(torch.bincount(cell, minlength=b.n_cells)).to(torch.float64)
+        sv = b.grid.fold(torch.zeros(3, b.n_cells, dtype=torch.float64, device=v.device)
+                         .index_add_(1, cell, v.double()))
+        s2 = (v.double() ** 2).sum()
+        e_rel = s2 - ((sv * sv).sum(0) / cnt.clamp(min=1))[phys].sum()
+        dof = (cnt - 1).clamp(min=0)[phys].sum()
         m = sim.scene.fluid.mass
         vm = v.mean(1, keepdim=True)
         kT_glob = m * ((v - vm) ** 2).sum() / (3 * (N - 1))
@@ -152,7 +153,7 @@ class CollisionRate(Observer):
 
     def measure(self, sim, pre=None):
         chi = sim.last_chi
-        occ = sim.bins.counts > 1
+        occ = (sim.bins.counts > 1) & sim.bins.grid.physical_mask(chi.device)
         return [float(chi[occ].double().mean())]
 
 

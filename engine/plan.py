@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .grid import cell_layers
+from .grid import Grid
 from .observables import make_observers
 
 
@@ -81,9 +81,7 @@ def compile_plan(scene) -> Plan:
     N = scene.n_particles
     G = max_ghosts(scene)
     M = N + G
-    C = 1
-    for n in cell_layers(scene.box.cells, bd.walls.enabled):
-        C *= n
+    C = Grid(scene.box.cells, bd.walls.enabled).n_cells
     ops = []
     state = {"positions x (3, N+G)": 3 * M * isz, "velocities v (3, N+G)": 3 * M * isz}
     le = bd.lees_edwards.shear_rate != 0.0

@@ -20,7 +20,8 @@ import torch
 
 from .collision import collide_at, collide_at_a, collide_extended, collide_srd
 from .errors import InputError, SimulationError
-from .grid import bin_particles, fill_wall_ghosts, unbin_lees_edwards
+from .grid import Grid, bin_particles, fill_wall_ghosts, unbin_lees_edwards
+from .workspace import Workspace
 from .observables import make_observers
 from .plan import compile_plan
 from .streaming import (body_force_acceleration, bounce_back_walls, lees_edwards_wrap, stream,
@@ -64,6 +65,8 @@ class Simulation:
         self._walls = scene.boundaries.walls.enabled
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
+        self.grid = Grid(self.cells, self._walls)
+        self.ws = Workspace(self.device, self.dtype)
         self.wall_s = 0.0
         if init:
             self._initialise()
@@ -145,7 +148,7 @@ class Simulation:
         self._v[:, self.n_fluid:self.n_fluid + ng] = gv
 
     def _op_bin_cells(self):
-        self.bins = bin_particles(self.x_all, self._shift, self.cells, self._walls,
+        self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
                                   le_offset=self.le_offset if self._le_rate else 0.0,
                                   le_dvx=self._le_rate * self.cells[1], v=self.v_all)
 
@@ -160,20 +163,20 @@ class Simulation:
 
     def _op_collide_srd(self):
         f = self.scene.fluid
-        collide_srd(self.v_all, self.bins, self.gen, f.srd_angle, f.srd_thermostat, **self._rule_kw)
+        collide_srd(self.v_all, self.bins, self.gen, self.ws, f.srd_angle, f.srd_thermostat, **self._rule_kw)
         self._after_collision()
 
     def _op_collide_at(self):
-        collide_at(self.v_all, self.bins, self.gen, **self._rule_kw)
+        collide_at(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
         self._after_collision()
 
     def _op_collide_at_a(self):
-        collide_at_a(self.v_all, self.bins, self.gen, **self._rule_kw)
+        collide_at_a(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
         self._after_collision()
 
     def _op_collide_extended(self):
         f = self.scene.fluid
-        self.last_chi = collide_extended(self.v_all, self.bins, self.gen, f.c, f.probability,
+        self.last_chi = collide_extended(self.v_all, self.bins, self.gen, self.ws, f.c, f.probability,
                                          f.angular_momentum, **self._rule_kw)
         self._after_collision()
 
