@@ -1,0 +1,247 @@
+"""Reading and writing squirmer-rod trajectories in the H5MD layout of design.md.
+
+Layout (what the engine writes and this module reads)::
+
+    /h5md                                   attrs version = [1, 1]
+    /particles/rods/box                     attrs dimension = 3,
+                                            boundary = ["periodic", "periodic", "none"]
+    /particles/rods/box/edges               [Lx, Ly, Lz]
+    /particles/rods/<obs>/{step,time,value} obs in position, orientation, velocity,
+                                            angular_velocity; step (T,) int64,
+                                            time (T,) float64, value (T, N_rods, 3)
+    /parameters                             attrs n_spheres, radius, spacing,
+                                            aspect_ratio, chi, phi, B1, v0, dz, n0, dt, rule
+
+Every defect of a file is reported as one :class:`TrajectoryError` naming the file and the
+dataset, e.g. ``run.h5: /particles/rods/velocity/value: missing``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .geometry import RodGeometry, midplane_box
+
+ROD_GROUP = "/particles/rods"
+OBSERVABLES = ("position", "orientation", "velocity", "angular_velocity")
+#: observables an analysis cannot do without; angular_velocity is read when present
+REQUIRED_OBSERVABLES = ("position", "orientation", "velocity")
+#: relative tolerance between /parameters phi and N A_rod / (Lx Ly) of the box
+AREA_FRACTION_TOLERANCE = 0.1
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file that cannot be analysed; the message names file and dataset."""
+
+    def __init__(self, path, dataset, problem):
+        self.path, self.dataset, self.problem = str(path), dataset, problem
+        super().__init__(f"{path}: {dataset}: {problem}")
+
+
+def write_rod_trajectory(path, box_edges, positions, orientations, velocities,
+                         angular_velocities=None, steps=None, times=None, parameters=None):
+    """Write a rod trajectory in the H5MD layout above (used by tests; the engine may reuse it).
+
+    Args:
+        path: file to create (overwritten).
+        box_edges: [Lx, Ly, Lz].
+        positions, orientations, velocities, angular_velocities: (T, N, 3) arrays;
+            angular_velocities defaults to zeros.
+        steps: (T,) int; defaults to 0..T-1.
+        times: (T,) float; defaults to ``steps * parameters['dt']`` (dt defaults to 1).
+        parameters: dict stored as attributes of /parameters.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    n_frames = positions.shape[0]
+    parameters = dict(parameters or {})
+    steps = np.arange(n_frames, dtype=np.int64) if steps is None else np.asarray(steps, dtype=np.int64)
+    if times is None:
+        times = steps * float(parameters.get("dt", 1.0))
+    if angular_velocities is None:
+        angular_velocities = np.zeros_like(positions)
+    data = dict(position=positions, orientation=orientations, velocity=velocities,
+                angular_velocity=angular_velocities)
+    with h5py.File(path, "w") as f:
+        f.create_group("h5md").attrs["version"] = np.array([1, 1], dtype=np.int32)
+        box = f.create_group(f"{ROD_GROUP}/box")
+        box.attrs["dimension"] = 3
+        box.attrs["boundary"] = np.array(["periodic", "periodic", "none"], dtype=h5py.string_dtype())
+        box.create_dataset("edges", data=np.asarray(box_edges, dtype=np.float64))
+        for name, value in data.items():
+            g = f.create_group(f"{ROD_GROUP}/{name}")
+            g.create_dataset("step", data=steps)
+            g.create_dataset("time", data=np.asarray(times, dtype=np.float64))
+            g.create_dataset("value", data=np.asarray(value, dtype=np.float64))
+        p = f.create_group("parameters")
+        for key, value in parameters.items():
+            p.attrs[key] = value
+
+
+@dataclass
+class RodTrajectory:
+    """A rod trajectory in memory.
+
+    Attributes:
+        path: the file it came from (or ``"<memory>"``).
+        box_edges: [Lx, Ly, Lz].
+        steps, times: (T,).
+        positions, orientations, velocities, angular_velocities: (T, N, 3).
+        parameters: the /parameters attributes as a plain dict.
+    """
+
+    path: str
+    box_edges: np.ndarray
+    steps: np.ndarray
+    times: np.ndarray
+    positions: np.ndarray
+    orientations: np.ndarray
+    velocities: np.ndarray
+    angular_velocities: np.ndarray
+    parameters: dict = field(default_factory=dict)
+
+    @property
+    def n_frames(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_rods(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def box(self):
+        """The periodic 2D midplane box Lx x Ly (freud)."""
+        return midplane_box(self.box_edges[:2])
+
+    @property
+    def geometry(self) -> RodGeometry:
+        """Rod shape from /parameters (n_spheres 10, radius 3 by default; spacing or α)."""
+        p = self.parameters
+        n = int(p.get("n_spheres", 10))
+        r = float(p.get("radius", 3.0))
+        if "spacing" in p:
+            return RodGeometry(n_spheres=n, radius=r, spacing=float(p["spacing"]))
+        if "aspect_ratio" in p:
+            return RodGeometry.from_aspect_ratio(float(p["aspect_ratio"]), n_spheres=n, radius=r)
+        raise TrajectoryError(self.path, "/parameters", "needs attribute 'spacing' or 'aspect_ratio'")
+
+    @property
+    def v0(self) -> float:
+        """Squirmer speed v0 = 2/3 B1 (physics.md section 2); /parameters v0 wins if present."""
+        p = self.parameters
+        if "v0" in p:
+            return float(p["v0"])
+        if "B1" in p:
+            return 2.0 / 3.0 * float(p["B1"])
+        raise TrajectoryError(self.path, "/parameters", "needs attribute 'v0' or 'B1'")
+
+    def frames(self, start=0, stop=None):
+        """Indices of the snapshots to analyse."""
+        return range(self.n_frames)[start:stop]
+
+
+def _dataset(f, path, name, ndim):
+    if name not in f:
+        raise TrajectoryError(path, name, "missing")
+    obj = f[name]
+    if not isinstance(obj, h5py.Dataset):
+        raise TrajectoryError(path, name, "is a group, expected a dataset")
+    data = obj[()]
+    if np.ndim(data) != ndim:
+        raise TrajectoryError(path, name, f"has {np.ndim(data)} dimensions, expected {ndim}")
+    return np.asarray(data)
+
+
+def read_rod_trajectory(path, check_area_fraction=True) -> RodTrajectory:
+    """Read and validate a trajectory file; any defect raises :class:`TrajectoryError`.
+
+    Checks: /h5md present; box edges [Lx, Ly, Lz] positive and matching the box
+    ``dimension`` attribute; x, y periodic; every observable has step/time/value with
+    T >= 1 snapshots, value (T, N, 3), the same T, steps and N as the positions; finite
+    values; unit orientations; the /parameters area fraction (when given) matching
+    N A_rod / (Lx Ly) within :data:`AREA_FRACTION_TOLERANCE` (a box of another run).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise TrajectoryError(path, "/", "file does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise TrajectoryError(path, "/", f"not an HDF5 file ({exc})") from None
+    with f:
+        if "h5md" not in f:
+            raise TrajectoryError(path, "/h5md", "missing (not an H5MD file)")
+        box_name = f"{ROD_GROUP}/box"
+        if box_name not in f:
+            raise TrajectoryError(path, box_name, "missing")
+        edges = _dataset(f, path, f"{box_name}/edges", 1).astype(np.float64)
+        dim = int(f[box_name].attrs.get("dimension", edges.size))
+        if edges.size != dim or dim != 3:
+            raise TrajectoryError(path, f"{box_name}/edges",
+                                  f"has {edges.size} edges but box dimension is {dim}; expected 3")
+        if not np.all(np.isfinite(edges)) or np.any(edges[:2] <= 0):
+            raise TrajectoryError(path, f"{box_name}/edges", f"edges must be finite and Lx, Ly > 0, got {edges}")
+        boundary = f[box_name].attrs.get("boundary")
+        if boundary is not None:
+            b = [x.decode() if isinstance(x, bytes) else str(x) for x in np.ravel(boundary)]
+            if len(b) < 2 or b[0] != "periodic" or b[1] != "periodic":
+                raise TrajectoryError(path, f"{box_name} (attribute boundary)",
+                                      f"x and y must be periodic, got {b}")
+        data, ref_steps, ref_n = {}, None, None
+        for obs in OBSERVABLES:
+            group = f"{ROD_GROUP}/{obs}"
+            if obs not in REQUIRED_OBSERVABLES and group not in f:
+                continue
+            steps = _dataset(f, path, f"{group}/step", 1)
+            times = _dataset(f, path, f"{group}/time", 1)
+            value = _dataset(f, path, f"{group}/value", 3)
+            if value.shape[0] == 0 or steps.size == 0:
+                raise TrajectoryError(path, f"{group}/value", "has no snapshots (T = 0)")
+            if value.shape[2] != 3:
+                raise TrajectoryError(path, f"{group}/value", f"shape {value.shape}, expected (T, N, 3)")
+            if steps.size != value.shape[0] or times.size != value.shape[0]:
+                raise TrajectoryError(path, f"{group}/step",
+                                      f"{steps.size} steps and {times.size} times for {value.shape[0]} snapshots")
+            if ref_steps is None:
+                ref_steps, ref_times, ref_n = steps, times, value.shape[1]
+            elif value.shape[1] != ref_n:
+                raise TrajectoryError(path, f"{group}/value", f"has {value.shape[1]} rods, positions have {ref_n}")
+            elif steps.size != ref_steps.size or np.any(steps != ref_steps):
+                raise TrajectoryError(path, f"{group}/step", "differs from /particles/rods/position/step")
+            if not np.all(np.isfinite(value)):
+                raise TrajectoryError(path, f"{group}/value", "contains NaN or inf")
+            data[obs] = value.astype(np.float64)
+        if ref_n == 0:
+            raise TrajectoryError(path, f"{ROD_GROUP}/position/value", "has no rods (N = 0)")
+        if np.any(np.diff(ref_steps) <= 0):
+            raise TrajectoryError(path, f"{ROD_GROUP}/position/step", "steps must increase")
+        norms = np.linalg.norm(data["orientation"], axis=2)
+        if np.any(np.abs(norms - 1) > 1e-3):
+            raise TrajectoryError(path, f"{ROD_GROUP}/orientation/value",
+                                  f"orientations must be unit vectors (|e| from {norms.min():.3g} to {norms.max():.3g})")
+        parameters = {}
+        if "parameters" in f:
+            for key, value in f["parameters"].attrs.items():
+                if isinstance(value, bytes):
+                    value = value.decode()
+                elif isinstance(value, np.ndarray) and value.size == 1:
+                    value = value.item()
+                elif isinstance(value, np.generic):
+                    value = value.item()
+                parameters[key] = value
+    traj = RodTrajectory(path=str(path), box_edges=edges, steps=ref_steps.astype(np.int64),
+                         times=ref_times.astype(np.float64), positions=data["position"],
+                         orientations=data["orientation"], velocities=data["velocity"],
+                         angular_velocities=data.get("angular_velocity", np.zeros_like(data["position"])),
+                         parameters=parameters)
+    if check_area_fraction and "phi" in parameters:
+        geometry = traj.geometry
+        phi_box = traj.n_rods * geometry.area / (edges[0] * edges[1])
+        phi = float(parameters["phi"])
+        if abs(phi_box - phi) > AREA_FRACTION_TOLERANCE * phi:
+            raise TrajectoryError(path, f"{box_name}/edges",
+                                  f"box {edges[0]:g} x {edges[1]:g} with {traj.n_rods} rods gives area fraction "
+                                  f"{phi_box:.3f}, but /parameters phi = {phi:g} (box of another run?)")
+    return traj

@@ -1,0 +1,193 @@
+"""Classification of a run into the six collective states of the papers.
+
+States (paper II L8369-L8400 for neutral rods; paper 4 L9646-L9770 for pushers):
+disordered, dynamic swarms, single swarm, jammed cluster, turbulent, dynamic cluster.
+
+Decision (each comparison uses a named threshold of :class:`StateThresholds`):
+
+1. **turbulent** — C̃_v changes sign and comes back (>= ``turbulent_min_zero_crossings``
+   significant zero crossings, thesis L9895-L9906) *and* E(k) has an interior maximum near
+   0.2 k_c between two power laws (rising at small k, falling at large k; thesis
+   L9940-L9970). The spectrum is the papers' main criterion against the dynamic
+   cluster (thesis L9738-L9742), so it is tested first.
+2. **one big cluster** (largest cluster >= ``single_cluster_fraction`` of the rods):
+   - **jammed cluster** if rods barely swim, ⟨v·ê⟩/v0 < ``jammed_speed_max``
+     (jammed ≈ 0.18 v0, thesis L9752), and the arrangement is static,
+     C_e at the probe lag >= ``jammed_ce_min`` (thesis L10180-L10190);
+   - **single swarm** if the cluster is polar, polar order >= ``single_swarm_polar_min``
+     (swarms are clusters with polar order moving collectively, paper II L8385);
+   - otherwise **dynamic cluster** (deforming, rods join and leave, ⟨v·ê⟩ ≈ 0.4 v0,
+     C_e decays, thesis L9732-L9760).
+3. **dynamic swarms** if P(φ_loc) is broad (std >= ``swarm_phi_loc_std_min``, bimodal in
+   the papers, L8466), a fraction >= ``swarm_clustered_fraction_min`` of the rods sits in
+   clusters of >= ``swarm_min_size`` rods, and those clusters move
+   (|v_c|/v0 >= ``swarm_speed_min``; collision groups are slow, L8458-L8463).
+4. otherwise **disordered** (narrow P(φ_loc), small slow clusters; L8450-L8455).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+DISORDERED = "disordered"
+DYNAMIC_SWARMS = "dynamic swarms"
+SINGLE_SWARM = "single swarm"
+JAMMED_CLUSTER = "jammed cluster"
+TURBULENT = "turbulent"
+DYNAMIC_CLUSTER = "dynamic cluster"
+STATES = (DISORDERED, DYNAMIC_SWARMS, SINGLE_SWARM, JAMMED_CLUSTER, TURBULENT, DYNAMIC_CLUSTER)
+
+
+@dataclass(frozen=True)
+class StateThresholds:
+    """Every threshold of the classification, with its meaning and origin.
+
+    Attributes:
+        cv_significance: |C̃_v| below this is noise; a zero crossing is a sign change
+            between two bins that both exceed it.
+        turbulent_min_zero_crossings: C̃_v goes negative and returns positive
+            (two crossings; the turbulent φ = 0.6, 0.7 curves, thesis L9900-L9906).
+        turbulent_peak_min, turbulent_peak_max: the maximum of E(k) in units of k_c
+            (turbulent maxima "roughly at 0.2 k_c", thesis L9955).
+        turbulent_low_slope_min: the small-k power law must rise at least as k^this
+            (papers: k^1 … k^1.9, thesis L9968-L9978).
+        turbulent_high_slope_max: the large-k power law must fall at least as k^this
+            (papers: k^−1.1 … k^−1.3, thesis L9966-L9970).
+        power_law_r2_min: both log-log fits must reach this R².
+        single_cluster_fraction: the largest cluster holds at least this fraction of the
+            rods (single swarm "almost reaches the total number of rods", L8499).
+        jammed_speed_max: ⟨v·ê⟩/v0 below this is jammed (0.18 jammed, 0.4 dynamic
+            cluster, thesis L9752, L9759).
+        jammed_ce_min: C_e at the probe lag at least this for a static arrangement.
+        ce_probe_lengths: the probe lag is the time to swim this many rod lengths at v0
+            (dynamic clusters decorrelate after 3–5 l_S, thesis L9918-L9924).
+        single_swarm_polar_min: polar order of the largest cluster for a single swarm.
+        swarm_min_size: clusters of at least this many rods count as swarms (the papers
+            use N_c > 50 in 10^3-rod systems to drop collision groups, L8492).
+        swarm_clustered_fraction_min: fraction of rods in such clusters.
+        swarm_speed_min: mean |v_c|/v0 of those clusters (swarms move, collision
+            groups are slow, L8458-L8463).
+        swarm_phi_loc_std_min: standard deviation of φ_loc of a broad P(φ_loc).
+    """
+
+    cv_significance: float = 0.03
+    turbulent_min_zero_crossings: int = 2
+    turbulent_peak_min: float = 0.05
+    turbulent_peak_max: float = 0.6
+    turbulent_low_slope_min: float = 0.5
+    turbulent_high_slope_max: float = -0.5
+    power_law_r2_min: float = 0.8
+    single_cluster_fraction: float = 0.6
+    jammed_speed_max: float = 0.3
+    jammed_ce_min: float = 0.5
+    ce_probe_lengths: float = 5.0
+    single_swarm_polar_min: float = 0.6
+    swarm_min_size: int = 10
+    swarm_clustered_fraction_min: float = 0.2
+    swarm_speed_min: float = 0.4
+    swarm_phi_loc_std_min: float = 0.12
+
+
+@dataclass
+class StateFeatures:
+    """The measures the classification reads (all kept in the output).
+
+    Speeds are in units of v0, wave numbers in k_c, times in l_S / v0.
+    """
+
+    largest_cluster_fraction: float
+    largest_cluster_polar_order: float
+    clustered_fraction: float
+    large_cluster_speed: float
+    swim_speed: float
+    polar_order: float
+    nematic_order: float
+    phi_loc_mean: float
+    phi_loc_std: float
+    phi_loc_bimodality: float
+    cv_zero_crossings: int
+    ek_peak: float
+    ek_peak_interior: bool
+    ek_low_slope: float
+    ek_low_r2: float
+    ek_high_slope: float
+    ek_high_r2: float
+    ce_probe: float
+    ce_decay_time: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class StateDecision:
+    """The state, the comparisons that led to it, and the features."""
+
+    state: str
+    reasons: list = field(default_factory=list)
+    features: StateFeatures | None = None
+
+    @property
+    def reason(self) -> str:
+        return "; ".join(self.reasons)
+
+
+def count_zero_crossings(c, significance: float) -> int:
+    """Sign changes of ``c`` between values with |c| > significance (NaN ignored)."""
+    c = np.asarray(c, dtype=np.float64)
+    signs = np.sign(c[np.isfinite(c) & (np.abs(c) > significance)])
+    return int(np.count_nonzero(signs[1:] != signs[:-1]))
+
+
+def bimodality_coefficient(x) -> float:
+    """Sarle's bimodality coefficient b = (g² + 1) / (κ + 3(n−1)²/((n−2)(n−3))); b > 5/9 hints
+    at a bimodal distribution (g skewness, κ excess kurtosis, bias-corrected)."""
+    from scipy.stats import kurtosis, skew
+    x = np.asarray(x, dtype=np.float64)
+    n = x.size
+    if n < 4 or np.ptp(x) == 0:
+        return float("nan")
+    g = skew(x, bias=False)
+    k = kurtosis(x, bias=False)
+    return float((g * g + 1) / (k + 3 * (n - 1) ** 2 / ((n - 2) * (n - 3))))
+
+
+def classify_state(f: StateFeatures, t: StateThresholds = StateThresholds()) -> StateDecision:
+    """Apply the decision of the module docstring to the features."""
+    reasons = []
+    two_cascades = (bool(f.ek_peak_interior)
+                    and t.turbulent_peak_min <= f.ek_peak <= t.turbulent_peak_max
+                    and f.ek_low_slope >= t.turbulent_low_slope_min
+                    and f.ek_high_slope <= t.turbulent_high_slope_max
+                    and f.ek_low_r2 >= t.power_law_r2_min and f.ek_high_r2 >= t.power_law_r2_min)
+    oscillating = f.cv_zero_crossings >= t.turbulent_min_zero_crossings
+    if two_cascades and oscillating:
+        reasons.append(f"C̃_v zero crossings {f.cv_zero_crossings} >= {t.turbulent_min_zero_crossings}")
+        reasons.append(f"E(k) peak {f.ek_peak:.3f} k_c between k^{f.ek_low_slope:.2f} (R² {f.ek_low_r2:.2f}) "
+                       f"and k^{f.ek_high_slope:.2f} (R² {f.ek_high_r2:.2f})")
+        return StateDecision(TURBULENT, reasons, f)
+    reasons.append(f"not turbulent (zero crossings {f.cv_zero_crossings}, two cascades {two_cascades})")
+    if f.largest_cluster_fraction >= t.single_cluster_fraction:
+        reasons.append(f"largest cluster {f.largest_cluster_fraction:.2f} >= {t.single_cluster_fraction}")
+        if f.swim_speed < t.jammed_speed_max and f.ce_probe >= t.jammed_ce_min:
+            reasons.append(f"<v·e>/v0 {f.swim_speed:.2f} < {t.jammed_speed_max}")
+            reasons.append(f"C_e(probe) {f.ce_probe:.2f} >= {t.jammed_ce_min}")
+            return StateDecision(JAMMED_CLUSTER, reasons, f)
+        reasons.append(f"not jammed (<v·e>/v0 {f.swim_speed:.2f}, C_e(probe) {f.ce_probe:.2f})")
+        if f.largest_cluster_polar_order >= t.single_swarm_polar_min:
+            reasons.append(f"cluster polar order {f.largest_cluster_polar_order:.2f} >= {t.single_swarm_polar_min}")
+            return StateDecision(SINGLE_SWARM, reasons, f)
+        reasons.append(f"cluster polar order {f.largest_cluster_polar_order:.2f} < {t.single_swarm_polar_min}")
+        return StateDecision(DYNAMIC_CLUSTER, reasons, f)
+    reasons.append(f"largest cluster {f.largest_cluster_fraction:.2f} < {t.single_cluster_fraction}")
+    swarm_speed = f.large_cluster_speed if np.isfinite(f.large_cluster_speed) else 0.0
+    if (f.phi_loc_std >= t.swarm_phi_loc_std_min and f.clustered_fraction >= t.swarm_clustered_fraction_min
+            and swarm_speed >= t.swarm_speed_min):
+        reasons.append(f"std φ_loc {f.phi_loc_std:.3f} >= {t.swarm_phi_loc_std_min}")
+        reasons.append(f"rods in clusters >= {t.swarm_min_size}: {f.clustered_fraction:.2f} "
+                       f">= {t.swarm_clustered_fraction_min}, moving at {swarm_speed:.2f} v0 >= {t.swarm_speed_min}")
+        return StateDecision(DYNAMIC_SWARMS, reasons, f)
+    reasons.append(f"no moving swarms (std φ_loc {f.phi_loc_std:.3f}, clustered {f.clustered_fraction:.2f}, "
+                   f"swarm speed {swarm_speed:.2f} v0)")
+    return StateDecision(DISORDERED, reasons, f)

@@ -1,0 +1,204 @@
+"""Analysis of one run: every measure over the snapshots, the state, and a summary row.
+
+:class:`RunAnalysis` reads a :class:`~analysis.io.RodTrajectory` (or a file), computes per
+snapshot the clusters, φ_loc, order parameters, swim speed and the pair correlations,
+accumulates C_v, C̃_v, ⟨ê_i·ê_j⟩(Δx), P(φ_loc), E(k) and C_e over the run, and classifies
+the state (:mod:`analysis.states`). Uncertainties are standard errors over contiguous time
+blocks; the confidence is the fraction of blocks whose own classification agrees with the
+run's.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .clusters import RodClusters
+from .correlations import OrientationalAutocorrelation, OrientationalPairCorrelation, VelocityPairCorrelation
+from .geometry import RodGeometry, in_plane_unit
+from .io import RodTrajectory, read_rod_trajectory
+from .local_area_fraction import LocalAreaFraction
+from .order import OrderParameters
+from .spectrum import PowerSpectrum
+from .states import StateFeatures, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings
+
+#: per-snapshot measures that get a mean and a block error in the summary row
+SNAPSHOT_MEASURES = ("largest_cluster_fraction", "largest_cluster_polar_order", "clustered_fraction",
+                     "large_cluster_speed", "swim_speed", "mean_speed", "polar_order", "nematic_order",
+                     "phi_loc_mean", "phi_loc_std", "num_clusters")
+
+
+def block_mean_error(values, n_blocks):
+    """Mean of ``values`` (NaN ignored) and the standard error of the means of ``n_blocks``
+    contiguous blocks (NaN for fewer than two blocks with data)."""
+    values = np.asarray(values, dtype=np.float64)
+    good = np.isfinite(values)
+    if not good.any():
+        return float("nan"), float("nan")
+    mean = float(values[good].mean())
+    blocks = [b[np.isfinite(b)] for b in np.array_split(values, max(1, min(n_blocks, values.size)))]
+    means = np.array([b.mean() for b in blocks if b.size])
+    err = float(means.std(ddof=1) / np.sqrt(means.size)) if means.size > 1 else float("nan")
+    return mean, err
+
+
+class RunAnalysis:
+    """All measures of one run.
+
+    Args:
+        geometry: rod shape; default from the trajectory's /parameters.
+        v0: squirmer speed; default from /parameters (v0 or 2/3 B1).
+        cluster_cutoff: sphere distance joining rods (default 1.02 × 2R).
+        bin_width: distance bins of the pair correlations (a0).
+        n_blocks: time blocks for uncertainties and confidence.
+        start: first snapshot analysed (skip equilibration).
+        thresholds: :class:`~analysis.states.StateThresholds`.
+    """
+
+    def __init__(self, geometry: RodGeometry | None = None, v0: float | None = None, cluster_cutoff=None,
+                 bin_width: float = 1.0, n_blocks: int = 5, start: int = 0,
+                 thresholds: StateThresholds = StateThresholds()):
+        self._geometry, self._v0 = geometry, v0
+        self.cluster_cutoff, self.bin_width = cluster_cutoff, float(bin_width)
+        self.n_blocks, self.start, self.thresholds = int(n_blocks), int(start), thresholds
+
+    def compute(self, trajectory):
+        """Analyse a trajectory (a :class:`RodTrajectory` or a path); returns self."""
+        if not isinstance(trajectory, RodTrajectory):
+            trajectory = read_rod_trajectory(trajectory)
+        traj = self.trajectory = trajectory
+        geometry = self.geometry = self._geometry or traj.geometry
+        v0 = self.v0 = self._v0 or traj.v0
+        frames = list(traj.frames(self.start))
+        if not frames:
+            from .io import TrajectoryError
+            raise TrajectoryError(traj.path, "/particles/rods/position/value",
+                                  f"no snapshots after start = {self.start} (T = {traj.n_frames})")
+        box = traj.box
+        clusters = RodClusters(geometry, self.cluster_cutoff)
+        phi = LocalAreaFraction(geometry)
+        order = OrderParameters()
+        cv = VelocityPairCorrelation(self.bin_width)
+        ee = OrientationalPairCorrelation(self.bin_width)
+        rows, self._phi_values, cv_sums, cv_counts, ee_sums, ee_counts, v_sq = [], [], [], [], [], [], []
+        min_size = self.thresholds.swarm_min_size
+        for t in frames:
+            r, e, v = traj.positions[t], traj.orientations[t], traj.velocities[t]
+            clusters.compute(box, r, e, v)
+            phi.compute(box, r, e, reset=False)
+            order.compute(e)
+            cv.compute(box, r, v, reset=True)
+            ee.compute(box, r, e, reset=True)
+            cv_sums.append(cv.pair_sums), cv_counts.append(cv.pair_counts)
+            ee_sums.append(ee.pair_sums), ee_counts.append(ee.pair_counts)
+            v_sq.append(float((v[:, :2] ** 2).sum(axis=1).mean()))
+            big = clusters.cluster_sizes >= min_size
+            axis = in_plane_unit(e)
+            self._phi_values.append(phi.phi_loc)
+            rows.append(dict(
+                step=int(traj.steps[t]), time=float(traj.times[t]),
+                num_clusters=clusters.num_clusters,
+                largest_cluster_fraction=clusters.largest_cluster_fraction,
+                largest_cluster_polar_order=float(clusters.cluster_polar_order[0]),
+                clustered_fraction=float(clusters.cluster_sizes[big].sum() / traj.n_rods),
+                large_cluster_speed=float(clusters.cluster_speeds[big].mean() / v0) if big.any() else np.nan,
+                swim_speed=float((v[:, :2] * axis).sum(axis=1).mean() / v0),
+                mean_speed=float(np.linalg.norm(v[:, :2], axis=1).mean() / v0),
+                polar_order=order.polar, nematic_order=order.nematic,
+                phi_loc_mean=float(phi.phi_loc.mean()), phi_loc_std=float(phi.phi_loc.std())))
+        self.series = pd.DataFrame(rows)
+        self.phi_loc = phi
+        self.r = cv.bin_centers
+        self._cv_sums, self._cv_counts = np.array(cv_sums), np.array(cv_counts)
+        self._ee_sums, self._ee_counts = np.array(ee_sums), np.array(ee_counts)
+        self._v_sq = np.array(v_sq)
+        self._frames = np.array(frames)
+        self._compute_run_measures(np.arange(len(frames)), keep=True)
+        self.decision = classify_state(self.features, self.thresholds)
+        blocks = np.array_split(np.arange(len(frames)), max(1, min(self.n_blocks, len(frames))))
+        self.block_states = [classify_state(self._compute_run_measures(b), self.thresholds).state
+                             for b in blocks] if len(blocks) > 1 else []
+        return self
+
+    def _compute_run_measures(self, idx, keep=False) -> StateFeatures:
+        """Features from the snapshots ``idx`` (positions in the analysed frames)."""
+        traj, g, v0, t = self.trajectory, self.geometry, self.v0, self.thresholds
+        with np.errstate(invalid="ignore", divide="ignore"):
+            counts = self._cv_counts[idx].sum(axis=0)
+            c_v = np.where(counts > 0, self._cv_sums[idx].sum(axis=0) / counts, np.nan)
+            c_v_norm = c_v / self._v_sq[idx].mean()
+            ee_counts = self._ee_counts[idx].sum(axis=0)
+            ee = np.where(ee_counts > 0, self._ee_sums[idx].sum(axis=0) / ee_counts, np.nan)
+        spectrum = PowerSpectrum(g.length).compute(self.r, c_v)
+        ce = OrientationalAutocorrelation().compute(traj.times[self._frames[idx]],
+                                                    traj.orientations[self._frames[idx]])
+        time_unit = g.length / v0
+        low, high = spectrum.low_k_fit, spectrum.high_k_fit
+        phi_values = np.concatenate([self._phi_values[i] for i in idx])
+        s = self.series.iloc[idx]
+        features = StateFeatures(
+            largest_cluster_fraction=float(s.largest_cluster_fraction.mean()),
+            largest_cluster_polar_order=float(s.largest_cluster_polar_order.mean()),
+            clustered_fraction=float(s.clustered_fraction.mean()),
+            large_cluster_speed=float(s.large_cluster_speed.mean()) if s.large_cluster_speed.notna().any() else np.nan,
+            swim_speed=float(s.swim_speed.mean()),
+            polar_order=float(s.polar_order.mean()), nematic_order=float(s.nematic_order.mean()),
+            phi_loc_mean=float(phi_values.mean()), phi_loc_std=float(phi_values.std()),
+            phi_loc_bimodality=bimodality_coefficient(phi_values),
+            cv_zero_crossings=count_zero_crossings(c_v_norm, t.cv_significance),
+            ek_peak=spectrum.k_peak / spectrum.k_c, ek_peak_interior=bool(spectrum.peak_is_interior),
+            ek_low_slope=low.exponent, ek_low_r2=low.r_squared,
+            ek_high_slope=high.exponent, ek_high_r2=high.r_squared,
+            ce_probe=ce.value_at(t.ce_probe_lengths * time_unit),
+            ce_decay_time=ce.decay_time / time_unit)
+        if keep:
+            self.features = features
+            self.velocity_correlation, self.velocity_correlation_normalized = c_v, c_v_norm
+            self.orientational_correlation = ee
+            self.spectrum = spectrum
+            self.orientational_autocorrelation = ce
+        return features
+
+    @property
+    def state(self) -> str:
+        return self.decision.state
+
+    @property
+    def confidence(self) -> float:
+        """Fraction of time blocks classified like the whole run (NaN for one block)."""
+        if not self.block_states:
+            return float("nan")
+        return float(np.mean([s == self.state for s in self.block_states]))
+
+    def summary_row(self) -> pd.DataFrame:
+        """One row: parameters, measures with block errors, features, state, confidence."""
+        traj, g = self.trajectory, self.geometry
+        row = dict(path=str(traj.path), n_rods=traj.n_rods, n_snapshots=len(self._frames),
+                   Lx=float(traj.box_edges[0]), Ly=float(traj.box_edges[1]))
+        for key, value in traj.parameters.items():
+            row[key] = value.tolist() if isinstance(value, np.ndarray) else value
+        row.setdefault("aspect_ratio", g.aspect_ratio)
+        row.update(rod_length=g.length, rod_area=g.area, v0=self.v0,
+                   phi_box=traj.n_rods * g.area / (traj.box_edges[0] * traj.box_edges[1]))
+        for name in SNAPSHOT_MEASURES:
+            row[name], row[name + "_err"] = block_mean_error(self.series[name].to_numpy(), self.n_blocks)
+        for key, value in self.features.as_dict().items():
+            row["feature_" + key] = value
+        row.update(state=self.state, confidence=self.confidence, state_reason=self.decision.reason)
+        return pd.DataFrame([row])
+
+
+def summary_table(paths, **kwargs) -> pd.DataFrame:
+    """Summary rows of several runs (``kwargs`` go to :class:`RunAnalysis`)."""
+    return pd.concat([RunAnalysis(**kwargs).compute(p).summary_row() for p in paths], ignore_index=True)
+
+
+def write_summary_table(table: pd.DataFrame, stem) -> tuple[Path, Path]:
+    """Write ``stem.parquet`` and ``stem.csv`` (design.md: results/tables/*.parquet, .csv)."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    parquet, csv = stem.with_suffix(".parquet"), stem.with_suffix(".csv")
+    table.to_parquet(parquet, index=False)
+    table.to_csv(csv, index=False)
+    return parquet, csv

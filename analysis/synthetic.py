@@ -1,0 +1,276 @@
+"""Synthetic rod trajectories built to be each of the six states (for tests and demos).
+
+These are kinematic constructions, not simulations: positions, axes and velocities are
+prescribed so that each trajectory carries the signature the papers give for its state
+(:mod:`analysis.states`). Rods are α = 1.75 (d = R/6 ... here d = 0.5, R = 3, l_S = 10.5),
+v0 = 2/3 B1 with B1 = 0.1, snapshots ``frame_interval`` apart.
+
+``python -m analysis.synthetic`` classifies one trajectory per state and prints the features.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import RodGeometry
+from .io import RodTrajectory
+
+GEOMETRY = RodGeometry(n_spheres=10, radius=3.0, spacing=0.5)
+B1 = 0.1
+V0 = 2.0 / 3.0 * B1
+
+
+def _unit(theta):
+    e = np.zeros(theta.shape + (3,))
+    e[..., 0], e[..., 1] = np.cos(theta), np.sin(theta)
+    return e
+
+
+def _wrap(p, lengths):
+    p = p.copy()
+    p[..., :2] -= lengths * np.floor(p[..., :2] / lengths + 0.5)
+    return p
+
+
+def _random_sequential(rng, n, lengths, theta, geometry=GEOMETRY, avoid=None, gap=0.3, tries=20000):
+    """Place n rods with axes ``theta`` at random without sphere overlaps (periodic)."""
+    placed, spheres = [], [] if avoid is None else [avoid]
+    have = np.zeros((0, 2)) if avoid is None else avoid
+    for i in range(n):
+        for _ in range(tries):
+            c = rng.uniform(-0.5, 0.5, 2) * lengths
+            s = c + geometry.sphere_offsets[:, None] * np.array([np.cos(theta[i]), np.sin(theta[i])])
+            if have.shape[0]:
+                d = s[:, None, :] - have[None, :, :]
+                d -= lengths * np.round(d / lengths)
+                if (d ** 2).sum(-1).min() < (2 * geometry.radius + gap) ** 2:
+                    continue
+            placed.append(c)
+            have = np.vstack([have, s])
+            break
+        else:
+            raise RuntimeError("could not place the rods; lower the area fraction")
+    out = np.zeros((n, 3))
+    out[:, :2] = placed
+    return out
+
+
+def _lattice(nx, ny, pitch_x, pitch_y, origin=(0.0, 0.0)):
+    """Rod centres of a rectangular block of nx × ny aligned rods (axes along x)."""
+    x = origin[0] + (np.arange(nx) - 0.5 * (nx - 1)) * pitch_x
+    y = origin[1] + (np.arange(ny) - 0.5 * (ny - 1)) * pitch_y
+    X, Y = np.meshgrid(x, y)
+    p = np.zeros((X.size, 3))
+    p[:, 0], p[:, 1] = X.ravel(), Y.ravel()
+    return p
+
+
+def _rotate(p, angle, centre):
+    c, s = np.cos(angle), np.sin(angle)
+    q = p.copy()
+    d = p[:, :2] - centre
+    q[:, 0] = centre[0] + c * d[:, 0] - s * d[:, 1]
+    q[:, 1] = centre[1] + s * d[:, 0] + c * d[:, 1]
+    return q
+
+
+def _trajectory(name, lengths, pos, e, vel, frame_interval, phi=None):
+    n_frames, n = pos.shape[:2]
+    dt = 0.005
+    steps = np.arange(n_frames, dtype=np.int64) * int(round(frame_interval / dt))
+    params = dict(n_spheres=GEOMETRY.n_spheres, radius=GEOMETRY.radius, spacing=GEOMETRY.spacing,
+                  aspect_ratio=GEOMETRY.aspect_ratio, chi=0.0, B1=B1, v0=V0, dz=18.0, n0=20, dt=dt,
+                  rule="synthetic", synthetic_state=name,
+                  phi=n * GEOMETRY.area / (lengths[0] * lengths[1]) if phi is None else phi)
+    return RodTrajectory(path=f"<synthetic {name}>", box_edges=np.array([lengths[0], lengths[1], 18.0]),
+                         steps=steps, times=steps * dt, positions=_wrap(pos, lengths), orientations=e,
+                         velocities=vel, angular_velocities=np.zeros_like(pos), parameters=params)
+
+
+def disordered(seed=0, n_frames=10, box=150.0, phi=0.1, frame_interval=100.0):
+    """Dilute rods at random, random axes, swimming at 1.1 v0 with rotational diffusion."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    n = int(round(phi * box * box / GEOMETRY.area))
+    theta = rng.uniform(0, 2 * np.pi, n)
+    p = _random_sequential(rng, n, lengths, theta)
+    pos, e = [], []
+    for _ in range(n_frames):
+        pos.append(p.copy()), e.append(_unit(theta))
+        p = p + 1.1 * V0 * frame_interval * _unit(theta)
+        theta = theta + rng.normal(0, 0.6, n)
+    pos, e = np.array(pos), np.array(e)
+    vel = 1.1 * V0 * e + rng.normal(0, 0.05 * V0, e.shape) * [1, 1, 0]
+    return _trajectory("disordered", lengths, pos, e, vel, frame_interval)
+
+
+def _swarm_block(nx, ny, centre, angle, geometry=GEOMETRY, gap=0.1):
+    """A compact polar block of nx × ny rods side by side, rotated to ``angle``."""
+    block = _lattice(nx, ny, geometry.length + gap, 2 * geometry.radius + gap, centre)
+    return _rotate(block, angle, np.asarray(centre))
+
+
+def dynamic_swarms(seed=0, n_frames=10, box=150.0, frame_interval=100.0):
+    """Four compact polar swarms of 15 rods moving in their own directions through a
+    dilute disordered background; swarms exchange members with the background."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    centres = np.array([[-40.0, -40.0], [40.0, -40.0], [-40.0, 40.0], [40.0, 40.0]])
+    angles = rng.uniform(0, 2 * np.pi, 4)
+    blocks = [_swarm_block(3, 5, c, a) for c, a in zip(centres, angles)]
+    swarm_p = np.concatenate(blocks)
+    swarm_theta = np.repeat(angles, 15)
+    avoid = GEOMETRY.sphere_positions(swarm_p, _unit(swarm_theta))[:, :2]
+    n_bg = 50
+    bg_theta = rng.uniform(0, 2 * np.pi, n_bg)
+    bg_p = _random_sequential(rng, n_bg, lengths, bg_theta, avoid=avoid, gap=2.0)
+    pos, e, vel = [], [], []
+    for t in range(n_frames):
+        shift = np.repeat(_unit(angles), 15, axis=0) * 0.9 * V0 * frame_interval * t
+        turn = np.repeat(rng.normal(0, 0.05, 4), 15)
+        p = np.concatenate([swarm_p + shift, bg_p + 1.1 * V0 * frame_interval * t * _unit(bg_theta)])
+        th = np.concatenate([swarm_theta + turn, bg_theta + rng.normal(0, 0.3, n_bg)])
+        pos.append(p), e.append(_unit(th))
+        vel.append(np.concatenate([0.9 * V0 * _unit(swarm_theta), 1.1 * V0 * _unit(bg_theta)]))
+    return _trajectory("dynamic swarms", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def single_swarm(seed=0, n_frames=10, box=150.0, frame_interval=100.0):
+    """One compact polar swarm holding ~90 % of the rods, moving at 0.8 v0, turning slowly."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    heading = rng.uniform(0, 2 * np.pi)
+    swarm_p = _swarm_block(8, 14, (0.0, 0.0), heading)
+    n_sw = swarm_p.shape[0]
+    avoid = GEOMETRY.sphere_positions(swarm_p, _unit(np.full(n_sw, heading)))[:, :2]
+    n_bg = 12
+    bg_theta = rng.uniform(0, 2 * np.pi, n_bg)
+    bg_p = _random_sequential(rng, n_bg, lengths, bg_theta, avoid=avoid, gap=4.0)
+    pos, e, vel = [], [], []
+    centre = np.zeros(2)
+    for t in range(n_frames):
+        th_sw = heading + rng.normal(0, 0.05, n_sw)
+        p = np.concatenate([swarm_p + np.r_[centre, 0.0], bg_p + 1.1 * V0 * frame_interval * t * _unit(bg_theta)])
+        th = np.concatenate([th_sw, bg_theta])
+        pos.append(p), e.append(_unit(th))
+        vel.append(np.concatenate([0.8 * V0 * _unit(np.full(n_sw, heading)), 1.1 * V0 * _unit(bg_theta)]))
+        centre = centre + 0.8 * V0 * frame_interval * np.array([np.cos(heading), np.sin(heading)])
+    return _trajectory("single swarm", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def _dense_packing(nx, ny, geometry=GEOMETRY, gap=0.1):
+    pitch_x, pitch_y = geometry.length + gap, 2 * geometry.radius + gap
+    return _lattice(nx, ny, pitch_x, pitch_y), np.array([nx * pitch_x, ny * pitch_y])
+
+
+def jammed_cluster(seed=0, n_frames=10, frame_interval=100.0):
+    """A box-spanning dense packing, axes ±x at random (no polar order), static, rods
+    swimming at 0.15 v0 against their neighbours plus a slow common drift."""
+    rng = np.random.default_rng(seed)
+    p, lengths = _dense_packing(14, 24)
+    n = p.shape[0]
+    theta = np.where(rng.random(n) < 0.5, 0.0, np.pi) + rng.normal(0, 0.02, n)
+    drift = 0.05 * V0 * np.array([1.0, 0.0, 0.0])
+    pos, e, vel = [], [], []
+    for t in range(n_frames):
+        pos.append(p + drift * frame_interval * t), e.append(_unit(theta))
+        vel.append(0.15 * V0 * _unit(theta) + drift + rng.normal(0, 0.03 * V0, (n, 3)) * [1, 1, 0])
+    return _trajectory("jammed cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def dynamic_cluster(seed=0, n_frames=10, frame_interval=100.0):
+    """A dense cluster over 80 % of the box, axes ±x that flip as rods rearrange, swimming
+    at 0.4 v0 on a common drift that slowly turns (energy at the largest scales)."""
+    rng = np.random.default_rng(seed)
+    p, lengths = _dense_packing(14, 20)
+    lengths = lengths * [1.0, 1.25]
+    n = p.shape[0]
+    flips = np.where(rng.random(n) < 0.5, 0.0, np.pi)
+    drift_angle = rng.uniform(0, 2 * np.pi)
+    pos, e, vel = [], [], []
+    offset = np.zeros(3)
+    for t in range(n_frames):
+        theta = flips + rng.normal(0, 0.05, n)
+        drift = 0.25 * V0 * _unit(np.array(drift_angle))
+        pos.append(p + offset), e.append(_unit(theta))
+        vel.append(0.4 * V0 * _unit(theta) + drift + rng.normal(0, 0.05 * V0, (n, 3)) * [1, 1, 0])
+        offset = offset + drift * frame_interval
+        flip = rng.random(n) < 0.4
+        flips = np.where(flip, flips + np.pi, flips)
+        drift_angle += rng.normal(0, 0.2)
+    return _trajectory("dynamic cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=-1.2):
+    """A random solenoidal 2D field with shell spectrum E(k) ∝ k^low below ``k_peak`` and
+    k^high above, cut at ``k_cut``; returns a function sampling it at points (N, 2)."""
+    nx, ny = n_grid
+    kx = 2 * np.pi * np.fft.fftfreq(nx, lengths[0] / nx)
+    ky = 2 * np.pi * np.fft.fftfreq(ny, lengths[1] / ny)
+    KX, KY = np.meshgrid(kx, ky)
+    k = np.hypot(KX, KY)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shell = np.where(k < k_peak, (k / k_peak) ** low, (k / k_peak) ** high)
+        shell[(k == 0) | (k > k_cut)] = 0.0
+        # |v̂|² per mode = E(k) / k for a 2D shell; stream function ψ̂ = v̂ / k
+        amp = np.sqrt(shell / np.where(k > 0, k, 1.0)) / np.where(k > 0, k, 1.0)
+    psi_hat = amp * np.exp(2j * np.pi * rng.random(k.shape))
+    vx = np.fft.ifft2(1j * KY * psi_hat).real
+    vy = np.fft.ifft2(-1j * KX * psi_hat).real
+    norm = np.sqrt((vx ** 2 + vy ** 2).mean())
+    vx, vy = vx / norm, vy / norm
+
+    def sample(points):
+        i = np.floor((points[:, 0] / lengths[0] + 0.5) * nx).astype(int) % nx
+        j = np.floor((points[:, 1] / lengths[1] + 0.5) * ny).astype(int) % ny
+        return np.stack([vx[j, i], vy[j, i]], axis=1)
+    return sample
+
+
+def turbulent(seed=0, n_frames=8, box=240.0, frame_interval=100.0):
+    """Rods at φ ≈ 0.5 in a chaotic pattern of vortices and streaks: velocities sampled from
+    a random solenoidal field with E(k) ∝ k^1.5 up to 0.2 k_c and k^−1.2 beyond, axes along
+    the local velocity; a fresh field realisation every snapshot."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    n = int(round(0.5 * box * box / GEOMETRY.area))
+    k_c = GEOMETRY.wavenumber
+    pos, e, vel = [], [], []
+    grid = (int(box), int(box))
+    for _ in range(n_frames):
+        p = np.zeros((n, 3))
+        p[:, :2] = rng.uniform(-0.5, 0.5, (n, 2)) * lengths
+        v2 = turbulent_velocity_field(rng, lengths, grid, 0.2 * k_c, k_c)(p[:, :2])
+        theta = np.arctan2(v2[:, 1], v2[:, 0])
+        v = np.zeros((n, 3))
+        v[:, :2] = V0 * v2
+        pos.append(p), e.append(_unit(theta)), vel.append(v)
+    return _trajectory("turbulent", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+BUILDERS = {"disordered": disordered, "dynamic swarms": dynamic_swarms, "single swarm": single_swarm,
+            "jammed cluster": jammed_cluster, "turbulent": turbulent, "dynamic cluster": dynamic_cluster}
+
+
+def synthetic_trajectory(state: str, seed: int = 0, **kwargs) -> RodTrajectory:
+    """A trajectory built to be ``state`` (one of :data:`analysis.states.STATES`)."""
+    if state not in BUILDERS:
+        raise ValueError(f"unknown state {state!r}; choose from {sorted(BUILDERS)}")
+    return BUILDERS[state](seed=seed, **kwargs)
+
+
+def main():
+    import time
+
+    from .summary import RunAnalysis
+    for state in BUILDERS:
+        t0 = time.perf_counter()
+        run = RunAnalysis().compute(synthetic_trajectory(state))
+        print(f"{state:16s} -> {run.state:16s} confidence {run.confidence:.2f} "
+              f"({run.trajectory.n_rods} rods, {run.trajectory.n_frames} snapshots, {time.perf_counter() - t0:.2f} s)")
+        print("   " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                                for k, v in run.features.as_dict().items()))
+        print("   because: " + run.decision.reason)
+
+
+if __name__ == "__main__":
+    main()
