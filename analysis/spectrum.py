@@ -83,13 +83,14 @@ class PowerSpectrum:
 
     Args:
         rod_length: l_S; C_v is shifted by l_S/2 and k_c = 2π/l_S.
-        k: wave numbers; default 120 log-spaced from 2π/r_max to 2 k_c.
+        k: wave numbers; default 120 log-spaced from π/r_max (= 2π/L for r_max = L/2, the
+            largest scale of the box) to 2 k_c.
         peak_ratio: the fit windows stay a factor ``peak_ratio`` away from the maximum.
-        high_k_max: the large-k fit ends at ``high_k_max × k_c`` (E(k) drops to zero near
-            k_c, thesis L9950).
+        high_k_max: the large-k fit ends at ``high_k_max × k_c``: the power law lies between
+            the maximum and the drop of E(k) to zero close to k_c (thesis L9950).
     """
 
-    def __init__(self, rod_length: float, k=None, peak_ratio: float = 1.5, high_k_max: float = 0.9):
+    def __init__(self, rod_length: float, k=None, peak_ratio: float = 1.5, high_k_max: float = 0.6):
         self.rod_length = float(rod_length)
         self.k_c = 2 * np.pi / self.rod_length
         self._k = None if k is None else np.asarray(k, dtype=np.float64)
@@ -100,10 +101,9 @@ class PowerSpectrum:
         r = np.asarray(r, dtype=np.float64)
         k = self._k
         if k is None:
-            k = np.geomspace(2 * np.pi / r.max(), 2 * self.k_c, 120)
+            k = np.geomspace(np.pi / r.max(), 2 * self.k_c, 120)
         self._k_used = k
         self._e = hankel_power_spectrum(r, c_v, k, shift=0.5 * self.rod_length)
-        self._k_min = 2 * np.pi / r.max()
         return self
 
     @property

@@ -5,11 +5,12 @@ disordered, dynamic swarms, single swarm, jammed cluster, turbulent, dynamic clu
 
 Decision (each comparison uses a named threshold of :class:`StateThresholds`):
 
-1. **turbulent** — C̃_v changes sign and comes back (>= ``turbulent_min_zero_crossings``
-   significant zero crossings, thesis L9895-L9906) *and* E(k) has an interior maximum near
-   0.2 k_c between two power laws (rising at small k, falling at large k; thesis
-   L9940-L9970). The spectrum is the papers' main criterion against the dynamic
-   cluster (thesis L9738-L9742), so it is tested first.
+1. **turbulent** — C̃_v is not purely positive (>= ``turbulent_min_zero_crossings``
+   significant zero crossings; anti-correlation is "distinctive for pushers", thesis
+   L9884-L9886) *and* E(k) has an interior maximum near 0.2 k_c between two power laws
+   (rising at small k, falling at large k; thesis L9940-L9970). The spectrum is the
+   papers' main criterion against the dynamic cluster and the disordered state (thesis
+   L9738-L9742, L9981-L9984), so it is tested first.
 2. **one big cluster** (largest cluster >= ``single_cluster_fraction`` of the rods):
    - **jammed cluster** if rods barely swim, ⟨v·ê⟩/v0 < ``jammed_speed_max``
      (jammed ≈ 0.18 v0, thesis L9752), and the arrangement is static,
@@ -45,16 +46,24 @@ class StateThresholds:
 
     Attributes:
         cv_significance: |C̃_v| below this is noise; a zero crossing is a sign change
-            between two bins that both exceed it.
-        turbulent_min_zero_crossings: C̃_v goes negative and returns positive
-            (two crossings; the turbulent φ = 0.6, 0.7 curves, thesis L9900-L9906).
+            between two bins that both exceed it and ``cv_error_sigmas`` times their
+            block standard error.
+        cv_error_sigmas: significance of a C̃_v bin in units of its block error.
+        cv_crossing_bin_lengths: zero crossings are counted on C̃_v re-binned to bins of
+            this many rod lengths (lobes are several l_S wide; wide bins beat the noise).
+        turbulent_min_zero_crossings: significant sign changes of C̃_v. The default 1 asks
+            for the negative lobe; the papers' turbulent curves also return to positive
+            values beyond twice the first crossing (thesis L9900-L9906), a lobe of
+            |C̃_v| ~ 0.01 that needs ~10^3 snapshots to resolve: set 2 to demand it.
         turbulent_peak_min, turbulent_peak_max: the maximum of E(k) in units of k_c
             (turbulent maxima "roughly at 0.2 k_c", thesis L9955).
         turbulent_low_slope_min: the small-k power law must rise at least as k^this
             (papers: k^1 … k^1.9, thesis L9968-L9978).
         turbulent_high_slope_max: the large-k power law must fall at least as k^this
             (papers: k^−1.1 … k^−1.3, thesis L9966-L9970).
-        power_law_r2_min: both log-log fits must reach this R².
+        power_law_r2_min: both log-log fits must reach this R² (spectra of finite runs are
+            noisy: 10–16 snapshots of 650 rods with a prescribed two-power-law spectrum
+            give R² 0.6–0.9).
         single_cluster_fraction: the largest cluster holds at least this fraction of the
             rods (single swarm "almost reaches the total number of rods", L8499).
         jammed_speed_max: ⟨v·ê⟩/v0 below this is jammed (0.18 jammed, 0.4 dynamic
@@ -71,13 +80,15 @@ class StateThresholds:
         swarm_phi_loc_std_min: standard deviation of φ_loc of a broad P(φ_loc).
     """
 
-    cv_significance: float = 0.03
-    turbulent_min_zero_crossings: int = 2
+    cv_significance: float = 0.005
+    cv_error_sigmas: float = 2.0
+    cv_crossing_bin_lengths: float = 0.5
+    turbulent_min_zero_crossings: int = 1
     turbulent_peak_min: float = 0.05
     turbulent_peak_max: float = 0.6
     turbulent_low_slope_min: float = 0.5
     turbulent_high_slope_max: float = -0.5
-    power_law_r2_min: float = 0.8
+    power_law_r2_min: float = 0.6
     single_cluster_fraction: float = 0.6
     jammed_speed_max: float = 0.3
     jammed_ce_min: float = 0.5
@@ -133,10 +144,15 @@ class StateDecision:
         return "; ".join(self.reasons)
 
 
-def count_zero_crossings(c, significance: float) -> int:
-    """Sign changes of ``c`` between values with |c| > significance (NaN ignored)."""
+def count_zero_crossings(c, significance: float, error=None, n_sigma: float = 2.0) -> int:
+    """Sign changes of ``c`` between values that are significant: |c| > significance and,
+    when an ``error`` per value is given, |c| > n_sigma × error (NaN ignored)."""
     c = np.asarray(c, dtype=np.float64)
-    signs = np.sign(c[np.isfinite(c) & (np.abs(c) > significance)])
+    keep = np.isfinite(c) & (np.abs(c) > significance)
+    if error is not None:
+        error = np.asarray(error, dtype=np.float64)
+        keep &= ~(np.abs(c) <= n_sigma * np.where(np.isfinite(error), error, np.inf))
+    signs = np.sign(c[keep])
     return int(np.count_nonzero(signs[1:] != signs[:-1]))
 
 

@@ -146,7 +146,7 @@ class RunAnalysis:
             polar_order=float(s.polar_order.mean()), nematic_order=float(s.nematic_order.mean()),
             phi_loc_mean=float(phi_values.mean()), phi_loc_std=float(phi_values.std()),
             phi_loc_bimodality=bimodality_coefficient(phi_values),
-            cv_zero_crossings=count_zero_crossings(c_v_norm, t.cv_significance),
+            cv_zero_crossings=self._zero_crossings(idx),
             ek_peak=spectrum.k_peak / spectrum.k_c, ek_peak_interior=bool(spectrum.peak_is_interior),
             ek_low_slope=low.exponent, ek_low_r2=low.r_squared,
             ek_high_slope=high.exponent, ek_high_r2=high.r_squared,
@@ -159,6 +159,32 @@ class RunAnalysis:
             self.spectrum = spectrum
             self.orientational_autocorrelation = ce
         return features
+
+    def _zero_crossings(self, idx) -> int:
+        """Significant zero crossings of C̃_v over the snapshots ``idx``.
+
+        C̃_v is re-binned to bins of ``cv_crossing_bin_lengths × l_S`` (the lobes of C̃_v
+        are several l_S wide, thesis L9895-L9906) so that the weak return to positive
+        values stands above the noise; each coarse bin's error is the standard error over
+        time blocks (or 1/sqrt(pairs/2) with fewer than two blocks).
+        """
+        t = self.thresholds
+        m = max(1, int(round(t.cv_crossing_bin_lengths * self.geometry.length / self.bin_width)))
+        n_bins = self._cv_sums.shape[1] // m * m
+
+        def coarse(a):
+            return a[..., :n_bins].reshape(a.shape[:-1] + (n_bins // m, m)).sum(axis=-1)
+        sums, counts = coarse(self._cv_sums[idx]), coarse(self._cv_counts[idx])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = sums.sum(axis=0) / counts.sum(axis=0) / self._v_sq[idx].mean()
+            blocks = [b for b in np.array_split(np.arange(idx.size), min(self.n_blocks, idx.size)) if b.size]
+            if len(blocks) < 2:
+                error = 1.0 / np.sqrt(np.maximum(counts.sum(axis=0) / 2, 1))
+            else:
+                per_block = np.array([sums[b].sum(axis=0) / counts[b].sum(axis=0) / self._v_sq[idx][b].mean()
+                                      for b in blocks])
+                error = np.nanstd(per_block, axis=0, ddof=1) / np.sqrt(np.isfinite(per_block).sum(axis=0))
+        return count_zero_crossings(c, t.cv_significance, error, t.cv_error_sigmas)
 
     @property
     def state(self) -> str:

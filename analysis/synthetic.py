@@ -200,9 +200,16 @@ def dynamic_cluster(seed=0, n_frames=10, frame_interval=100.0):
     return _trajectory("dynamic cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
 
 
-def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=-1.2):
-    """A random solenoidal 2D field with shell spectrum E(k) ∝ k^low below ``k_peak`` and
-    k^high above, cut at ``k_cut``; returns a function sampling it at points (N, 2)."""
+def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=-1.2, shift=0.0):
+    """A random solenoidal 2D field whose velocity correlation, shifted by ``shift`` to
+    smaller distances, has the shell spectrum E(k) ∝ k^low below ``k_peak`` and k^high above
+    (cut at ``k_cut``); returns a function sampling the field at points (N, 2).
+
+    With ``shift = l_S/2`` the papers' estimator (C_v shifted by l_S/2, thesis L9841) sees
+    the prescribed two power laws: the target correlation C_t(R) is built from E(k), moved
+    outwards to C_f(R) = C_t(max(R − shift, 0)), and the field is drawn with the (clipped
+    non-negative) 2D spectrum of C_f.
+    """
     nx, ny = n_grid
     kx = 2 * np.pi * np.fft.fftfreq(nx, lengths[0] / nx)
     ky = 2 * np.pi * np.fft.fftfreq(ny, lengths[1] / ny)
@@ -211,8 +218,23 @@ def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=
     with np.errstate(divide="ignore", invalid="ignore"):
         shell = np.where(k < k_peak, (k / k_peak) ** low, (k / k_peak) ** high)
         shell[(k == 0) | (k > k_cut)] = 0.0
-        # |v̂|² per mode = E(k) / k for a 2D shell; stream function ψ̂ = v̂ / k
-        amp = np.sqrt(shell / np.where(k > 0, k, 1.0)) / np.where(k > 0, k, 1.0)
+        spectrum = shell / np.where(k > 0, k, 1.0)  # |v̂|² per mode = E(k) / k in 2D
+    if shift > 0:
+        c_t = np.fft.ifft2(spectrum).real
+        dx = np.fft.fftfreq(nx, 1.0 / nx) * lengths[0] / nx
+        dy = np.fft.fftfreq(ny, 1.0 / ny) * lengths[1] / ny
+        dist = np.hypot(*np.meshgrid(dx, dy))
+        edges = np.arange(0.0, dist.max() + 2.0, 1.0)
+        which = np.digitize(dist.ravel(), edges) - 1
+        profile = np.bincount(which, c_t.ravel(), edges.size) / np.maximum(np.bincount(which, None, edges.size), 1)
+        centres = np.concatenate([[0.0], 0.5 * (edges[1:] + edges[:-1])])
+        profile = np.concatenate([[c_t[0, 0]], profile[:-1]])
+        c_f = np.interp(np.maximum(dist - shift, 0.0), centres, profile)
+        spectrum = np.clip(np.fft.fft2(c_f).real, 0.0, None)
+        spectrum[0, 0] = 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        amp = np.sqrt(spectrum) / np.where(k > 0, k, 1.0)  # stream function ψ̂ = v̂ / k
+    amp[k == 0] = 0.0
     psi_hat = amp * np.exp(2j * np.pi * rng.random(k.shape))
     vx = np.fft.ifft2(1j * KY * psi_hat).real
     vy = np.fft.ifft2(-1j * KX * psi_hat).real
@@ -226,20 +248,22 @@ def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=
     return sample
 
 
-def turbulent(seed=0, n_frames=8, box=240.0, frame_interval=100.0):
-    """Rods at φ ≈ 0.5 in a chaotic pattern of vortices and streaks: velocities sampled from
-    a random solenoidal field with E(k) ∝ k^1.5 up to 0.2 k_c and k^−1.2 beyond, axes along
+def turbulent(seed=0, n_frames=14, box=300.0, phi=0.4, frame_interval=100.0):
+    """Rods at φ = 0.4 in a chaotic pattern of vortices and streaks: velocities sampled from
+    a random solenoidal field with E(k) ∝ k^1.9 up to 0.2 k_c and k^−1.2 beyond (the
+    papers' α = 1.75 exponents, thesis L9966-L9978), axes along
     the local velocity; a fresh field realisation every snapshot."""
     rng = np.random.default_rng(seed)
     lengths = np.array([box, box])
-    n = int(round(0.5 * box * box / GEOMETRY.area))
+    n = int(round(phi * box * box / GEOMETRY.area))
     k_c = GEOMETRY.wavenumber
     pos, e, vel = [], [], []
     grid = (int(box), int(box))
     for _ in range(n_frames):
         p = np.zeros((n, 3))
         p[:, :2] = rng.uniform(-0.5, 0.5, (n, 2)) * lengths
-        v2 = turbulent_velocity_field(rng, lengths, grid, 0.2 * k_c, k_c)(p[:, :2])
+        v2 = turbulent_velocity_field(rng, lengths, grid, 0.2 * k_c, k_c,
+                                      low=1.9, shift=0.5 * GEOMETRY.length)(p[:, :2])
         theta = np.arctan2(v2[:, 1], v2[:, 0])
         v = np.zeros((n, 3))
         v[:, :2] = V0 * v2
