@@ -72,7 +72,7 @@ def solve_inertia(I: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
         M = torch.stack((torch.stack((Ib[0], Ib[3], Ib[4]), -1),
                          torch.stack((Ib[3], Ib[1], Ib[5]), -1),
                          torch.stack((Ib[4], Ib[5], Ib[2]), -1)), -2)
-        wb = (torch.linalg.pinv(M, hermitian=True) @ L[:, bad].T.double().unsqueeze(-1)).squeeze(-1)
+        wb = (torch.linalg.pinv(M, hermitian=True, rtol=1e-9) @ L[:, bad].T.double().unsqueeze(-1)).squeeze(-1)
         omega[:, bad] = wb.T.to(I.dtype)
     return omega
 

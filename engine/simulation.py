@@ -25,7 +25,7 @@ from .workspace import Workspace
 from .observables import make_observers
 from .plan import compile_plan
 from .streaming import (body_force_acceleration, bounce_back_walls, lees_edwards_wrap, stream,
-                        stream_accelerated, wrap_periodic)
+                        stream_accelerated, wrap_box, wrap_periodic)
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
@@ -119,8 +119,12 @@ class Simulation:
 
     def _op_wrap_periodic(self):
         x = self.x_fluid
-        for d in (0, 1) if self._walls else (0, 1, 2):
-            wrap_periodic(x, self.cells[d], d)
+        if self._walls:
+            for d in (0, 1):
+                wrap_periodic(x, self.cells[d], d)
+            return
+        L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        wrap_box(x, L, 1.0 / L, self.ws.get("wrap_tmp", x.shape))
 
     def _op_lees_edwards_boundary(self):
         t = self.time + self.scene.fluid.dt
@@ -200,6 +204,19 @@ class Simulation:
     def step(self):
         for op in self._ops:
             op()
+        self.n_ghost = 0
+        self.step_count += 1
+        self.time += self.scene.fluid.dt
+
+    def step_timed(self, timings: dict):
+        """One step, accumulating wall seconds per plan operation into `timings` (benchmarks)."""
+        sync = torch.cuda.synchronize if self.device.type == "cuda" else (lambda: None)
+        for op in self._ops:
+            t0 = time.perf_counter()
+            op()
+            sync()
+            name = op.__name__[4:]
+            timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
         self.n_ghost = 0
         self.step_count += 1
         self.time += self.scene.fluid.dt

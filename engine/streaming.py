@@ -33,10 +33,17 @@ def stream_accelerated(x, v, dt: float, kind: str, g, Ly: float):
 
 
 def wrap_periodic(x, L: float, dim: int):
-    """Fold coordinate `dim` back into [0, L)."""
+    """Fold coordinate `dim` back into [0, L] (x = L can occur by rounding; the binning's
+    extended layers take it)."""
     xd = x[dim]
-    xd.sub_(torch.floor(xd / L) * L)
-    xd.sub_((xd >= L).to(x.dtype) * L)   # floor rounding at the top edge
+    xd.sub_(torch.floor(xd * (1.0 / L)) * L)
+
+
+def wrap_box(x, L: torch.Tensor, inv_L: torch.Tensor, tmp: torch.Tensor):
+    """Fold all three coordinates into the periodic box in three passes; L, inv_L (3, 1)."""
+    torch.mul(x, inv_L, out=tmp)
+    tmp.floor_()
+    x.addcmul_(tmp, L, value=-1.0)
 
 
 def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):

@@ -1,0 +1,159 @@
+"""Run directories: run.json metadata and trajectory.h5 (H5MD layout), written incrementally.
+
+A run directory holds
+- run.json: scene, seed, versions, device, timings, particle-steps/s and status
+  (running | complete | failed); rewritten atomically (temporary file + rename), so a crash
+  never leaves a run that claims to be complete;
+- trajectory.h5: /h5md (attrs version, creator, complete), /parameters (scene as attributes),
+  /observables/<name>/{step, time, value} appended at every flush;
+- checkpoint.pt: the simulation state (atomic), for `mpcd run --resume`.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+
+import h5py
+import numpy as np
+import torch
+
+VERSION = "0.1.0"
+
+
+def atomic_write_json(path, data):
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2, default=_json_default)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, tuple):
+        return list(o)
+    return str(o)
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], dict):
+            out[key] = json.dumps(v)
+        else:
+            out[key] = v
+    return out
+
+
+class RunDirectory:
+    def __init__(self, path):
+        self.path = str(path)
+        self.meta_path = os.path.join(self.path, "run.json")
+        self.h5_path = os.path.join(self.path, "trajectory.h5")
+        self.checkpoint_path = os.path.join(self.path, "checkpoint.pt")
+        self.meta = {}
+
+    # ------------------------------------------------------------ lifecycle
+    def start(self, sim, resume: bool = False):
+        os.makedirs(self.path, exist_ok=True)
+        if resume and os.path.exists(self.meta_path):
+            with open(self.meta_path) as fh:
+                self.meta = json.load(fh)
+        else:
+            self.meta = {"scene": sim.scene.to_dict(), "seed": sim.scene.run.seed,
+                         "versions": {"squirmer-mpcd": VERSION, "torch": torch.__version__,
+                                      "python": platform.python_version(), "h5py": h5py.__version__},
+                         "device": str(sim.device), "dtype": sim.scene.run.dtype,
+                         "host": platform.node(), "threads": torch.get_num_threads(),
+                         "started": _now(), "plan": sim.plan.names}
+        self.meta["status"] = "running"
+        self.meta["updated"] = _now()
+        atomic_write_json(self.meta_path, self.meta)
+        mode = "a" if resume and os.path.exists(self.h5_path) else "w"
+        with h5py.File(self.h5_path, mode) as h5:
+            if mode == "w":
+                g = h5.create_group("h5md")
+                g.attrs["version"] = np.array([1, 1])
+                g.attrs["creator"] = "squirmer-mpcd"
+                g.attrs["creator_version"] = VERSION
+                p = h5.create_group("parameters")
+                for k, v in _flatten(sim.scene.to_dict()).items():
+                    p.attrs[k] = v if not isinstance(v, (list, tuple)) else np.asarray(v)
+            h5["h5md"].attrs["complete"] = False
+            # a resumed run drops samples written after the checkpoint it restarts from
+            obs = h5.get("observables")
+            if obs is not None:
+                for o in sim.observers:
+                    if o.name in obs:
+                        n = len(o.steps)
+                        for ds in ("step", "time", "value"):
+                            obs[o.name][ds].resize(n, axis=0)
+
+    def flush(self, sim):
+        """Append the observer samples not yet in the file."""
+        if not sim.observers:
+            return
+        dt = sim.scene.fluid.dt
+        with h5py.File(self.h5_path, "a") as h5:
+            obs = h5.require_group("observables")
+            for o in sim.observers:
+                if not o.steps:
+                    continue
+                vals = np.asarray(o.values, dtype=np.float64)
+                if vals.ndim == 1:
+                    vals = vals[:, None]
+                if o.name not in obs:
+                    g = obs.create_group(o.name)
+                    g.create_dataset("step", shape=(0,), maxshape=(None,), dtype="i8", chunks=True)
+                    g.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8", chunks=True)
+                    g.create_dataset("value", shape=(0,) + vals.shape[1:], maxshape=(None,) + vals.shape[1:],
+                                     dtype="f8", chunks=True)
+                    if o.columns:
+                        g.attrs["columns"] = np.array(o.columns, dtype="S")
+                g = obs[o.name]
+                have = g["step"].shape[0]
+                n = len(o.steps)
+                if n <= have:
+                    continue
+                for ds, data in (("step", np.asarray(o.steps[have:], dtype=np.int64)),
+                                 ("time", np.asarray(o.steps[have:], dtype=np.float64) * dt),
+                                 ("value", vals[have:])):
+                    g[ds].resize(n, axis=0)
+                    g[ds][have:n] = data
+            h5.flush()
+        self.meta["updated"] = _now()
+        self.meta["step"] = sim.step_count
+        atomic_write_json(self.meta_path, self.meta)
+
+    def checkpoint(self, sim):
+        self.flush(sim)
+        sim.save_checkpoint(self.checkpoint_path)
+
+    def finish(self, sim, status: str = "complete", message: str | None = None):
+        self.flush(sim)
+        summary = sim.summary()
+        with h5py.File(self.h5_path, "a") as h5:
+            obs = h5.require_group("observables")
+            for k, v in summary.items():
+                obs.attrs[k] = np.asarray(v)
+            h5["h5md"].attrs["complete"] = status == "complete"
+        self.meta.update({"status": status, "finished": _now(), "step": sim.step_count,
+                          "wall_s": sim.wall_s, "n_particles": sim.n_fluid,
+                          "particle_steps_per_s": (sim.n_fluid * sim.step_count / sim.wall_s) if sim.wall_s else None,
+                          "summary": summary})
+        if message:
+            self.meta["message"] = message
+        atomic_write_json(self.meta_path, self.meta)
+
+
+def _now():
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")

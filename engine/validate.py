@@ -1,0 +1,212 @@
+"""Validation cases: the engine's measured equation of state and viscosities against theory.
+
+Each case builds a scene, runs it, and returns one JSON-able dict with at least
+measured, theory, rel_error, stat_error (of measured), wall_s, particle_steps_per_s and the
+parameters used. `mpcd validate NAME --json` prints it.
+
+Defaults (box, steps) are chosen so that the statistical error is <= 3 % in well under
+10 minutes on 2 cores (measured figures in README).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import theory
+from .scene import Scene
+from .simulation import Simulation
+from .stats import block_error
+
+# the papers' parameters per rule (physics.md sec. 1; thesis L4462, L8064)
+PAPER_PARAMETERS = {
+    "srd": dict(n0=10, dt=0.1, srd_angle=130.0),
+    "at": dict(n0=10, dt=0.1),
+    "at_a": dict(n0=10, dt=0.02),
+    "extended": dict(n0=20, dt=0.005, c=0.01, probability="bounded"),
+}
+
+
+def fluid_params(rule, **over):
+    p = dict(PAPER_PARAMETERS[rule])
+    p.update({k: v for k, v in over.items() if v is not None})
+    p["rule"] = rule
+    return p
+
+
+def theory_viscosity(f: dict) -> dict:
+    rule, n, dt = f["rule"], f["n0"], f["dt"]
+    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
+    if rule == "srd":
+        return theory.srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)
+    if rule == "at":
+        return theory.at_viscosity(n, dt, kT=kT, m=m)
+    if rule == "at_a":
+        return theory.at_a_viscosity(n, dt, kT=kT, m=m)
+    return theory.extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
+
+
+def theory_pressure(f: dict) -> dict:
+    n, kT = f["n0"], f.get("kT", 1.0)
+    if f["rule"] == "extended":
+        return theory.extended_pressure(n, f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
+                                        kT=kT, m=f.get("mass", 1.0))
+    return {"ideal": n * kT, "collisional": 0.0, "total": n * kT, "ratio": 1.0}
+
+
+def _steps_for_time(t_units, dt):
+    return int(math.ceil(t_units / dt))
+
+
+def _finish(out, sim, t0, steps):
+    wall = time.perf_counter() - t0
+    out["wall_s"] = wall
+    out["particle_steps"] = float(sim.n_fluid) * steps
+    out["particle_steps_per_s"] = out["particle_steps"] / sim.wall_s if sim.wall_s else float("nan")
+    out["rel_error"] = (out["measured"] - out["theory"]) / out["theory"] if out["theory"] else float("nan")
+    out["rel_stat_error"] = out["stat_error"] / abs(out["theory"]) if out["theory"] else float("nan")
+    return out
+
+
+def _scene(fluid, cells, steps, equilibration, seed, device, dtype, **extra):
+    d = {"box": {"cells": list(cells)}, "fluid": fluid,
+         "run": {"steps": steps, "equilibration": equilibration, "seed": seed, "device": device, "dtype": dtype}}
+    for k, v in extra.items():
+        d[k] = v
+    return Scene.from_dict(d)
+
+
+def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, cells=8, steps=None,
+                 seed=1, device="cpu", dtype="float32", compressibility=False, dn=2.0, **_):
+    """Total pressure P = n kT + collisional momentum flux (eq. 11 of paper I) against theory
+    (eq. 21 for the bounded extended rule, n kT for SRD/AT/AT+a). With `compressibility`,
+    also beta/beta_id = kT / (dP/dn) from runs at n0 +- dn (eq. 43)."""
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    L = int(cells)
+    steps = steps or 4000
+    eq = max(200, _steps_for_time(5.0, f["dt"]) if rule != "extended" else 200)
+
+    def measure(n):
+        ff = dict(f, n0=n)
+        sc = _scene(ff, (L, L, L), steps, eq, seed, device, dtype,
+                    observables={"every": 1, "pressure": True})
+        sim = Simulation(sc)
+        sim.run(eq + steps)
+        s = sim.summary()
+        return sim, s["P"], s["P_err"]
+
+    t0 = time.perf_counter()
+    sim, P, Perr = measure(f["n0"])
+    th = theory_pressure(f)
+    pid = f["n0"] * f.get("kT", 1.0)
+    out = {"case": "eos", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
+           "seed": seed, "device": device, "dtype": dtype, "quantity": "P/P_id",
+           "measured": P / pid, "theory": th["ratio"], "stat_error": Perr / pid,
+           "P": P, "P_err": Perr, "P_theory": th["total"]}
+    total_steps = eq + steps
+    if compressibility:
+        simp, Pp, Ppe = measure(f["n0"] + dn)
+        simm, Pm, Pme = measure(f["n0"] - dn)
+        dPdn = (Pp - Pm) / (2 * dn)
+        dPdn_err = math.hypot(Ppe, Pme) / (2 * dn)
+        kT = f.get("kT", 1.0)
+        beta = kT / dPdn
+        out["beta_ratio"] = beta
+        out["beta_ratio_err"] = beta * dPdn_err / dPdn
+        out["beta_ratio_theory"] = (theory.extended_compressibility_ratio(
+            f["n0"], f["dt"], f.get("c", 0.01), f.get("probability", "bounded"), kT=kT)
+            if rule == "extended" else 1.0)
+        sim.wall_s += simp.wall_s + simm.wall_s
+        total_steps *= 3
+    return _finish(out, sim, t0, total_steps)
+
+
+# defaults for the shear and Poiseuille cases, per rule: box edge and run length in MPCD time
+SHEAR_DEFAULTS = {"srd": (16, 3000.0), "at": (16, 3000.0), "at_a": (16, 1500.0), "extended": (12, 400.0)}
+POISEUILLE_DEFAULTS = {"srd": (16, 4000.0), "at": (16, 4000.0), "at_a": (16, 1500.0), "extended": (12, 500.0)}
+
+
+def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                   shear_rate=None, seed=1, device="cpu", dtype="float32", **_):
+    """Viscosity from Lees-Edwards shear: eta = (sigma_kin + sigma_coll)/rate with the kinetic
+    part eq. (34) and the collisional part eq. (24) of paper I (thesis L6445, L6751)."""
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    L = int(cells or SHEAR_DEFAULTS[rule][0])
+    steps = steps or _steps_for_time(SHEAR_DEFAULTS[rule][1], f["dt"])
+    # the paper's rate 0.00625 at L = 64 moves the Lees-Edwards images by +-0.4: keep that
+    rate = float(shear_rate) if shear_rate else 0.4 / L
+    eq = _steps_for_time(20.0, f["dt"])
+    sc = _scene(f, (L, L, L), steps, eq, seed, device, dtype,
+                boundaries={"lees_edwards": {"shear_rate": rate}},
+                observables={"every": 1, "shear_stress": True})
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    sim.run(eq + steps)
+    a = sim.observers[0].series()
+    kin, ekin = block_error(a[:, 0])
+    coll, ecoll = block_error(a[:, 1])
+    tot, etot = block_error(a[:, 2])
+    th = theory_viscosity(f)
+    out = {"case": "shear", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
+           "shear_rate": rate, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
+           "measured": tot / rate, "stat_error": etot / rate, "theory": th["total"],
+           "eta_kinetic": kin / rate, "eta_kinetic_err": ekin / rate, "eta_kinetic_theory": th["kinetic"],
+           "eta_collisional": coll / rate, "eta_collisional_err": ecoll / rate,
+           "eta_collisional_theory": th["collisional"]}
+    return _finish(out, sim, t0, eq + steps)
+
+
+def poiseuille_profile(y, L, n0, g, eta, mass=1.0):
+    """Double Poiseuille flow in a periodic L x 2L x L box, force +g (y < L), -g (y > L):
+    v_x = (rho g / 2 eta) y (L - y) on [0, L], mirrored with opposite sign on [L, 2L]."""
+    y = np.asarray(y, dtype=float)
+    rho = n0 * mass
+    up = y < L
+    yy = np.where(up, y, y - L)
+    return np.where(up, 1.0, -1.0) * rho * g / (2 * eta) * yy * (L - yy)
+
+
+def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                        g=None, seed=1, device="cpu", dtype="float32", **_):
+    """Viscosity from a double Poiseuille flow (paper I sec. V A 2, thesis L6925): periodic
+    L x 2L x L box, body force +-g; eta from a least-squares fit of the two parabolic profiles
+    (equivalent to eta = dp L / (8 v_max) with dp/L = n0 m g, but using every bin). The flow
+    starts from the theoretical profile and is equilibrated for 4 momentum-diffusion times
+    rho L^2 / (pi^2 eta)."""
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    L = int(cells or POISEUILLE_DEFAULTS[rule][0])
+    steps = steps or _steps_for_time(POISEUILLE_DEFAULTS[rule][1], f["dt"])
+    th = theory_viscosity(f)
+    eta_th = th["total"]
+    if g is None:   # v_max about 0.05 (Mach number ~0.05)
+        g = 0.05 * 8 * eta_th / (f["n0"] * L * L)
+    tau = f["n0"] * L * L / (math.pi ** 2 * eta_th)
+    eq = _steps_for_time(4 * tau, f["dt"])
+    sc = _scene(f, (L, 2 * L, L), steps, eq, seed, device, dtype,
+                boundaries={"body_force": {"kind": "double_poiseuille", "g": [g, 0.0, 0.0]}},
+                observables={"every": 5, "profiles": [{"quantity": "vx", "axis": "y", "bins": 2 * L}]})
+    t0 = time.perf_counter()
+    sim = Simulation(sc, init=True)
+    y = (np.arange(2 * L) + 0.5)
+    prof0 = poiseuille_profile(sim.x_fluid[1].double().cpu().numpy(), L, f["n0"], g, eta_th)
+    import torch
+    sim.v_fluid[0] += torch.as_tensor(prof0, dtype=sim.dtype, device=sim.device)
+    sim.run(eq + steps)
+    prof = sim.observers[0].series()                     # (T, 2L)
+    shape = poiseuille_profile(y, L, f["n0"], g, 1.0)     # profile for eta = 1
+    # v = shape / eta  ->  least squares for 1/eta per sample, then block errors over time
+    inv_eta = (prof @ shape) / (shape @ shape)
+    m, e = block_error(inv_eta)
+    eta = 1.0 / m
+    vmax = np.asarray(prof.mean(0))
+    out = {"case": "poiseuille", "rule": rule, **f, "cells": [L, 2 * L, L], "steps": steps, "equilibration": eq,
+           "g": g, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
+           "measured": eta, "stat_error": eta * e / m, "theory": eta_th,
+           "v_max_measured": float(0.5 * (vmax[:L].max() - vmax[L:].min())),
+           "v_max_theory": f["n0"] * g * L * L / (8 * eta_th),
+           "profile_y": y.tolist(), "profile_vx": vmax.tolist()}
+    return _finish(out, sim, t0, eq + steps)
+
+
+CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille}
