@@ -1,0 +1,28 @@
+"""Analysis of squirmer-rod trajectories: clusters, local area fraction, correlations,
+spectra, order, coarse-grained fields, flow-field multipoles and collective states.
+
+Objects follow freud: ``compute(...)`` returns self, results are properties, and the
+periodic midplane box (Lx × Ly) is passed explicitly. Plots live in :mod:`analysis.plots`
+(imported on demand, it pulls in matplotlib).
+"""
+from .clusters import RodClusters
+from .correlations import OrientationalAutocorrelation, OrientationalPairCorrelation, VelocityPairCorrelation
+from .fields import CoarseGrainedVelocityField, spectral_vorticity
+from .geometry import RodGeometry, midplane_box
+from .io import RodTrajectory, TrajectoryError, read_rod_trajectory, write_rod_trajectory
+from .local_area_fraction import LocalAreaFraction, periodic_voronoi_areas
+from .multipoles import BulkMultipoles, SlitMultipoles
+from .order import OrderParameters
+from .spectrum import PowerLawFit, PowerSpectrum, fit_power_law, hankel_power_spectrum
+from .states import STATES, StateDecision, StateFeatures, StateThresholds, classify_state
+from .summary import RunAnalysis, summary_table, write_summary_table
+
+__all__ = [
+    "RodGeometry", "midplane_box", "RodTrajectory", "TrajectoryError", "read_rod_trajectory",
+    "write_rod_trajectory", "RodClusters", "LocalAreaFraction", "periodic_voronoi_areas",
+    "VelocityPairCorrelation", "OrientationalPairCorrelation", "OrientationalAutocorrelation",
+    "PowerSpectrum", "PowerLawFit", "fit_power_law", "hankel_power_spectrum", "OrderParameters",
+    "CoarseGrainedVelocityField", "spectral_vorticity", "BulkMultipoles", "SlitMultipoles",
+    "STATES", "StateThresholds", "StateFeatures", "StateDecision", "classify_state",
+    "RunAnalysis", "summary_table", "write_summary_table",
+]

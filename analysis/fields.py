@@ -78,7 +78,7 @@ class CoarseGrainedVelocityField:
         weight = np.bincount(flat, w_flat, size)
         wvx = np.bincount(flat, (w * v[:, 0, None, None]).ravel(), size)
         wvy = np.bincount(flat, (w * v[:, 1, None, None]).ravel(), size)
-        ok = weight >= self.min_weight
+        ok = (weight > 0) & (weight >= self.min_weight)
         vx = np.where(ok, wvx / np.where(ok, weight, 1.0), 0.0).reshape(ny, nx)
         vy = np.where(ok, wvy / np.where(ok, weight, 1.0), 0.0).reshape(ny, nx)
         self._x = -0.5 * box.Lx + (np.arange(nx) + 0.5) * dx

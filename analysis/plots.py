@@ -1,0 +1,125 @@
+"""Figures in the papers' style: state diagram, P(φ_loc), C̃_v(R), E(k), snapshot, fields.
+
+Every function draws on a given matplotlib Axes (or a new figure) and returns the Axes.
+State markers follow paper II fig. 6 (thesis L8402-L8406): red circles disordered, green
+circles dynamic swarms, black stars single swarm, black squares jammed cluster; paper 4
+adds turbulent and dynamic cluster (here blue triangles and purple diamonds).
+"""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import LineCollection
+
+from .geometry import RodGeometry, in_plane, in_plane_unit, midplane_box
+from .states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT
+
+STATE_MARKERS = {
+    DISORDERED: dict(marker="o", color="tab:red"),
+    DYNAMIC_SWARMS: dict(marker="o", color="tab:green"),
+    SINGLE_SWARM: dict(marker="*", color="black", markersize=11),
+    JAMMED_CLUSTER: dict(marker="s", color="black"),
+    TURBULENT: dict(marker="^", color="tab:blue"),
+    DYNAMIC_CLUSTER: dict(marker="D", color="tab:purple"),
+}
+
+
+def _axes(ax):
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.5, 3.5), constrained_layout=True)
+    return ax
+
+
+def plot_state_diagram(table, x="phi", y="aspect_ratio", state="state", ax=None):
+    """One marker per run at (x, y) in the style of each state (papers: α over φ, or χ over φ)."""
+    ax = _axes(ax)
+    for name, style in STATE_MARKERS.items():
+        rows = table[table[state] == name]
+        if len(rows):
+            ax.plot(rows[x], rows[y], linestyle="none", label=name, **{"markersize": 8, **style})
+    labels = {"phi": "area fraction φ", "aspect_ratio": "aspect ratio α", "chi": "dipole strength χ"}
+    ax.set_xlabel(labels.get(x, x))
+    ax.set_ylabel(labels.get(y, y))
+    ax.legend(fontsize="small", frameon=False, loc="best")
+    return ax
+
+
+def plot_phi_loc_distribution(bin_centers, distribution, label=None, ax=None):
+    """P(φ_loc) against φ_loc (paper II fig. 7a)."""
+    ax = _axes(ax)
+    ax.plot(bin_centers, distribution, label=label)
+    ax.set_xlabel("local area fraction φ_loc")
+    ax.set_ylabel("P(φ_loc)")
+    if label is not None:
+        ax.legend(frameon=False)
+    return ax
+
+
+def plot_velocity_correlation(r, c_v_normalized, rod_length, label=None, ax=None):
+    """C̃_v against R / l_S with the zero line (paper 4 fig. 5)."""
+    ax = _axes(ax)
+    ax.plot(np.asarray(r) / rod_length, c_v_normalized, label=label)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("R / l_S")
+    ax.set_ylabel("C̃_v(R)")
+    if label is not None:
+        ax.legend(frameon=False)
+    return ax
+
+
+def plot_power_spectrum(spectrum, label=None, ax=None):
+    """E(k) against k / k_c on log-log axes with the fitted power laws (paper 4 fig. 6)."""
+    ax = _axes(ax)
+    k, e = spectrum.k / spectrum.k_c, spectrum.spectrum
+    positive = e > 0
+    ax.loglog(k[positive], e[positive], label=label)
+    for fit, style in ((spectrum.low_k_fit, "--"), (spectrum.high_k_fit, ":")):
+        if np.isfinite(fit.exponent):
+            kk = np.geomspace(fit.x_min, fit.x_max, 20)
+            ax.loglog(kk / spectrum.k_c, fit.amplitude * kk ** fit.exponent, style, color="k",
+                      label=f"k^{fit.exponent:.2f}")
+    ax.axvline(1.0, color="0.7", lw=0.8)
+    ax.set_xlabel("k / k_c")
+    ax.set_ylabel("E(k)")
+    ax.legend(frameon=False, fontsize="small")
+    return ax
+
+
+def plot_snapshot(box, positions, orientations, geometry: RodGeometry, ax=None, cmap="hsv"):
+    """Rods as thick segments coloured by their in-plane angle φ of ê (paper 4 fig. 4a)."""
+    ax = _axes(ax)
+    box = midplane_box(box)
+    p = in_plane(box, positions)[:, :2]
+    e = in_plane_unit(orientations)
+    half = 0.5 * (geometry.length - 2 * geometry.radius) * e
+    segments = np.stack([p - half, p + half], axis=1)
+    angle = np.mod(np.arctan2(e[:, 1], e[:, 0]), 2 * np.pi)
+    # linewidth in points so that the segment is about one diameter wide
+    fig = ax.figure
+    width_pt = 2 * geometry.radius / box.Lx * fig.get_size_inches()[0] * 72 * 0.8
+    lines = LineCollection(segments, array=angle, cmap=cmap, norm=plt.Normalize(0, 2 * np.pi),
+                           linewidths=max(width_pt, 0.5), capstyle="round")
+    ax.add_collection(lines)
+    ax.set_xlim(-0.5 * box.Lx, 0.5 * box.Lx)
+    ax.set_ylim(-0.5 * box.Ly, 0.5 * box.Ly)
+    ax.set_aspect("equal")
+    fig.colorbar(lines, ax=ax, label="orientation angle φ")
+    return ax
+
+
+def plot_velocity_field(field, color="vorticity", ax=None, density=1.2):
+    """Streamlines of a :class:`~analysis.fields.CoarseGrainedVelocityField`, coloured by
+    vorticity ω or speed |v| (paper 4 fig. 4b, c)."""
+    ax = _axes(ax)
+    if color not in ("vorticity", "speed"):
+        raise ValueError(f"color must be 'vorticity' or 'speed', got {color!r}")
+    values = field.vorticity if color == "vorticity" else field.speed
+    extent = [field.x[0], field.x[-1], field.y[0], field.y[-1]]
+    limit = np.abs(values).max() or 1.0
+    image = ax.imshow(values, origin="lower", extent=extent, cmap="RdBu_r" if color == "vorticity" else "viridis",
+                      vmin=-limit if color == "vorticity" else 0.0, vmax=limit)
+    ax.streamplot(field.x, field.y, field.velocity[..., 0], field.velocity[..., 1], color="k",
+                  linewidth=0.6, density=density, arrowsize=0.6)
+    ax.set_aspect("equal")
+    ax.figure.colorbar(image, ax=ax, label="ω" if color == "vorticity" else "|v|")
+    return ax

@@ -1,0 +1,45 @@
+import numpy as np
+import pytest
+from scipy.special import eval_legendre
+
+from analysis.multipoles import BulkMultipoles, SlitMultipoles
+
+
+def test_bulk_legendre_projection_recovers_force_and_source_multipoles():
+    # u_r = Σ (A_n r^-n + B_n r^-n-2) P_n(cos θ), eq. (7) of paper II
+    A = {1: 0.0, 2: -0.8, 3: 0.3}
+    B = {1: 2.0, 2: 0.5, 3: -1.5}
+    r = np.linspace(8, 60, 40)
+    theta = np.linspace(0, np.pi, 181)
+    u = sum((A[n] * r[:, None] ** -n + B[n] * r[:, None] ** (-n - 2)) * eval_legendre(n, np.cos(theta))[None, :]
+            for n in A)
+    m = BulkMultipoles(n_max=4).compute(r, theta, u)
+    for n in A:
+        np.testing.assert_allclose(m.modes[n], A[n] * r ** -n + B[n] * r ** (-n - 2), atol=2e-7)
+        fit = m.fit(n)
+        assert fit.coefficients[0] == pytest.approx(A[n], abs=1e-5)
+        assert fit.coefficients[1] == pytest.approx(B[n], rel=1e-3)
+    np.testing.assert_allclose(m.modes[4], 0.0, atol=1e-7)
+    # force dipole alone decays as r^-2
+    assert m.power_law(2, r_min=40).exponent == pytest.approx(-2.0, abs=0.02)
+
+
+def test_slit_cosine_projection():
+    # ũ_ρ = Σ (𝒜_n + ℬ_n) ρ^-(n+1) cos(nφ), eq. (8) of paper II
+    c = {1: 3.0, 2: -2.0, 3: 0.7}
+    rho = np.linspace(10, 80, 30)
+    phi = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    u = sum(c[n] * rho[:, None] ** -(n + 1) * np.cos(n * phi)[None, :] for n in c)
+    m = SlitMultipoles(n_max=4).compute(rho, phi, u)
+    for n in c:
+        np.testing.assert_allclose(m.modes[n], c[n] * rho ** -(n + 1), rtol=1e-10)
+        assert m.fit(n).coefficients[0] == pytest.approx(c[n], rel=1e-10)
+        assert m.power_law(n).exponent == pytest.approx(-(n + 1), abs=1e-9)
+    np.testing.assert_allclose(m.modes[0], 0.0, atol=1e-14)
+
+
+def test_bad_flow_grids():
+    with pytest.raises(ValueError, match="shape"):
+        BulkMultipoles().compute(np.arange(3) + 1.0, np.linspace(0, np.pi, 5), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="one period"):
+        SlitMultipoles().compute(np.arange(3) + 1.0, np.linspace(0, np.pi, 20), np.zeros((3, 20)))
