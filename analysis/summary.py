@@ -183,7 +183,10 @@ class RunAnalysis:
             else:
                 per_block = np.array([sums[b].sum(axis=0) / counts[b].sum(axis=0) / self._v_sq[idx][b].mean()
                                       for b in blocks])
-                error = np.nanstd(per_block, axis=0, ddof=1) / np.sqrt(np.isfinite(per_block).sum(axis=0))
+                n_ok = np.isfinite(per_block).sum(axis=0)
+                mean = np.nansum(per_block, axis=0) / n_ok
+                var = np.nansum((per_block - mean) ** 2, axis=0) / (n_ok - 1)
+                error = np.where(n_ok > 1, np.sqrt(var / n_ok), np.inf)
         return count_zero_crossings(c, t.cv_significance, error, t.cv_error_sigmas)
 
     @property

@@ -1,0 +1,94 @@
+"""Synthetic trajectories built to be each state are classified as that state."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from analysis.states import (DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, STATES,
+                             TURBULENT, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings)
+from analysis.summary import RunAnalysis
+from analysis.synthetic import synthetic_trajectory
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {state: RunAnalysis().compute(synthetic_trajectory(state)) for state in STATES}
+
+
+@pytest.mark.parametrize("state", STATES)
+def test_synthetic_state_is_recognised(runs, state):
+    run = runs[state]
+    features = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                         for k, v in run.features.as_dict().items())
+    print(f"\n{state}: classified {run.state} (confidence {run.confidence:.2f})\n  {features}\n  {run.decision.reason}")
+    assert run.state == state, run.decision.reason
+
+
+def test_signatures_of_the_papers(runs):
+    f = {s: r.features for s, r in runs.items()}
+    # jammed ⟨v·ê⟩ ≈ 0.18 v0 < dynamic cluster ≈ 0.4 v0 (thesis L9752, L9759)
+    assert f[JAMMED_CLUSTER].swim_speed < 0.3 < f[DYNAMIC_CLUSTER].swim_speed
+    # P(φ_loc): narrow and low in the dilute disordered state, broad with swarms
+    assert f[DISORDERED].phi_loc_std < f[DYNAMIC_SWARMS].phi_loc_std
+    assert f[DISORDERED].phi_loc_mean < 0.2
+    # turbulence: maximum of E(k) near 0.2 k_c (thesis L9955)
+    assert 0.1 < f[TURBULENT].ek_peak < 0.35
+    assert f[TURBULENT].ek_low_slope > 0 > f[TURBULENT].ek_high_slope
+    # a single swarm is polar, a jammed cluster is not
+    assert f[SINGLE_SWARM].largest_cluster_polar_order > 0.9 > f[JAMMED_CLUSTER].largest_cluster_polar_order
+
+
+def test_every_measure_unchanged_by_translation_across_the_boundary(runs):
+    tr = synthetic_trajectory(DYNAMIC_SWARMS)
+    moved = dataclasses.replace(tr, positions=tr.positions + np.array([0.29, -0.83, 0.0]) * tr.box_edges)
+    a, b = runs[DYNAMIC_SWARMS], RunAnalysis().compute(moved)
+    fa, fb = a.features.as_dict(), b.features.as_dict()
+    for key in fa:
+        np.testing.assert_allclose(fb[key], fa[key], rtol=1e-6, atol=1e-9, err_msg=key)
+    np.testing.assert_allclose(b.velocity_correlation, a.velocity_correlation, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(b.orientational_correlation, a.orientational_correlation, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(b.spectrum.spectrum, a.spectrum.spectrum, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(b.phi_loc.distribution, a.phi_loc.distribution)
+    np.testing.assert_allclose(b.series.drop(columns=["step", "time"]), a.series.drop(columns=["step", "time"]),
+                               rtol=1e-6, atol=1e-9)
+
+
+def _features(**changes):
+    base = dict(largest_cluster_fraction=1.0, largest_cluster_polar_order=0.1, clustered_fraction=1.0,
+                large_cluster_speed=0.1, swim_speed=0.15, polar_order=0.1, nematic_order=0.9,
+                phi_loc_mean=0.8, phi_loc_std=0.05, phi_loc_bimodality=0.3, cv_zero_crossings=0, ek_peak=0.07,
+                ek_peak_interior=False, ek_low_slope=np.nan, ek_low_r2=np.nan, ek_high_slope=-0.5,
+                ek_high_r2=0.1, ce_probe=0.95, ce_decay_time=np.inf)
+    base.update(changes)
+    from analysis.states import StateFeatures
+    return StateFeatures(**base)
+
+
+def test_decisions_follow_the_named_thresholds():
+    t = StateThresholds()
+    assert classify_state(_features()).state == JAMMED_CLUSTER
+    assert classify_state(_features(swim_speed=0.45)).state == DYNAMIC_CLUSTER
+    assert classify_state(_features(ce_probe=0.1)).state == DYNAMIC_CLUSTER
+    assert classify_state(_features(swim_speed=0.7, largest_cluster_polar_order=0.9)).state == SINGLE_SWARM
+    assert classify_state(_features(swim_speed=0.45), dataclasses.replace(t, jammed_speed_max=0.5)).state \
+        == JAMMED_CLUSTER
+    turbulent = dict(cv_zero_crossings=2, ek_peak=0.2, ek_peak_interior=True, ek_low_slope=1.2, ek_low_r2=0.9,
+                     ek_high_slope=-1.2, ek_high_r2=0.9)
+    assert classify_state(_features(**turbulent)).state == TURBULENT
+    assert classify_state(_features(**{**turbulent, "cv_zero_crossings": 0})).state == JAMMED_CLUSTER
+    assert classify_state(_features(**{**turbulent, "ek_peak": 0.9})).state == JAMMED_CLUSTER
+    small = dict(largest_cluster_fraction=0.2, clustered_fraction=0.5, large_cluster_speed=0.8, phi_loc_std=0.3)
+    assert classify_state(_features(**small)).state == DYNAMIC_SWARMS
+    assert classify_state(_features(**{**small, "large_cluster_speed": 0.2})).state == DISORDERED
+    assert classify_state(_features(**{**small, "phi_loc_std": 0.05})).state == DISORDERED
+    d = classify_state(_features(**small))
+    assert "0.30" in d.reason and d.features.phi_loc_std == 0.3
+
+
+def test_zero_crossings_and_bimodality():
+    c = np.array([1.0, 0.5, 0.001, -0.002, 0.003, -0.2, -0.1, np.nan, 0.05])
+    assert count_zero_crossings(c, 0.01) == 2
+    assert count_zero_crossings(c, 0.01, error=np.full(c.size, 0.04)) == 1
+    rng = np.random.default_rng(0)
+    assert bimodality_coefficient(np.r_[rng.normal(0.2, 0.03, 500), rng.normal(0.9, 0.03, 500)]) > 5 / 9
+    assert bimodality_coefficient(rng.normal(0.5, 0.05, 1000)) < 5 / 9

@@ -1,0 +1,56 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis.io import TrajectoryError, write_rod_trajectory
+from analysis.summary import RunAnalysis, block_mean_error, summary_table, write_summary_table
+from analysis.synthetic import synthetic_trajectory
+
+
+def _write(tmp_path, state, name, **kw):
+    tr = synthetic_trajectory(state, **kw)
+    path = tmp_path / f"{name}.h5"
+    write_rod_trajectory(path, tr.box_edges, tr.positions, tr.orientations, tr.velocities,
+                         steps=tr.steps, times=tr.times, parameters=tr.parameters)
+    return path
+
+
+def test_summary_rows_from_files(tmp_path):
+    paths = [_write(tmp_path, "jammed cluster", "jam"), _write(tmp_path, "single swarm", "swarm")]
+    table = summary_table(paths)
+    assert list(table.state) == ["jammed cluster", "single swarm"]
+    row = table.iloc[0]
+    for column in ("aspect_ratio", "phi", "chi", "v0", "n_rods", "largest_cluster_fraction",
+                   "largest_cluster_fraction_err", "swim_speed_err", "feature_ce_probe", "confidence", "state_reason"):
+        assert column in table.columns
+    assert row.aspect_ratio == pytest.approx(1.75)
+    assert row.phi_box == pytest.approx(row.phi)
+    assert row.largest_cluster_fraction == 1.0 and row.largest_cluster_fraction_err == 0.0
+    assert row.swim_speed == pytest.approx(0.15, abs=0.02)
+    assert 0 <= row.confidence <= 1
+    parquet, csv = write_summary_table(table, tmp_path / "tables" / "states")
+    back = pd.read_parquet(parquet)
+    assert list(back.state) == list(table.state)
+    assert pd.read_csv(csv).shape == table.shape
+
+
+def test_block_mean_error():
+    x = np.r_[np.zeros(5), np.ones(5)]
+    mean, err = block_mean_error(x, 2)
+    assert mean == 0.5 and err == pytest.approx(0.5)
+    assert np.isnan(block_mean_error(x, 1)[1])
+    assert np.isnan(block_mean_error([np.nan, np.nan], 2)[0])
+
+
+def test_start_beyond_the_snapshots(tmp_path):
+    path = _write(tmp_path, "disordered", "short", n_frames=3)
+    with pytest.raises(TrajectoryError, match=r"short.h5: /particles/rods/position/value: no snapshots after start = 5"):
+        RunAnalysis(start=5).compute(path)
+
+
+def test_single_snapshot_run(tmp_path):
+    path = _write(tmp_path, "single swarm", "one", n_frames=1)
+    run = RunAnalysis().compute(path)
+    assert run.state == "single swarm"
+    assert np.isnan(run.confidence)
+    assert run.summary_row().n_snapshots.item() == 1
