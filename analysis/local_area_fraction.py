@@ -112,7 +112,9 @@ class LocalAreaFraction:
         if self.method == "freud":
             areas = freud.locality.Voronoi().compute((box, spheres)).volumes
         else:
-            areas = periodic_voronoi_areas(box, spheres)
+            # voids next to rods are about a rod long: start the image padding at 2 l_S
+            # (periodic_voronoi_areas widens it until the triangulation is verified)
+            areas = periodic_voronoi_areas(box, spheres, margin=2.0 * self.geometry.length)
         self._cell = areas.reshape(n_rods, self.geometry.n_spheres).sum(axis=1)
         self._phi = self.geometry.area / self._cell
         self._counts += np.histogram(np.clip(self._phi, 0, self.bin_edges[-1] - 1e-12), self.bin_edges)[0]
