@@ -132,10 +132,7 @@ class ShearStress(Observer):
         v = sim.v_all[:, :N]
         dvx = v[0] - pre[0, :N]
         s_coll = -f.mass * float((dvx * sim.bins.r[1, :N]).sum()) / (V * f.dt)
-        # the LE images' v_x is still shifted by -rate*Ly here: undo for the kinetic part
-        vx = v[0].clone()
-        if sim.bins.le_index is not None and sim.bins.le_index.numel():
-            vx[sim.bins.le_index] += sim.bins.le_dvx
+        vx = v[0]
         Ly = sim.scene.box.cells[1]
         pec = vx - rate * (sim.x_fluid[1] - 0.5 * Ly)
         vy = v[1]

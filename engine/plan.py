@@ -91,15 +91,15 @@ def compile_plan(scene) -> Plan:
                              "x += v dt + g dt^2/2, v += g dt", state))
     else:
         ops.append(Operation("stream", "free flight x += v dt, eq. (1) paper I", state))
+    if bd.walls.enabled:
+        ops.append(Operation("bounce_back_walls", "no-slip bounce-back at z = 0, Lz at the crossing point "
+                             "(thesis L3225)"))
     if le:
         ops.append(Operation("lees_edwards_boundary", "Lees-Edwards images in y, x -= offset, "
                              "v_x -= rate Ly (thesis L6907); periodic x, z"))
     else:
         ops.append(Operation("wrap_periodic", "fold into the periodic box" +
                              (" (x, y)" if bd.walls.enabled else " (x, y, z)")))
-    if bd.walls.enabled:
-        ops.append(Operation("bounce_back_walls", "no-slip bounce-back at z = 0, Lz at the crossing point "
-                             "(thesis L3225)"))
     ops.append(Operation("grid_shift", "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"))
     if bd.walls.enabled:
         ops.append(Operation("wall_ghosts", "ghost particles in the wall parts of cut cells, eq. (3.16) "
@@ -137,12 +137,12 @@ def compile_plan(scene) -> Plan:
     else:
         what = RULE_WHAT[f.rule]
     ops.append(Operation(f"collide_{f.rule}", what, rule_buf))
+    if le:
+        ops.append(Operation("lees_edwards_unbin", "restore v_x of the Lees-Edwards image particles"))
     for o in observers:
         ops.append(Operation(f"measure_{o.name}", (o.__doc__ or "").strip().split("\n")[0],
                              o.buffer_bytes(M, C, isz), when=f"every {obs.every} steps after "
                              f"{scene.run.equilibration} equilibration steps"))
-    if le:
-        ops.append(Operation("lees_edwards_unbin", "restore v_x of the Lees-Edwards image particles"))
     if scene.run.sort_every:
         ops.append(Operation("sort_by_cell", "reorder particles by cell for memory locality",
                              {"permutation (N) int64": 8 * N, "sort scratch (3, N)": 3 * N * isz},

@@ -60,8 +60,14 @@ class Simulation:
         self.last_chi = None
         self._pre = None
         self.observers = make_observers(scene) if scene.observables.any() else []
-        self._ops = [getattr(self, "_op_" + op.name) for op in self.plan.ops
-                     if not op.name.startswith("measure_")]
+        # all measure_* operations of the plan run as one `observe` operation at their place
+        self._ops = []
+        for op in self.plan.ops:
+            if op.name.startswith("measure_"):
+                if self._op_observe not in self._ops:
+                    self._ops.append(self._op_observe)
+            else:
+                self._ops.append(getattr(self, "_op_" + op.name))
         self._walls = scene.boundaries.walls.enabled
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
@@ -168,30 +174,28 @@ class Simulation:
     def _op_collide_srd(self):
         f = self.scene.fluid
         collide_srd(self.v_all, self.bins, self.gen, self.ws, f.srd_angle, f.srd_thermostat, **self._rule_kw)
-        self._after_collision()
 
     def _op_collide_at(self):
         collide_at(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
-        self._after_collision()
 
     def _op_collide_at_a(self):
         collide_at_a(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
-        self._after_collision()
 
     def _op_collide_extended(self):
         f = self.scene.fluid
         self.last_chi = collide_extended(self.v_all, self.bins, self.gen, self.ws, f.c, f.probability,
                                          f.angular_momentum, **self._rule_kw)
-        self._after_collision()
 
-    def _after_collision(self):
-        if self.observers and self._sampling():
+    def _op_observe(self):
+        if self._sampling():
             for o in self.observers:
                 o.record(self.step_count + 1, o.measure(self, self._pre))
         self._pre = None
 
     def _op_lees_edwards_unbin(self):
         unbin_lees_edwards(self.v_all, self.bins)
+        if self._pre is not None:      # keep pre-collision velocities in the same frame
+            unbin_lees_edwards(self._pre, self.bins)
 
     def _op_sort_by_cell(self):
         if (self.step_count + 1) % self.scene.run.sort_every:

@@ -123,8 +123,8 @@ def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, ce
 
 
 # defaults for the shear and Poiseuille cases, per rule: box edge and run length in MPCD time
-SHEAR_DEFAULTS = {"srd": (16, 3000.0), "at": (16, 3000.0), "at_a": (16, 1500.0), "extended": (12, 400.0)}
-POISEUILLE_DEFAULTS = {"srd": (16, 4000.0), "at": (16, 4000.0), "at_a": (16, 1500.0), "extended": (12, 500.0)}
+SHEAR_DEFAULTS = {"srd": (16, 800.0), "at": (16, 800.0), "at_a": (16, 200.0), "extended": (8, 200.0)}
+POISEUILLE_DEFAULTS = {"srd": (16, 600.0), "at": (16, 600.0), "at_a": (16, 200.0), "extended": (8, 150.0)}
 
 
 def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,

@@ -54,3 +54,24 @@ def test_single_snapshot_run(tmp_path):
     assert run.state == "single swarm"
     assert np.isnan(run.confidence)
     assert run.summary_row().n_snapshots.item() == 1
+
+
+def test_command_line(tmp_path, capsys):
+    from analysis.__main__ import main
+    path = _write(tmp_path, "jammed cluster", "cli", n_frames=4)
+    assert main(["summarise", str(path), "--out", str(tmp_path / "t" / "runs")]) == 0
+    assert "jammed cluster" in capsys.readouterr().out
+    assert (tmp_path / "t" / "runs.parquet").exists() and (tmp_path / "t" / "runs.csv").exists()
+    assert main(["summarise", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing.h5" in err[0] and "does not exist" in err[0]
+
+
+def test_dotted_engine_parameter_names(tmp_path):
+    tr = synthetic_trajectory("jammed cluster", n_frames=2)
+    params = {f"rods.{k}": v for k, v in tr.parameters.items()}
+    path = tmp_path / "dotted.h5"
+    write_rod_trajectory(path, tr.box_edges, tr.positions, tr.orientations, tr.velocities, parameters=params)
+    from analysis.io import read_rod_trajectory
+    back = read_rod_trajectory(path)
+    assert back.geometry == tr.geometry and back.v0 == pytest.approx(tr.v0)
