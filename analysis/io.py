@@ -115,26 +115,40 @@ class RodTrajectory:
         """The periodic 2D midplane box Lx x Ly (freud)."""
         return midplane_box(self.box_edges[:2])
 
+    def parameter(self, name, default=None):
+        """A /parameters attribute by its name, or by a unique dotted name ending in it
+        (the engine flattens its scene, e.g. ``rods.spacing``)."""
+        p = self.parameters
+        if name in p:
+            return p[name]
+        hits = [k for k in p if k.endswith("." + name)]
+        if len(hits) > 1:
+            raise TrajectoryError(self.path, "/parameters", f"attribute {name!r} is ambiguous: {sorted(hits)}")
+        return p[hits[0]] if hits else default
+
     @property
     def geometry(self) -> RodGeometry:
         """Rod shape from /parameters (n_spheres 10, radius 3 by default; spacing or α)."""
-        p = self.parameters
-        n = int(p.get("n_spheres", 10))
-        r = float(p.get("radius", 3.0))
-        if "spacing" in p:
-            return RodGeometry(n_spheres=n, radius=r, spacing=float(p["spacing"]))
-        if "aspect_ratio" in p:
-            return RodGeometry.from_aspect_ratio(float(p["aspect_ratio"]), n_spheres=n, radius=r)
+        n = int(self.parameter("n_spheres", 10))
+        r = float(self.parameter("radius", 3.0))
+        spacing, alpha = self.parameter("spacing"), self.parameter("aspect_ratio")
+        try:
+            if spacing is not None:
+                return RodGeometry(n_spheres=n, radius=r, spacing=float(spacing))
+            if alpha is not None:
+                return RodGeometry.from_aspect_ratio(float(alpha), n_spheres=n, radius=r)
+        except ValueError as exc:
+            raise TrajectoryError(self.path, "/parameters", str(exc)) from None
         raise TrajectoryError(self.path, "/parameters", "needs attribute 'spacing' or 'aspect_ratio'")
 
     @property
     def v0(self) -> float:
         """Squirmer speed v0 = 2/3 B1 (physics.md section 2); /parameters v0 wins if present."""
-        p = self.parameters
-        if "v0" in p:
-            return float(p["v0"])
-        if "B1" in p:
-            return 2.0 / 3.0 * float(p["B1"])
+        v0, b1 = self.parameter("v0"), self.parameter("B1")
+        if v0 is not None:
+            return float(v0)
+        if b1 is not None:
+            return 2.0 / 3.0 * float(b1)
         raise TrajectoryError(self.path, "/parameters", "needs attribute 'v0' or 'B1'")
 
     def frames(self, start=0, stop=None):
@@ -236,10 +250,10 @@ def read_rod_trajectory(path, check_area_fraction=True) -> RodTrajectory:
                          orientations=data["orientation"], velocities=data["velocity"],
                          angular_velocities=data.get("angular_velocity", np.zeros_like(data["position"])),
                          parameters=parameters)
-    if check_area_fraction and "phi" in parameters:
+    if check_area_fraction and traj.parameter("phi") is not None:
         geometry = traj.geometry
         phi_box = traj.n_rods * geometry.area / (edges[0] * edges[1])
-        phi = float(parameters["phi"])
+        phi = float(traj.parameter("phi"))
         if abs(phi_box - phi) > AREA_FRACTION_TOLERANCE * phi:
             raise TrajectoryError(path, f"{box_name}/edges",
                                   f"box {edges[0]:g} x {edges[1]:g} with {traj.n_rods} rods gives area fraction "

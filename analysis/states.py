@@ -30,6 +30,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from scipy.stats import kurtosis, skew
 
 DISORDERED = "disordered"
 DYNAMIC_SWARMS = "dynamic swarms"
@@ -159,7 +160,6 @@ def count_zero_crossings(c, significance: float, error=None, n_sigma: float = 2.
 def bimodality_coefficient(x) -> float:
     """Sarle's bimodality coefficient b = (g² + 1) / (κ + 3(n−1)²/((n−2)(n−3))); b > 5/9 hints
     at a bimodal distribution (g skewness, κ excess kurtosis, bias-corrected)."""
-    from scipy.stats import kurtosis, skew
     x = np.asarray(x, dtype=np.float64)
     n = x.size
     if n < 4 or np.ptp(x) == 0:

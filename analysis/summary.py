@@ -17,7 +17,7 @@ import pandas as pd
 from .clusters import RodClusters
 from .correlations import OrientationalAutocorrelation, OrientationalPairCorrelation, VelocityPairCorrelation
 from .geometry import RodGeometry, in_plane_unit
-from .io import RodTrajectory, read_rod_trajectory
+from .io import RodTrajectory, TrajectoryError, read_rod_trajectory
 from .local_area_fraction import LocalAreaFraction
 from .order import OrderParameters
 from .spectrum import PowerSpectrum
@@ -72,7 +72,6 @@ class RunAnalysis:
         v0 = self.v0 = self._v0 or traj.v0
         frames = list(traj.frames(self.start))
         if not frames:
-            from .io import TrajectoryError
             raise TrajectoryError(traj.path, "/particles/rods/position/value",
                                   f"no snapshots after start = {self.start} (T = {traj.n_frames})")
         box = traj.box
