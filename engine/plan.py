@@ -39,7 +39,8 @@ class Plan:
         return [b for op in self.ops for b in op.buffers]
 
     def describe(self) -> str:
-        lines = [f"step plan: {self.n_particles} fluid particles, up to {self.n_ghost_max} ghosts, "
+        ghosts = f", up to {self.n_ghost_max} ghosts" if self.n_ghost_max else ""
+        lines = [f"step plan: {self.n_particles} fluid particles{ghosts}, "
                  f"{self.n_cells} collision cells, {self.dtype}"]
         for i, op in enumerate(self.ops, 1):
             mem = sum(op.buffers.values())

@@ -1,0 +1,156 @@
+"""Step plans contain only what a scene needs; bad input gives one line and exit code 2;
+run directories, checkpoints and resume."""
+import json
+import os
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from engine import Scene, Simulation, compile_plan
+from engine.cli import main
+
+WALL_WORDS = ("wall", "ghost")
+INERTIA_WORDS = ("inertia",)
+OBS_WORDS = ("measure_", "pre_collision", "record_")
+
+
+def _names_and_buffers(plan):
+    return " ".join(plan.names).lower(), " ".join(plan.buffer_names()).lower()
+
+
+def test_periodic_at_plan_is_minimal():
+    plan = compile_plan(Scene.from_dict({"box": {"cells": [16, 16, 16]}, "fluid": {"rule": "at"}}))
+    names, bufs = _names_and_buffers(plan)
+    assert plan.names == ["stream", "wrap_periodic", "grid_shift", "bin_cells", "collide_at"]
+    for w in WALL_WORDS + INERTIA_WORDS + OBS_WORDS + ("lees", "force"):
+        assert w not in names and w not in bufs, w
+    # memory: particle state + binning + AT scratch, nothing else
+    N, C = plan.n_particles, plan.n_cells
+    expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 8 * C) + (3 * N * 4 + 3 * C * 4 + 3 * N * 4)
+    assert plan.memory_bytes() == expected
+
+
+@pytest.mark.parametrize("scene,present,absent", [
+    ({"fluid": {"rule": "at_a"}}, ["collide_at_a", "inertia"], ["wall", "ghost", "measure_"]),
+    ({"fluid": {"rule": "at"}, "boundaries": {"walls": True}},
+     ["bounce_back_walls", "wall_ghosts"], ["inertia", "measure_", "lees"]),
+    ({"fluid": {"rule": "srd"}, "boundaries": {"lees_edwards": {"shear_rate": 0.01}},
+      "observables": {"shear_stress": True}},
+     ["lees_edwards_boundary", "measure_shear_stress", "pre-collision", "lees_edwards_unbin"], ["wall", "inertia"]),
+    ({"fluid": {"rule": "extended", "angular_momentum": False}}, ["collide_extended"], ["inertia", "wall"]),
+    ({"fluid": {"rule": "extended"}}, ["collide_extended", "inertia"], ["wall", "measure_"]),
+    ({"fluid": {"rule": "at"}, "boundaries": {"body_force": {"kind": "double_poiseuille", "g": [0.001, 0, 0]}},
+      "observables": {"profiles": [{"quantity": "vx", "axis": "y"}]}},
+     ["stream_accelerated", "measure_profile_vx_y"], ["wall", "inertia", "pre-collision"]),
+])
+def test_plan_contents(scene, present, absent):
+    d = {"box": {"cells": [8, 8, 8]}}
+    d.update(scene)
+    plan = compile_plan(Scene.from_dict(d))
+    text = plan.describe().lower()
+    for w in present:
+        assert w in text, (w, text)
+    for w in absent:
+        assert w not in text, (w, text)
+
+
+def test_plan_drives_the_simulation():
+    """The operations a simulation runs are exactly the plan's (observers as one operation)."""
+    sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "at"}, "boundaries": {"walls": True}})
+    sim = Simulation(sc)
+    assert [op.__name__[4:] for op in sim._ops] == sim.plan.names
+
+
+def _run_cli(*args):
+    r = subprocess.run([sys.executable, "-m", "engine.cli", *args], capture_output=True, text=True,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return r.returncode, r.stdout, r.stderr
+
+
+BAD = [
+    ({"fluid": {"n0": -1}}, "fluid.n0"),
+    ({"fluid": {"dt": 0}}, "fluid.dt"),
+    ({"fluid": {"dt": -0.1}}, "fluid.dt"),
+    ({"fluid": {"rule": "mpc"}}, "fluid.rule"),
+    ({"box": {"cells": [16, 16.5, 16]}}, "box.cells[1]"),
+    ({"box": {"cells": [16, 16, 1]}, "boundaries": {"walls": True}}, "box.cells[2]"),
+    ({"fluid": {"probability": "quadratic", "rule": "extended"}}, "fluid.probability"),
+    ({"fluid": {"srd_angle": 200}}, "fluid.srd_angle"),
+    ({"fluid": {"viscosity": 3}}, "fluid.viscosity"),
+    ({"run": {"dtype": "float16"}}, "run.dtype"),
+]
+
+
+@pytest.mark.parametrize("scene,field", BAD)
+def test_bad_scene_one_line_exit_2(tmp_path, capsys, scene, field):
+    p = tmp_path / "scene.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    rc = main(["plan", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = [l for l in err.strip().splitlines() if l]
+    assert len(lines) == 1 and field in lines[0], err
+
+
+def test_bad_command_line_one_line_exit_2(tmp_path, capsys):
+    for args in (["bench", "--rule", "foo"], ["validate", "eos", "--cells", "0"], ["validate", "nothing"],
+                 ["run", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "o")]):
+        try:
+            rc = main(args)
+        except SystemExit as exc:
+            rc = exc.code
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.strip().splitlines()) == 1, (args, err)
+    # the installed console entry point really exits with status 2
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump({"fluid": {"rule": "mpc"}}))
+    rc, out, err = _run_cli("plan", str(p))
+    assert rc == 2 and err.strip() == "mpcd: error: fluid.rule: must be one of srd, at, at_a, extended (got 'mpc')"
+
+
+def test_run_directory_checkpoint_resume(tmp_path):
+    """A run writes run.json + H5MD observables; a resumed CPU run equals an uninterrupted one."""
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at_a", "n0": 5, "dt": 0.05},
+             "observables": {"every": 2, "temperature": True, "momentum": True},
+             "run": {"steps": 20, "checkpoint_every": 10, "seed": 7, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "full"), "--quiet"]) == 0
+    meta = json.loads((tmp_path / "full" / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["step"] == 20 and meta["particle_steps_per_s"] > 0
+    with h5py.File(tmp_path / "full" / "trajectory.h5") as h5:
+        assert h5["h5md"].attrs["complete"]
+        assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
+        assert h5["observables/temperature/value"].shape == (10, 2)
+        assert h5["parameters"].attrs["fluid.rule"] == "at_a"
+    # interrupted after 10 steps, then resumed
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--steps", "10", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "--quiet"]) == 0
+    a = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+    with h5py.File(tmp_path / "part" / "trajectory.h5") as h5:
+        assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
+
+
+def test_failed_run_is_not_marked_complete(tmp_path, monkeypatch):
+    from engine.errors import SimulationError
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5},
+             "observables": {"temperature": True, "every": 1}, "run": {"steps": 10}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+
+    def boom(self):
+        if self.step_count == 5:
+            raise SimulationError("step 5: temperature is NaN (test)")
+    monkeypatch.setattr(Simulation, "_op_grid_shift", boom)
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 1
+    meta = json.loads((tmp_path / "r" / "run.json").read_text())
+    assert meta["status"] == "failed" and "temperature" in meta["message"]
+    with h5py.File(tmp_path / "r" / "trajectory.h5") as h5:
+        assert not h5["h5md"].attrs["complete"]
