@@ -88,13 +88,16 @@ class PowerSpectrum:
         peak_ratio: the fit windows stay a factor ``peak_ratio`` away from the maximum.
         high_k_max: the large-k fit ends at ``high_k_max × k_c``: the power law lies between
             the maximum and the drop of E(k) to zero close to k_c (thesis L9950).
+        min_window: the maximum is interior when the small-k window [k_min, k_peak /
+            peak_ratio] spans at least this factor in k.
     """
 
-    def __init__(self, rod_length: float, k=None, peak_ratio: float = 1.5, high_k_max: float = 0.6):
+    def __init__(self, rod_length: float, k=None, peak_ratio: float = 1.5, high_k_max: float = 0.6,
+                 min_window: float = 1.3):
         self.rod_length = float(rod_length)
         self.k_c = 2 * np.pi / self.rod_length
         self._k = None if k is None else np.asarray(k, dtype=np.float64)
-        self.peak_ratio, self.high_k_max = float(peak_ratio), float(high_k_max)
+        self.peak_ratio, self.high_k_max, self.min_window = float(peak_ratio), float(high_k_max), float(min_window)
 
     def compute(self, r, c_v):
         """E(k) from C_v(r) (bin centres r); returns self."""
@@ -124,7 +127,7 @@ class PowerSpectrum:
     @property
     def peak_is_interior(self) -> bool:
         """The maximum lies inside the range with room for a fit window below it."""
-        return self.k_peak > self.peak_ratio * 1.3 * self._k_used[0]
+        return self.k_peak / self.peak_ratio >= self.min_window * self._k_used[0]
 
     @property
     def low_k_fit(self) -> PowerLawFit:

@@ -2,7 +2,7 @@
 
 These are kinematic constructions, not simulations: positions, axes and velocities are
 prescribed so that each trajectory carries the signature the papers give for its state
-(:mod:`analysis.states`). Rods are α = 1.75 (d = R/6 ... here d = 0.5, R = 3, l_S = 10.5),
+(:mod:`analysis.states`). Rods are α = 1.75 (N_sq = 10, R = 3, d = R/6 = 0.5, l_S = 10.5),
 v0 = 2/3 B1 with B1 = 0.1, snapshots ``frame_interval`` apart.
 
 ``python -m analysis.synthetic`` classifies one trajectory per state and prints the features.
@@ -33,7 +33,7 @@ def _wrap(p, lengths):
 
 def _random_sequential(rng, n, lengths, theta, geometry=GEOMETRY, avoid=None, gap=0.3, tries=20000):
     """Place n rods with axes ``theta`` at random without sphere overlaps (periodic)."""
-    placed, spheres = [], [] if avoid is None else [avoid]
+    placed = []
     have = np.zeros((0, 2)) if avoid is None else avoid
     for i in range(n):
         for _ in range(tries):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from analysis.local_area_fraction import LocalAreaFraction, periodic_voronoi_areas
-from conftest import rod_lattice
+from rod_configurations import rod_lattice
 
 
 @pytest.mark.parametrize("stagger", [False, True])

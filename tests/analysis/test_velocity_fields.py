@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from analysis.fields import CoarseGrainedVelocityField, spectral_vorticity
-from conftest import axes, rods
+from rod_configurations import axes, rods
 
 
 def test_single_rod_is_an_elliptic_gaussian(geometry):

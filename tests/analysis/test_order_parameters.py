@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from analysis.order import OrderParameters
-from conftest import axes
+from rod_configurations import axes
 
 
 def test_polar_and_nematic_order():

@@ -3,7 +3,7 @@ import pytest
 from scipy.special import jn_zeros
 
 from analysis.correlations import OrientationalAutocorrelation, OrientationalPairCorrelation, VelocityPairCorrelation
-from conftest import axes
+from rod_configurations import axes
 
 
 def vortex_lattice(n, L, k, rng):

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from analysis.clusters import RodClusters
-from conftest import axes, rods
+from rod_configurations import axes, rods
 
 L = 100.0
 
