@@ -212,18 +212,16 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.mirror(k)
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
-    xc = b.cell_sum(b.r, out=ws.get("ext_xc", (3, C)))
-    xc.mul_(inv_n)
-    ncell = dirs.index_select(1, k)                                  # (3, C)
     nhat = ws.get("ext_nhat", (3, M))
-    torch.index_select(ncell, 1, b.cell, out=nhat)
-    xcn = (xc * ncell).sum(0)                                        # n . x_xi per cell
+    torch.index_select(dirs.index_select(1, k), 1, b.cell, out=nhat)   # (3, M) plane normal
     tmp = ws.get("ext_tmp", (3, M))
-    proj = ws.get("ext_proj", (M,))
-    torch.mul(b.r, nhat, out=tmp)
-    torch.sum(tmp, 0, out=proj)
-    proj.sub_(b.gather(xcn.view(1, C), out=ws.get("ext_g1", (1, M)))[0])   # n . (x_i - x_xi)
     rows = ws.get("ext_rows", (3, M))
+    proj = rows[0]
+    torch.mul(b.r, nhat, out=tmp)
+    torch.sum(tmp, 0, out=proj)                                      # n . r_i
+    xcn = b.cell_sum(proj.view(1, M), out=ws.get("ext_xcn", (1, C)))[0]
+    xcn.mul_(inv_n)                                                  # n . x_xi (centre of mass)
+    proj.sub_(b.gather(xcn.view(1, C), out=tmp[0:1])[0])            # n . (x_i - x_xi)
     inA = ws.get("ext_inA", (M,), torch.bool)
     torch.gt(proj, 0, out=inA)
     rows[0].copy_(inA)
@@ -263,8 +261,12 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     dw = wn_new - rows[2].index_select(0, idx)
     dv = nhat.index_select(1, idx) * dw
     if angular_momentum:
-        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c
-        rs = b.r.index_select(1, idx) - xc.index_select(1, cs)
+        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c;
+        # centres of mass are needed only for the colliding cells
+        r_s = b.r.index_select(1, idx)
+        xc = b.grid.fold(torch.zeros(3, C, dtype=dtype, device=dev).index_add_(1, cs, r_s))
+        xc.mul_(inv_n)
+        rs = r_s - xc.index_select(1, cs)
         mom = torch.empty(12, idx.numel(), dtype=dtype, device=dev)
         _position_moments(rs, mom[0:9])
         cross(rs, dv, out=mom[9:12])
