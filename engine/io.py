@@ -106,7 +106,7 @@ class RunDirectory:
         with h5py.File(self.h5_path, "a") as h5:
             obs = h5.require_group("observables")
             for o in sim.observers:
-                if not o.steps:
+                if not o.steps or not o.values:
                     continue
                 vals = np.asarray(o.values, dtype=np.float64)
                 if vals.ndim == 1:
@@ -145,6 +145,14 @@ class RunDirectory:
             obs = h5.require_group("observables")
             for k, v in summary.items():
                 obs.attrs[k] = np.asarray(v)
+            for o in sim.observers:
+                if hasattr(o, "arrays") and o.n:
+                    g = obs.require_group(o.name)
+                    g.attrs["samples"] = o.n
+                    for name, arr in o.arrays().items():
+                        if name in g:
+                            del g[name]
+                        g.create_dataset(name, data=arr)
             h5["h5md"].attrs["complete"] = status == "complete"
         self.meta.update({"status": status, "finished": _now(), "step": sim.step_count,
                           "wall_s": sim.wall_s, "n_particles": sim.n_fluid,

@@ -191,6 +191,71 @@ class Profile(Observer):
         return {f"{self.name} bin index (M)": 8 * M}
 
 
+class Field(Observer):
+    """Time-averaged density and velocity per cell of the unshifted grid (Lx, Ly, Lz), fluid
+    particles only. Kept as running sums (a time series of 3D fields would be large); the error
+    is the standard error of the per-sample fields, assuming samples `every` steps apart are
+    independent (state `every` accordingly)."""
+    name = "field"
+
+    def __init__(self, cells):
+        super().__init__()
+        self.cells = tuple(cells)
+        self.n = 0
+        self.sums = None
+
+    def measure(self, sim, pre=None):
+        x, v = sim.x_fluid, sim.v_fluid
+        Lx, Ly, Lz = self.cells
+        c = torch.floor(x).to(torch.int64)
+        c[0].clamp_(0, Lx - 1)
+        c[1].clamp_(0, Ly - 1)
+        c[2].clamp_(0, Lz - 1)
+        cell = c[0] + Lx * (c[1] + Ly * c[2])
+        C = Lx * Ly * Lz
+        acc = torch.zeros(4, C, dtype=torch.float64, device=x.device)
+        acc[0].index_add_(0, cell, torch.ones_like(x[0], dtype=torch.float64))
+        acc[1:].index_add_(1, cell, v.double())
+        vel = acc[1:] / acc[0].clamp(min=1)
+        sample = torch.cat((acc[0:1], vel), 0)
+        if self.sums is None:
+            self.sums = torch.zeros(2, 4, C, dtype=torch.float64, device=x.device)
+        self.sums[0] += sample
+        self.sums[1] += sample * sample
+        self.n += 1
+        return None
+
+    def record(self, step, value):
+        self.steps.append(step)
+
+    def arrays(self):
+        """density (Lz, Ly, Lx), velocity (3, Lz, Ly, Lx), and their standard errors."""
+        Lx, Ly, Lz = self.cells
+        m = (self.sums[0] / self.n).cpu().numpy()
+        var = (self.sums[1] / self.n).cpu().numpy() - m * m
+        err = np.sqrt(np.clip(var, 0, None) / max(self.n - 1, 1))
+        shape = (Lz, Ly, Lx)
+        return {"density": m[0].reshape(shape), "velocity": m[1:].reshape((3,) + shape),
+                "density_err": err[0].reshape(shape), "velocity_err": err[1:].reshape((3,) + shape)}
+
+    def summary(self):
+        return {}
+
+    def state(self):
+        return {"steps": list(self.steps), "n": self.n,
+                "sums": None if self.sums is None else self.sums.cpu()}
+
+    def load_state(self, st):
+        self.steps = list(st["steps"])
+        self.n = st["n"]
+        self.sums = st["sums"]
+
+    def buffer_bytes(self, M, C, itemsize):
+        Lx, Ly, Lz = self.cells
+        return {"field sums (2, 4, Lx Ly Lz) float64": 2 * 4 * Lx * Ly * Lz * 8,
+                "field cell index (N) int64": 8 * M}
+
+
 def make_observers(scene):
     o = scene.observables
     obs = []
@@ -206,4 +271,6 @@ def make_observers(scene):
         obs.append(CollisionRate())
     for p in o.profiles:
         obs.append(Profile(p, scene.box.cells))
+    if o.fields:
+        obs.append(Field(scene.box.cells))
     return obs

@@ -144,6 +144,7 @@ class Observables:
     pressure: bool = False        # kinetic n kBT + collisional momentum flux, eq. (11) paper I
     shear_stress: bool = False    # kinetic eq. (34) + collisional eq. (24) of paper I
     collision_rate: bool = False  # extended rule: fraction of cells that collide, <chi>
+    fields: bool = False          # time-averaged density and velocity per cell (3D)
     profiles: list = field(default_factory=list)
 
     def validate(self):
@@ -156,7 +157,7 @@ class Observables:
 
     def any(self) -> bool:
         return bool(self.temperature or self.momentum or self.pressure or self.shear_stress
-                    or self.collision_rate or self.profiles)
+                    or self.collision_rate or self.fields or self.profiles)
 
 
 @dataclass

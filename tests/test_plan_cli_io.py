@@ -154,3 +154,18 @@ def test_failed_run_is_not_marked_complete(tmp_path, monkeypatch):
     assert meta["status"] == "failed" and "temperature" in meta["message"]
     with h5py.File(tmp_path / "r" / "trajectory.h5") as h5:
         assert not h5["h5md"].attrs["complete"]
+
+
+def test_field_observable_written(tmp_path):
+    """The 3D field observer averages density and velocity per cell; density averages to n0."""
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 6},
+             "observables": {"every": 1, "fields": True}, "run": {"steps": 10}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    with h5py.File(tmp_path / "r" / "trajectory.h5") as h5:
+        dens = h5["observables/field/density"][:]
+        vel = h5["observables/field/velocity"][:]
+        assert dens.shape == (4, 4, 4) and vel.shape == (3, 4, 4, 4)
+        assert abs(dens.mean() - 6.0) < 1e-12
+        assert h5["observables/field"].attrs["samples"] == 10
