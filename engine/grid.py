@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import torch
 
+from .errors import SimulationError
+
 
 class Grid:
     """Collision grid of a box of `cells` with optional slit walls normal to z."""
@@ -142,7 +144,13 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
         cell.add_(ci, alpha=nx)
         ci.copy_(c[2])
         cell.add_(ci, alpha=nx * ny)
-    counts = torch.bincount(cell, minlength=grid.n_cells)
+    try:
+        counts = torch.bincount(cell, minlength=grid.n_cells)
+    except RuntimeError:          # negative index: a NaN/Inf position
+        counts = None
+    if counts is None or counts.numel() != grid.n_cells:
+        raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
+                              "(likely cause: NaN velocities from dt too large or an extreme force)")
     grid.fold(counts)
     return Binning(cell=cell, r=r, n_cells=grid.n_cells, counts=counts, grid=grid,
                    le_index=le_index, le_dvx=le_dvx)

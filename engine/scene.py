@@ -170,9 +170,13 @@ class Run:
     checkpoint_every: int = 0     # steps; 0 = only at the end
     write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
     sort_every: int = 0           # reorder particles by cell every N steps (0 = never)
+    check_every: int = 100        # health check (NaN/Inf, temperature run-away) every N steps (0 = off)
+    max_temperature_ratio: float = 3.0   # stop when the measured kT exceeds this multiple of fluid.kT
 
     def validate(self):
-        for name in ("steps", "equilibration", "checkpoint_every", "write_every", "sort_every"):
+        if not _finite(self.max_temperature_ratio) or self.max_temperature_ratio <= 1:
+            raise InputError("run.max_temperature_ratio", "a number > 1", self.max_temperature_ratio)
+        for name in ("steps", "equilibration", "checkpoint_every", "write_every", "sort_every", "check_every"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 0:
                 raise InputError(f"run.{name}", "an integer >= 0", val)

@@ -158,6 +158,12 @@ class Simulation:
         self._v[:, self.n_fluid:self.n_fluid + ng] = gv
 
     def _op_bin_cells(self):
+        try:
+            self._bin()
+        except SimulationError as exc:
+            raise SimulationError(f"step {self.step_count + 1}: {exc}") from None
+
+    def _bin(self):
         self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
                                   le_offset=self.le_offset if self._le_rate else 0.0,
                                   le_dvx=self._le_rate * self.cells[1], v=self.v_all)
@@ -225,12 +231,35 @@ class Simulation:
         self.step_count += 1
         self.time += self.scene.fluid.dt
 
+    def check_health(self):
+        """Stop with a clear message when the fluid became unphysical: NaN/Inf velocities or
+        positions, or a temperature run-away (kinetic temperature above
+        run.max_temperature_ratio * kT). Costs two reductions; runs every run.check_every steps."""
+        f = self.scene.fluid
+        v = self.v_fluid
+        e = float((v.double() ** 2).sum())
+        if not math.isfinite(e) or not bool(torch.isfinite(self.x_fluid).all()):
+            raise SimulationError(
+                f"step {self.step_count}: fluid velocities or positions are NaN/Inf "
+                f"(likely cause: dt = {f.dt} too large for the forces, or a body force/shear rate far "
+                f"beyond the linear regime)")
+        kT = f.mass * e / (3 * self.n_fluid)
+        if kT > self.scene.run.max_temperature_ratio * f.kT:
+            raise SimulationError(
+                f"step {self.step_count}: temperature run-away, kinetic kT = {kT:.4g} > "
+                f"{self.scene.run.max_temperature_ratio} x fluid.kT (likely cause: SRD without thermostat "
+                f"under a body force or shear, or dt too large)")
+
     def run(self, steps: int, progress: bool = False, callback=None, callback_every: int = 0):
-        """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr."""
+        """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr.
+        Raises SimulationError (engine.errors) when `check_health` finds the run unphysical."""
         t0 = time.perf_counter()
         last = t0
+        check = self.scene.run.check_every
         for i in range(steps):
             self.step()
+            if check and self.step_count % check == 0:
+                self.check_health()
             if callback is not None and callback_every and (i + 1) % callback_every == 0:
                 callback(self)
             if progress:

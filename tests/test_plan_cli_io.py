@@ -169,3 +169,25 @@ def test_field_observable_written(tmp_path):
         assert dens.shape == (4, 4, 4) and vel.shape == (3, 4, 4, 4)
         assert abs(dens.mean() - 6.0) < 1e-12
         assert h5["observables/field"].attrs["samples"] == 10
+
+
+def test_nan_is_detected_with_step_and_cause(make_scene):
+    from engine.errors import SimulationError
+    sc = make_scene("at", run={"check_every": 5})
+    sim = Simulation(sc)
+    sim.run(3)
+    sim.v_fluid[0, 7] = float("nan")
+    with pytest.raises(SimulationError, match=r"step 4: a particle position is NaN/Inf"):
+        sim.run(5)
+
+
+def test_temperature_runaway_is_detected(make_scene):
+    """SRD without thermostat heats up under a strong body force; the health check stops it."""
+    from engine.errors import SimulationError
+    sc = make_scene("srd", boundaries={"body_force": {"kind": "uniform", "g": [0.5, 0.0, 0.0]}},
+                    run={"check_every": 10})
+    sc.boundaries.walls.enabled = False
+    sim = Simulation(sc)
+    # a uniform force on a periodic fluid accelerates it; velocities relative to rest grow
+    with pytest.raises(SimulationError, match="temperature run-away"):
+        sim.run(400)
