@@ -352,3 +352,76 @@ def extended_viscosity(n, dt, c, probability="bounded", kT=1.0, m=1.0):
     kin = n * kT * dt * (18.0 * n ** 2 / ((14.0 - 13.0 * n + 8.0 * n ** 2) * gam) - 0.5)
     return {"kinetic": _as_float(kin), "collisional": _as_float(coll),
             "total": _as_float(kin + coll), "Gamma": _as_float(gam), "Omega": _as_float(om)}
+
+
+# ----------------------------------------------------------------------------------------
+# Squirmers and squirmer rods (physics.md sec. 2)
+# ----------------------------------------------------------------------------------------
+
+def squirmer_swim_speed(B1):
+    """Swim speed of a spherical squirmer, v0 = 2/3 B1 (physics.md sec. 2, thesis L9260)."""
+    return _as_float(2.0 / 3.0 * np.asarray(B1, dtype=float))
+
+
+def rod_swim_speed_eq15(alpha, n_spheres=10, B1=0.1):
+    """Closed form of eq. (15) of paper 1 (thesis L4748) for a neutral rod (β = χ = 0).
+
+    Derived from eqs. (36)-(39), thesis L5660-L5740: with c = (α − 1)/(N_sq − 1) = d/(2R),
+    S_rod = 4πR² α and −∫ ê·v_s dS = 4πR² B1 [2/3 + (α − 1) − (α − 1)³/(3 (N_sq − 1)²)], so
+    v_rod = (3/2) v0 [1 − 1/(3α) − (α − 1)³ / (3 (N_sq − 1)² α)]; for N_sq = 10 this is the
+    printed v0 [3/2 − 1/(2α) − 1/54 + 1/(162α) + α/54 − α²/162] (the extraction drops the
+    signs); α = 1 gives v0.
+    """
+    a = np.asarray(alpha, dtype=float)
+    v0 = 2.0 / 3.0 * B1
+    if n_spheres == 1:
+        return _as_float(v0 + 0.0 * a)
+    return _as_float(1.5 * v0 * (1.0 - 1.0 / (3.0 * a) - (a - 1.0) ** 3 / (3.0 * (n_spheres - 1) ** 2 * a)))
+
+
+def rod_swim_speed_estimate(shape, n_quad=64):
+    """Swim-speed estimate of a squirmer rod: minus the surface average of ê·v_s over the
+    exposed rod surface, eq. (14) of paper 1 (thesis L4740; appendix C, L5640-L5740).
+
+    ``shape`` is an ``engine.rod_geometry.RodShape`` (any object with ``n_spheres``,
+    ``radius``, ``spacing``, ``length``, ``B1``, ``beta``, ``chi``). The surface is split
+    into the exposed spherical zones (sphere k owns z = x·ê − s_k in [−d/2, d/2], the end
+    spheres out to ±R); on a zone dS = 2πR dz and ê·x̂ = z/R, and
+    ê·v_s = B1 (1 + β z/R)(z²/R² − 1) f(s_k + z, χ); each zone is integrated with
+    ``n_quad``-point Gauss-Legendre quadrature (exact for χ = 0). Sign: the slip pushes the
+    fluid backwards (ê·v_s ≤ 0) and the body forward, U = −<v_s> (eq. (35), thesis L5660);
+    the paper writes eq. (14) without the sign.
+    """
+    R, d, n = float(shape.radius), float(shape.spacing), int(shape.n_spheres)
+    x, w = np.polynomial.legendre.leggauss(n_quad)
+    total = area = 0.0
+    for k in range(n):
+        sk = (k - 0.5 * (n - 1)) * d
+        lo = -R if k == 0 else -0.5 * d
+        hi = R if k == n - 1 else 0.5 * d
+        if hi <= lo:
+            continue
+        z = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+        wz = 0.5 * (hi - lo) * w
+        c = z / R
+        f = 1.0 + shape.chi * np.tanh(10.0 * (sk + z) / shape.length)
+        ev = shape.B1 * (1.0 + shape.beta * c) * (c * c - 1.0) * f
+        total += 2.0 * np.pi * R * np.sum(wz * ev)
+        area += 2.0 * np.pi * R * (hi - lo)
+    return float(-total / area)
+
+
+def translational_diffusion(R, eta, kT=1.0):
+    """Stokes-Einstein translational diffusion D_T = kT/(6πηR) (physics.md sec. 3)."""
+    return _as_float(kT / (6.0 * np.pi * np.asarray(eta, dtype=float) * np.asarray(R, dtype=float)))
+
+
+def peclet_number(R, v0, eta, kT=1.0):
+    """Péclet number Pe = R v0 / D_T with D_T = kT/(6πηR) (physics.md sec. 3; ≈ 350 in the
+    papers)."""
+    return _as_float(np.asarray(R, dtype=float) * np.asarray(v0, dtype=float)
+                     / translational_diffusion(R, eta, kT))
+
+
+__all__ += ["squirmer_swim_speed", "rod_swim_speed_eq15", "rod_swim_speed_estimate",
+            "translational_diffusion", "peclet_number"]
