@@ -10,7 +10,7 @@ from .simulation import Simulation
 
 
 def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32", walls=False,
-          warmup=3, breakdown=False, extra_fluid=None):
+          warmup=3, breakdown=False, extra_fluid=None, compile=False):
     fluid = {"rule": rule, "n0": n0}
     fluid.update(extra_fluid or {})
     if rule == "at_a":
@@ -21,7 +21,8 @@ def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32"
         fluid.setdefault("dt", 0.1)
     sc = Scene.from_dict({"box": {"cells": [cells, cells, cells]}, "fluid": fluid,
                           "boundaries": {"walls": bool(walls)},
-                          "run": {"device": device, "dtype": dtype, "seed": 1}})
+                          "run": {"device": device, "dtype": dtype, "seed": 1, "compile": bool(compile),
+                                  "check_every": 0}})
     sim = Simulation(sc)
     sim.run(warmup)
     timings = {}
@@ -33,7 +34,7 @@ def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32"
         sim.run(steps)
     wall = time.perf_counter() - t0
     out = {"rule": rule, "cells": cells, "n0": n0, "dt": fluid["dt"], "steps": steps, "device": device,
-           "dtype": dtype, "walls": bool(walls), "n_particles": sim.n_fluid, "wall_s": wall,
+           "dtype": dtype, "walls": bool(walls), "compile": bool(compile), "n_particles": sim.n_fluid, "wall_s": wall,
            "particle_steps_per_s": sim.n_fluid * steps / wall, "torch": torch.__version__,
            "workspace_bytes": sim.ws.nbytes()}
     if device.startswith("cuda"):

@@ -104,12 +104,14 @@ def cmd_bench(args):
     from .bench import bench
     threads = _threads(args.threads)
     out = bench(rule=args.rule, cells=args.cells, n0=args.n0, steps=args.steps, device=args.device,
-                dtype=args.dtype, walls=args.walls, warmup=args.warmup, breakdown=args.breakdown)
+                dtype=args.dtype, walls=args.walls, warmup=args.warmup, breakdown=args.breakdown,
+                compile=args.compile)
     out["threads"] = threads
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"{args.rule} L={args.cells} n0={args.n0} {args.dtype} {args.device} threads={threads}: "
+        print(f"{args.rule} L={args.cells} n0={args.n0} {args.dtype} {args.device} threads={threads}"
+              f"{' compiled' if args.compile else ''}: "
               f"{out['particle_steps_per_s']:.3g} particle-steps/s")
         for k, v in out.get("breakdown_ms", {}).items():
             print(f"  {k:<24s} {v:8.2f} ms/step")
@@ -177,6 +179,7 @@ def build_parser():
     b.add_argument("--threads", type=int)
     b.add_argument("--walls", action="store_true", help="slit walls normal to z")
     b.add_argument("--breakdown", action="store_true", help="time every plan operation")
+    b.add_argument("--compile", action="store_true", help="fuse the per-particle kernels (torch.compile)")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     return p

@@ -93,8 +93,12 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     axis = torch.randn(3, C, generator=gen, dtype=dt_, device=dev)
     axis.div_(axis.norm(dim=0).clamp(min=1e-30))
     b.grid.mirror(axis)
+    ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
     uu = b.gather(u, out=ws.get("srd_uu", (3, M)))
     nn = b.gather(axis, out=ws.get("srd_nn", (3, M)))
+    if not thermostat:
+        ws.k.srd_rotate(v[0], v[1], v[2], uu[0], uu[1], uu[2], nn[0], nn[1], nn[2], ca, sa)
+        return None
     w = ws.get("srd_w", (3, M))
     torch.sub(v, uu, out=w)
     tmp = ws.get("srd_tmp", (3, M))
@@ -102,20 +106,19 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     torch.mul(nn, w, out=tmp)
     torch.sum(tmp, 0, out=ndw)
     cr = cross(nn, w, out=tmp)
-    ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
     # Rodrigues: R w = w cos + (n x w) sin + n (n.w)(1 - cos), stored back into w
     w.mul_(ca).add_(cr, alpha=sa).addcmul_(nn, ndw.expand(3, M), value=1.0 - ca)
-    if thermostat:
-        cnt = b.counts.to(dt_)
-        torch.mul(w, w, out=tmp)
-        torch.sum(tmp, 0, out=ndw)
-        e_old = b.cell_sum(ndw.view(1, M))[0] * (0.5 * mass)
-        dof_half = 1.5 * (cnt - 1.0)
-        ok = dof_half > 0
-        e_new = torch._standard_gamma(torch.where(ok, dof_half, torch.ones_like(dof_half)), generator=gen) * kT
-        b.grid.mirror(e_new)
-        scale = torch.where(ok & (e_old > 0), torch.sqrt(e_new / e_old.clamp(min=1e-30)), torch.ones_like(e_old))
-        w.mul_(b.gather(scale.view(1, C), out=ndw.view(1, M)))
+    # cell thermostat (thesis L2751): rescale to an energy drawn from Gamma(3(n-1)/2, kT)
+    cnt = b.counts.to(dt_)
+    torch.mul(w, w, out=tmp)
+    torch.sum(tmp, 0, out=ndw)
+    e_old = b.cell_sum(ndw.view(1, M))[0] * (0.5 * mass)
+    dof_half = 1.5 * (cnt - 1.0)
+    ok = dof_half > 0
+    e_new = torch._standard_gamma(torch.where(ok, dof_half, torch.ones_like(dof_half)), generator=gen) * kT
+    b.grid.mirror(e_new)
+    scale = torch.where(ok & (e_old > 0), torch.sqrt(e_new / e_old.clamp(min=1e-30)), torch.ones_like(e_old))
+    w.mul_(b.gather(scale.view(1, C), out=ndw.view(1, M)))
     torch.add(uu, w, out=v)
     return None
 
@@ -156,10 +159,8 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     if kT != mass:
         dv.mul_(math.sqrt(kT / mass))
     rows = ws.get("ata_rows", (15, M))
-    _position_moments(b.r, rows[0:9])
-    w = rows[9:12]
-    torch.sub(v, dv, out=w)
-    cross(b.r, w, out=rows[12:15])
+    r = b.r
+    ws.k.at_a_rows(rows, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
     s = b.cell_sum(rows, out=ws.get("ata_sums", (15, C)))
     cnt = b.counts.to(v.dtype)
     I, xc = inertia_about_com(cnt, s[0:3], s[3:9])
@@ -167,10 +168,7 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     L = s[12:15] - cross(xc, s[9:12])          # sum (r - xc) x (v - dv)
     omega = solve_inertia(I, L)
     g = b.gather(torch.cat((W, omega, xc), 0), out=ws.get("ata_g", (9, M)))
-    rel = g[6:9]
-    torch.sub(b.r, rel, out=rel)              # x_c = r - x_xi
-    torch.add(dv, g[0:3], out=v)
-    v.add_(cross(g[3:6], rel, out=rows[0:3]))
+    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], g)
     return None
 
 
@@ -213,21 +211,19 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
     nhat = ws.get("ext_nhat", (3, M))
-    torch.index_select(dirs.index_select(1, k), 1, b.cell, out=nhat)   # (3, M) plane normal
-    tmp = ws.get("ext_tmp", (3, M))
     rows = ws.get("ext_rows", (3, M))
-    proj = rows[0]
-    torch.mul(b.r, nhat, out=tmp)
-    torch.sum(tmp, 0, out=proj)                                      # n . r_i
+    proj = ws.get("ext_proj", (M,))
+    wn = ws.get("ext_wn", (M,))
+    kc = ws.get("ext_k", (M,), torch.int64)
+    torch.index_select(k, 0, b.cell, out=kc)
+    torch.index_select(dirs, 1, kc, out=nhat)                        # plane normal per particle
+    r = b.r
+    ws.k.extended_projections(proj, wn, r[0], r[1], r[2], v[0], v[1], v[2], nhat[0], nhat[1], nhat[2])
     xcn = b.cell_sum(proj.view(1, M), out=ws.get("ext_xcn", (1, C)))[0]
     xcn.mul_(inv_n)                                                  # n . x_xi (centre of mass)
-    proj.sub_(b.gather(xcn.view(1, C), out=tmp[0:1])[0])            # n . (x_i - x_xi)
+    xcn_p = b.gather(xcn.view(1, C), out=ws.get("ext_xcnp", (1, M)))[0]
     inA = ws.get("ext_inA", (M,), torch.bool)
-    torch.gt(proj, 0, out=inA)
-    rows[0].copy_(inA)
-    torch.mul(v, nhat, out=tmp)
-    torch.sum(tmp, 0, out=rows[2])                                   # normal velocity w_n
-    torch.mul(rows[0], rows[2], out=rows[1])
+    ws.k.extended_sides(rows, inA, proj, xcn_p, wn)                  # [inA, inA w_n, w_n]
     s = b.cell_sum(rows, out=ws.get("ext_s", (3, C)))
     nA, WA, W = s[0], s[1], s[2]
     nB = cnt - nA
@@ -258,7 +254,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     gainB = nA / nB.clamp(min=1) * vA
     gain = torch.stack((gainB, gainA), 1).reshape(-1)
     wn_new = un.index_select(0, cs) + gain.index_select(0, half) + mb - mb_mean.index_select(0, half)
-    dw = wn_new - rows[2].index_select(0, idx)
+    dw = wn_new - wn.index_select(0, idx)
     dv = nhat.index_select(1, idx) * dw
     if angular_momentum:
         # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c;

@@ -71,6 +71,14 @@ class Grid:
                 v.select(ax, L + k).copy_(v.select(ax, k))
         return t
 
+    def index_max(self, dtype, device) -> torch.Tensor:
+        """Largest valid index per direction, (3, 1)."""
+        key = (dtype, str(device))
+        if getattr(self, "_imax_key", None) != key:
+            self._imax = torch.tensor([[s - 1] for s in self.shape], dtype=dtype, device=device)
+            self._imax_key = key
+        return self._imax
+
     def physical_mask(self, device) -> torch.Tensor:
         """Bool (n_cells,) true on one index per physical cell (for cell statistics)."""
         m = torch.zeros(self.shape[::-1], dtype=torch.bool, device=device)
@@ -114,36 +122,35 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     Lx, Ly, Lz = grid.cells
     nx, ny, nz = grid.shape
     r = ws.get("bin_r", (3, M))
-    c = ws.get("bin_c", (3, M))
-    torch.add(x, shift.view(3, 1), out=r)
-    torch.floor(r, out=c)
-    r.sub_(c)
+    cf = ws.get("bin_cellf", (M,), x.dtype if grid.n_cells < 2 ** 24 else torch.float64)
+    s3 = shift.view(3, 1)
+    cmax = grid.index_max(x.dtype, x.device)
+    m = [float(n - 1) for n in grid.shape]
+    if cf.dtype == x.dtype:
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cf,
+                       m[0], m[1], m[2], float(nx), float(nx * ny))
+    else:   # float32 cannot hold the index exactly: index arithmetic in float64
+        xd, sd = x.double(), shift.double()
+        rd = ws.get("bin_rd", (3, M), torch.float64)
+        ws.k.bin_cells(xd[0], xd[1], xd[2], sd[0], sd[1], sd[2], rd[0], rd[1], rd[2], cf,
+                       m[0], m[1], m[2], float(nx), float(nx * ny))
+        r.copy_(rd)
     le_index = None
     if le_dvx != 0.0 or le_offset != 0.0:
-        le_index = torch.nonzero(c[1] >= Ly).squeeze(1)
+        # particles whose shifted y lies in the top layer(s) are the images below the box
+        le_index = torch.nonzero(x[1] + shift[1] >= Ly).squeeze(1)
         if le_index.numel():
-            xi = (x[0, le_index] + shift[0]) - le_offset
+            xs = x[:, le_index] + s3
+            c = torch.minimum(torch.floor(xs).clamp(min=0.0), cmax)
+            xi = xs[0] - le_offset
             xi = xi - Lx * torch.floor(xi / Lx)
-            cx = torch.floor(xi)
+            cx = torch.floor(xi).clamp(0, Lx - 1)
             r[0, le_index] = xi - cx
-            c[0, le_index] = cx
+            cf[le_index] = (cx + nx * c[1] + nx * ny * c[2]).to(cf.dtype)
             if v is not None and le_dvx != 0.0:
                 v[0, le_index] -= le_dvx
-    if grid.walls:
-        c[2].clamp_(0, Lz)     # guards float rounding of ghosts at a layer's edge
     cell = ws.get("bin_cell", (M,), torch.int64)
-    if grid.n_cells < 2 ** 24 or x.dtype == torch.float64:
-        cf = ws.get("bin_cellf", (M,))
-        torch.add(c[0], c[1], alpha=nx, out=cf)
-        cf.add_(c[2], alpha=nx * ny)
-        cell.copy_(cf)
-    else:  # float32 cannot hold the index exactly
-        ci = ws.get("bin_ci", (M,), torch.int64)
-        cell.copy_(c[0])
-        ci.copy_(c[1])
-        cell.add_(ci, alpha=nx)
-        ci.copy_(c[2])
-        cell.add_(ci, alpha=nx * ny)
+    cell.copy_(cf)
     try:
         counts = torch.bincount(cell, minlength=grid.n_cells)
     except RuntimeError:          # negative index: a NaN/Inf position

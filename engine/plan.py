@@ -90,6 +90,9 @@ def compile_plan(scene) -> Plan:
     if force:
         ops.append(Operation("stream_accelerated", f"free flight under body force ({bd.body_force.kind}), "
                              "x += v dt + g dt^2/2, v += g dt", state))
+    elif not bd.walls.enabled and not le:
+        ops.append(Operation("stream_periodic", "free flight x += v dt, eq. (1) paper I, "
+                             "folded into the periodic box", state))
     else:
         ops.append(Operation("stream", "free flight x += v dt, eq. (1) paper I", state))
     if bd.walls.enabled:
@@ -98,7 +101,7 @@ def compile_plan(scene) -> Plan:
     if le:
         ops.append(Operation("lees_edwards_boundary", "Lees-Edwards images in y, x -= offset, "
                              "v_x -= rate Ly (thesis L6907); periodic x, z"))
-    else:
+    elif bd.walls.enabled or force:
         ops.append(Operation("wrap_periodic", "fold into the periodic box" +
                              (" (x, y)" if bd.walls.enabled else " (x, y, z)")))
     ops.append(Operation("grid_shift", "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"))
@@ -107,7 +110,8 @@ def compile_plan(scene) -> Plan:
                              "thesis L3260", {"ghost random numbers (6, G)": 6 * G * isz}))
     ops.append(Operation("bin_cells", "cell index and position inside the cell" +
                          (", Lees-Edwards images" if le else ""),
-                         {"cell index (N+G) int64": 8 * M, "position in cell (3, N+G)": 3 * M * isz,
+                         {"cell index (N+G) int64": 8 * M, "cell index as float (N+G)": M * isz,
+                          "position in cell (3, N+G)": 3 * M * isz,
                           "cell counts (C) int64": 8 * C}))
     observers = make_observers(scene) if obs.any() else []
     if any(o.needs_pre_collision for o in observers):

@@ -170,6 +170,7 @@ class Run:
     checkpoint_every: int = 0     # steps; 0 = only at the end
     write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
     sort_every: int = 0           # reorder particles by cell every N steps (0 = never)
+    compile: bool = False         # fuse the per-particle kernels with torch.compile (engine.kernels)
     check_every: int = 100        # health check (NaN/Inf, temperature run-away) every N steps (0 = off)
     max_temperature_ratio: float = 3.0   # stop when the measured kT exceeds this multiple of fluid.kT
 

@@ -72,7 +72,10 @@ class Simulation:
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
         self.grid = Grid(self.cells, self._walls)
-        self.ws = Workspace(self.device, self.dtype)
+        from .kernels import make_kernels
+        self.ws = Workspace(self.device, self.dtype, make_kernels(scene.run.compile))
+        self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        self._inv_L = 1.0 / self._L
         self.wall_s = 0.0
         if init:
             self._initialise()
@@ -116,6 +119,11 @@ class Simulation:
     def _op_stream(self):
         stream(self.x_fluid, self.v_fluid, self.scene.fluid.dt)
 
+    def _op_stream_periodic(self):
+        x, v = self.x_fluid, self.v_fluid
+        Lx, Ly, Lz = (float(c) for c in self.cells)
+        self.ws.k.stream_wrap(x[0], x[1], x[2], v[0], v[1], v[2], self.scene.fluid.dt, Lx, Ly, Lz)
+
     def _op_stream_accelerated(self):
         bf = self.scene.boundaries.body_force
         if self._walls:  # bounce-back needs the acceleration of this step
@@ -129,8 +137,7 @@ class Simulation:
             for d in (0, 1):
                 wrap_periodic(x, self.cells[d], d)
             return
-        L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
-        wrap_box(x, L, 1.0 / L, self.ws.get("wrap_tmp", x.shape))
+        wrap_box(x, self._L, self._inv_L, self.ws.get("wrap_tmp", x.shape))
 
     def _op_lees_edwards_boundary(self):
         t = self.time + self.scene.fluid.dt

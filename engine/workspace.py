@@ -5,9 +5,11 @@ import torch
 
 
 class Workspace:
-    def __init__(self, device, dtype):
+    def __init__(self, device, dtype, kernels=None):
+        from .kernels import make_kernels
         self.device = device
         self.dtype = dtype
+        self.k = kernels or make_kernels(False)   # fused per-particle kernels (engine.kernels)
         self._store: dict = {}
 
     def get(self, name: str, shape, dtype=None) -> torch.Tensor:

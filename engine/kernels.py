@@ -1,0 +1,96 @@
+"""Fused per-particle kernels of the step, written once as plain torch code.
+
+Eager, each line is a separate pass over memory; with `run.compile: true` the same functions are
+compiled by `torch.compile` (inductor: C++/OpenMP on CPU, Triton on CUDA) into single loops.
+Kernels take one 1-D tensor per vector component ("rows" of the (3, N) layout): inductor
+vectorises such loops well, while stacked (3, N) expressions and gathers inside a compiled
+kernel were measured to be several times slower. Gathers (index_select) and scatter
+reductions (index_add_) therefore stay eager, as do the random draws, so a compiled run
+draws exactly the same random numbers as an eager one. Outputs are written into
+preallocated tensors (arguments mutated in place): no large allocation per step.
+"""
+from __future__ import annotations
+
+import types
+
+import torch
+
+
+def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
+    """Free flight and periodic wrap into [0, L]: x <- (x + v dt) mod L (eq. (1) paper I)."""
+    for x, v, L in ((x0, v0, L0), (x1, v1, L1), (x2, v2, L2)):
+        xn = x + v * dt
+        x.copy_(xn - torch.floor(xn * (1.0 / L)) * L)
+
+
+def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cellf, m0: float, m1: float, m2: float,
+              nx: float, nxy: float):
+    """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
+    rounding at the edges), r = x + s - c (position inside the cell), and the linear
+    extended-grid index c0 + nx c1 + nxy c2 as a float (exact below 2^24 cells in float32)."""
+    xs0, xs1, xs2 = x0 + s0, x1 + s1, x2 + s2
+    c0 = torch.floor(xs0).clamp(0.0, m0)
+    c1 = torch.floor(xs1).clamp(0.0, m1)
+    c2 = torch.floor(xs2).clamp(0.0, m2)
+    r0.copy_(xs0 - c0)
+    r1.copy_(xs1 - c1)
+    r2.copy_(xs2 - c2)
+    cellf.copy_(c0 + nx * c1 + nxy * c2)
+
+
+def srd_rotate(v0, v1, v2, u0, u1, u2, n0, n1, n2, cos_a: float, sin_a: float):
+    """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula, u and n per particle."""
+    w0, w1, w2 = v0 - u0, v1 - u1, v2 - u2
+    d = (n0 * w0 + n1 * w1 + n2 * w2) * (1.0 - cos_a)
+    v0.copy_(u0 + w0 * cos_a + (n1 * w2 - n2 * w1) * sin_a + n0 * d)
+    v1.copy_(u1 + w1 * cos_a + (n2 * w0 - n0 * w2) * sin_a + n1 * d)
+    v2.copy_(u2 + w2 * cos_a + (n0 * w1 - n1 * w0) * sin_a + n2 * d)
+
+
+def at_a_rows(rows, r0, r1, r2, v0, v1, v2, d0, d1, d2):
+    """Per-particle rows for MPCD-AT+a: [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
+    r x w (3)], written into rows (15, M)."""
+    w0, w1, w2 = v0 - d0, v1 - d1, v2 - d2
+    vals = (r0, r1, r2, r0 * r0, r1 * r1, r2 * r2, r0 * r1, r0 * r2, r1 * r2, w0, w1, w2,
+            r1 * w2 - r2 * w1, r2 * w0 - r0 * w2, r0 * w1 - r1 * w0)
+    for i, val in enumerate(vals):
+        rows[i].copy_(val)
+
+
+def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, g):
+    """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g (9, M) = gathered [W, omega, x_xi]."""
+    c0, c1, c2 = r0 - g[6], r1 - g[7], r2 - g[8]
+    o0, o1, o2 = g[3], g[4], g[5]
+    v0.copy_(d0 + g[0] + (o1 * c2 - o2 * c1))
+    v1.copy_(d1 + g[1] + (o2 * c0 - o0 * c2))
+    v2.copy_(d2 + g[2] + (o0 * c1 - o1 * c0))
+
+
+def extended_projections(proj, wn, r0, r1, r2, v0, v1, v2, n0, n1, n2):
+    """Extended rule: n . r and n . v per particle (n the cell's plane normal)."""
+    proj.copy_(n0 * r0 + n1 * r1 + n2 * r2)
+    wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
+
+
+def extended_sides(rows, inA, proj, xcn, wn):
+    """Halves relative to the plane through the centre of mass (xcn = n . x_xi per particle):
+    inA = n . (x - x_xi) > 0 and rows = [inA, inA w_n, w_n]."""
+    a = proj > xcn
+    inA.copy_(a)
+    af = a.to(wn.dtype)
+    rows[0].copy_(af)
+    rows[1].copy_(af * wn)
+    rows[2].copy_(wn)
+
+
+_NAMES = ("stream_wrap", "bin_cells", "srd_rotate", "at_a_rows", "at_a_finish",
+          "extended_projections", "extended_sides")
+
+
+def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
+    """The kernel set: the plain functions, or the same functions through torch.compile
+    (dynamic shapes, so the particle count may change between calls without recompiling)."""
+    fns = {name: globals()[name] for name in _NAMES}
+    if compiled:
+        fns = {name: torch.compile(f, dynamic=True) for name, f in fns.items()}
+    return types.SimpleNamespace(compiled=compiled, **fns)
