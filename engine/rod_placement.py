@@ -80,10 +80,16 @@ def _random_placement(n, shape, Lx, Ly, gen, dtype, device, max_candidates):
             ia = torch.arange(B, device=device).repeat_interleave(pos.shape[0])
             ib = torch.arange(pos.shape[0], device=device).repeat(B)
             bad[_overlapping(cp, ce, pos, ax, ia, ib, offs, Lx, Ly, reach, contact)] = True
-        # within the batch: reject i if it overlaps any earlier candidate j < i (conservative)
-        ia, ib = torch.tril_indices(B, B, offset=-1, device=device)
-        bad[_overlapping(cp, ce, cp, ce, ia, ib, offs, Lx, Ly, reach, contact)] = True
-        ok = (~bad).nonzero().squeeze(1)[: n - pos.shape[0]]
+        # survivors within the batch: reject i if it overlaps an earlier survivor j < i
+        # (conservative, vectorised)
+        ok = (~bad).nonzero().squeeze(1)
+        if ok.numel() > 1:
+            m = ok.numel()
+            ia, ib = torch.tril_indices(m, m, offset=-1, device=device)
+            clash = torch.zeros(m, dtype=torch.bool, device=device)
+            clash[_overlapping(cp[ok], ce[ok], cp[ok], ce[ok], ia, ib, offs, Lx, Ly, reach, contact)] = True
+            ok = ok[~clash]
+        ok = ok[: n - pos.shape[0]]
         pos = torch.cat((pos, cp[ok]))
         ax = torch.cat((ax, ce[ok]))
     return pos, ax, tried
