@@ -77,6 +77,24 @@ def solve_inertia(I: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
     return omega
 
 
+def cell_angular_velocity(ws, n, sr, q, l, w):
+    """omega = I^-1 L for every cell from the per-cell sums (see kernels.cell_rotation); cells
+    with a singular inertia tensor get the pseudo-inverse solution (n = 2: exact restoration of
+    the angular momentum it can carry; n < 2: omega = 0). Returns omega (3, C), x_xi (3, C)."""
+    tiny = torch.finfo(n.dtype).eps * 1e3
+    o0, o1, o2, good, x0, x1, x2 = ws.k.cell_rotation(n, sr[0], sr[1], sr[2], q[0], q[1], q[2], q[3], q[4], q[5],
+                                                      l[0], l[1], l[2], w[0], w[1], w[2], tiny)
+    omega = torch.stack((o0, o1, o2))
+    xc = torch.stack((x0, x1, x2))
+    bad = torch.nonzero(~good & (n > 1)).squeeze(1)
+    if bad.numel():
+        nb = n.index_select(0, bad)
+        I, xcb = inertia_about_com(nb, sr[:, bad], q[:, bad])
+        Lb = l[:, bad] - cross(xcb, w[:, bad])
+        omega[:, bad] = solve_inertia(I, Lb)
+    return omega, xc
+
+
 def _inv_counts(b: Binning, dtype):
     return 1.0 / b.counts.to(dtype).clamp(min=1)
 
@@ -163,10 +181,9 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     ws.k.at_a_rows(rows, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
     s = b.cell_sum(rows, out=ws.get("ata_sums", (15, C)))
     cnt = b.counts.to(v.dtype)
-    I, xc = inertia_about_com(cnt, s[0:3], s[3:9])
+    # L about the centre of mass: sum (r - xc) x (v - dv) = sum r x w - xc x sum w
+    omega, xc = cell_angular_velocity(ws, cnt, s[0:3], s[3:9], s[12:15], s[9:12])
     W = s[9:12] * _inv_counts(b, v.dtype)
-    L = s[12:15] - cross(xc, s[9:12])          # sum (r - xc) x (v - dv)
-    omega = solve_inertia(I, L)
     g = b.gather(torch.cat((W, omega, xc), 0), out=ws.get("ata_g", (9, M)))
     ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], g)
     return None
@@ -182,15 +199,6 @@ def _extended_directions():
 
 
 EXTENDED_DIRECTIONS = _extended_directions()
-
-
-def collision_probability(du, nA, nB, c: float, probability: str):
-    """Collision probability of a cell: bounded eq. (5) p = Theta(du)[1 - exp(-c du nA nB)], or
-    eq. (6) p = min(1, Theta(du) c du nA nB) (paper I, thesis L6160-L6170)."""
-    rate = c * du.clamp(min=0) * nA * nB
-    if probability == "bounded":
-        return -torch.expm1(-rate)
-    return rate.clamp(max=1.0)
 
 
 def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
@@ -225,13 +233,8 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     inA = ws.get("ext_inA", (M,), torch.bool)
     ws.k.extended_sides(rows, inA, proj, xcn_p, wn)                  # [inA, inA w_n, w_n]
     s = b.cell_sum(rows, out=ws.get("ext_s", (3, C)))
-    nA, WA, W = s[0], s[1], s[2]
-    nB = cnt - nA
-    un = W * inv_n                                                   # n . u_xi
-    vA = torch.where(nA > 0, WA / nA.clamp(min=1) - un, torch.zeros_like(un))
-    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1) - un, torch.zeros_like(un))
-    du = vB - vA                                                     # eq. (3)
-    p = collision_probability(du, nA, nB, c, probability)
+    un, p, gainA, gainB, nB = ws.k.extended_cell(cnt, s[0], s[1], s[2], float(c), probability == "bounded")
+    nA = s[0]
     chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
     b.grid.mirror(chi_draw)
     chi = chi_draw < p
@@ -250,8 +253,6 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.fold(mb_sum.view(C, 2).T)
     mb_mean = mb_sum / nhalf.clamp(min=1)
     # eq. (7): A particles take (nB/nA) vB, B particles (nA/nB) vA; eq. (8): + dv_MB - <dv_MB>_half
-    gainA = nB / nA.clamp(min=1) * vB
-    gainB = nA / nB.clamp(min=1) * vA
     gain = torch.stack((gainB, gainA), 1).reshape(-1)
     wn_new = un.index_select(0, cs) + gain.index_select(0, half) + mb - mb_mean.index_select(0, half)
     dw = wn_new - wn.index_select(0, idx)
@@ -269,8 +270,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         sc = torch.zeros(9, C, dtype=dtype, device=dev).index_add_(1, cs, mom[3:12])
         b.grid.fold(sc)
         zero = torch.zeros(3, C, dtype=dtype, device=dev)
-        I, _ = inertia_about_com(cnt, zero, sc[0:6])
-        omega = solve_inertia(I, sc[6:9])
+        omega, _ = cell_angular_velocity(ws, cnt, zero, sc[0:6], sc[6:9], zero)
         dv.sub_(cross(omega.index_select(1, cs), rs))
     v.index_add_(1, idx, dv)
     return chi

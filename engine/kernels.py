@@ -83,8 +83,55 @@ def extended_sides(rows, inA, proj, xcn, wn):
     rows[2].copy_(wn)
 
 
+def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
+    """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
+
+    n: particles per cell; sr = sum r, q = sums (xx, yy, zz, xy, xz, yz) about the cell corner;
+    l = sum r x w and w = sum w, so that L about the centre of mass is l - x_xi x w (pass zeros
+    for w when l is already about the centre). I = sum(|r|^2 - r r) - n(|x_xi|^2 - x_xi x_xi).
+    Closed-form adjugate inverse; `good` is False where det(I) <= tiny trace(I)^3 (n < 3 or
+    collinear particles): the caller treats those cells with a pseudo-inverse.
+    Returns omega (3), good, x_xi (3)."""
+    nn = n.clamp(min=1.0)
+    x0, x1, x2 = sr0 / nn, sr1 / nn, sr2 / nn
+    cxx = q0 - nn * x0 * x0
+    cyy = q1 - nn * x1 * x1
+    czz = q2 - nn * x2 * x2
+    a, b, c = cyy + czz, cxx + czz, cxx + cyy
+    d, e, f = nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5
+    L0 = l0 - (x1 * w2 - x2 * w1)
+    L1 = l1 - (x2 * w0 - x0 * w2)
+    L2 = l2 - (x0 * w1 - x1 * w0)
+    A00, A01, A02 = b * c - f * f, e * f - d * c, d * f - b * e
+    A11, A12, A22 = a * c - e * e, d * e - a * f, a * b - d * d
+    det = a * A00 + d * A01 + e * A02
+    tr = a + b + c
+    good = det > tiny * tr * tr * tr
+    inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
+    o0 = (A00 * L0 + A01 * L1 + A02 * L2) * inv_det
+    o1 = (A01 * L0 + A11 * L1 + A12 * L2) * inv_det
+    o2 = (A02 * L0 + A12 * L1 + A22 * L2) * inv_det
+    return o0, o1, o2, good, x0, x1, x2
+
+
+def extended_cell(n, nA, WA, W, c: float, bounded: bool):
+    """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
+    un = n.u, collision probability p(du), and the normal-velocity gains of halves A and B,
+    (nB/nA) vB and (nA/nB) vA."""
+    nn = n.clamp(min=1.0)
+    nB = n - nA
+    un = W / nn
+    vA = torch.where(nA > 0, WA / nA.clamp(min=1.0) - un, torch.zeros_like(un))
+    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
+    rate = c * (vB - vA).clamp(min=0.0) * nA * nB
+    p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
+    gainA = nB / nA.clamp(min=1.0) * vB
+    gainB = nA / nB.clamp(min=1.0) * vA
+    return un, p, gainA, gainB, nB
+
+
 _NAMES = ("stream_wrap", "bin_cells", "srd_rotate", "at_a_rows", "at_a_finish",
-          "extended_projections", "extended_sides")
+          "extended_projections", "extended_sides", "cell_rotation", "extended_cell")
 
 
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
