@@ -222,16 +222,14 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     rows = ws.get("ext_rows", (3, M))
     proj = ws.get("ext_proj", (M,))
     wn = ws.get("ext_wn", (M,))
-    kc = ws.get("ext_k", (M,), torch.int64)
-    torch.index_select(k, 0, b.cell, out=kc)
-    torch.index_select(dirs, 1, kc, out=nhat)                        # plane normal per particle
+    ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
+    torch.index_select(ncell, 1, b.cell, out=nhat)                   # ... and per particle
     r = b.r
     ws.k.extended_projections(proj, wn, r[0], r[1], r[2], v[0], v[1], v[2], nhat[0], nhat[1], nhat[2])
     xcn = b.cell_sum(proj.view(1, M), out=ws.get("ext_xcn", (1, C)))[0]
     xcn.mul_(inv_n)                                                  # n . x_xi (centre of mass)
     xcn_p = b.gather(xcn.view(1, C), out=ws.get("ext_xcnp", (1, M)))[0]
-    inA = ws.get("ext_inA", (M,), torch.bool)
-    ws.k.extended_sides(rows, inA, proj, xcn_p, wn)                  # [inA, inA w_n, w_n]
+    ws.k.extended_sides(rows, proj, xcn_p, wn)                       # [inA, inA w_n, w_n]
     s = b.cell_sum(rows, out=ws.get("ext_s", (3, C)))
     un, p, gainA, gainB, nB = ws.k.extended_cell(cnt, s[0], s[1], s[2], float(c), probability == "bounded")
     nA = s[0]
@@ -243,7 +241,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     if idx.numel() == 0:
         return chi
     cs = b.cell.index_select(0, idx)
-    a_s = inA.index_select(0, idx)
+    a_s = rows[0].index_select(0, idx) > 0.5                          # particle in half A
     half = cs * 2 + a_s.to(torch.int64)                               # (cell, half) bins
     mb = torch.randn(idx.numel(), generator=gen, dtype=dtype, device=dev)
     if kT != mass:
@@ -256,7 +254,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     gain = torch.stack((gainB, gainA), 1).reshape(-1)
     wn_new = un.index_select(0, cs) + gain.index_select(0, half) + mb - mb_mean.index_select(0, half)
     dw = wn_new - wn.index_select(0, idx)
-    dv = nhat.index_select(1, idx) * dw
+    dv = ncell.index_select(1, cs) * dw           # gathered from the small per-cell table
     if angular_momentum:
         # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c;
         # centres of mass are needed only for the colliding cells
@@ -270,7 +268,8 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         sc = torch.zeros(9, C, dtype=dtype, device=dev).index_add_(1, cs, mom[3:12])
         b.grid.fold(sc)
         zero = torch.zeros(3, C, dtype=dtype, device=dev)
-        omega, _ = cell_angular_velocity(ws, cnt, zero, sc[0:6], sc[6:9], zero)
+        n_coll = torch.where(chi, cnt, torch.zeros_like(cnt))       # only colliding cells have sums
+        omega, _ = cell_angular_velocity(ws, n_coll, zero, sc[0:6], sc[6:9], zero)
         dv.sub_(cross(omega.index_select(1, cs), rs))
     v.index_add_(1, idx, dv)
     return chi

@@ -72,12 +72,11 @@ def extended_projections(proj, wn, r0, r1, r2, v0, v1, v2, n0, n1, n2):
     wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
 
 
-def extended_sides(rows, inA, proj, xcn, wn):
+def extended_sides(rows, proj, xcn, wn):
     """Halves relative to the plane through the centre of mass (xcn = n . x_xi per particle):
-    inA = n . (x - x_xi) > 0 and rows = [inA, inA w_n, w_n]."""
-    a = proj > xcn
-    inA.copy_(a)
-    af = a.to(wn.dtype)
+    rows = [inA, inA w_n, w_n] with inA = 1.0 where n . (x - x_xi) > 0 (half A), else 0.0.
+    (A bool output made the compiled loop scalar and 3x slower, hence the float flag.)"""
+    af = torch.where(proj > xcn, 1.0, 0.0).to(wn.dtype)
     rows[0].copy_(af)
     rows[1].copy_(af * wn)
     rows[2].copy_(wn)
