@@ -66,13 +66,27 @@ RULE_WHAT = {
 }
 
 
-def max_ghosts(scene) -> int:
-    """Upper bound used for the ghost buffers: the two cut layers hold n0 Lx Ly ghosts on
-    average (fractions s and 1 - s); allow 6 sigma of Poisson fluctuation."""
-    if not scene.boundaries.walls.enabled:
+def n_rods(scene) -> int:
+    r = scene.rods
+    if not r.enabled:
         return 0
+    if r.count:
+        return r.count
     Lx, Ly, _ = scene.box.cells
-    mean = scene.fluid.n0 * Lx * Ly
+    return int(round(r.phi * Lx * Ly / r.shape().midplane_area))
+
+
+def max_ghosts(scene) -> int:
+    """Initial size of the ghost buffers (they grow if needed): the two cut wall layers hold
+    n0 Lx Ly ghosts on average (fractions s and 1 - s), rods n0 V_rod each; 6 sigma margin."""
+    mean = 0.0
+    if scene.boundaries.walls.enabled:
+        Lx, Ly, _ = scene.box.cells
+        mean += scene.fluid.n0 * Lx * Ly
+    if scene.rods.enabled:
+        mean += scene.fluid.n0 * scene.rods.shape().volume * n_rods(scene)
+    if mean == 0.0:
+        return 0
     return int(mean + 6 * mean ** 0.5 + 16)
 
 
@@ -95,6 +109,12 @@ def compile_plan(scene) -> Plan:
                              "folded into the periodic box", state))
     else:
         ops.append(Operation("stream", "free flight x += v dt, eq. (1) paper I", state))
+    rods = scene.rods.enabled
+    R = n_rods(scene)
+    if rods:
+        ops.append(Operation("bounce_back_rods", "bounce-back with slip on the rods' union-of-spheres "
+                             "surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods",
+                             {"rod cell list (CSR over the box grid)": 8 * (Grid(scene.box.cells, False).n_cells + 2000 * R)}))
     if bd.walls.enabled:
         ops.append(Operation("bounce_back_walls", "no-slip bounce-back at z = 0, Lz at the crossing point "
                              "(thesis L3225)"))
@@ -108,6 +128,10 @@ def compile_plan(scene) -> Plan:
     if bd.walls.enabled:
         ops.append(Operation("wall_ghosts", "ghost particles in the wall parts of cut cells, eq. (3.16) "
                              "thesis L3260", {"ghost random numbers (6, G)": 6 * G * isz}))
+    if rods:
+        ops.append(Operation("rod_ghosts", "ghost particles at density n0 in the rod parts of cut cells, "
+                             "rigid velocity + slip + noise, eq. (3.16) thesis L3268",
+                             {"rod ghost index and pre-collision velocities (4, G)": 4 * G * isz}))
     ops.append(Operation("bin_cells", "cell index and position inside the cell" +
                          (", Lees-Edwards images" if le else ""),
                          {"cell index (N+G) int64": 8 * M, "cell index as float (N+G)": M * isz,
@@ -142,6 +166,16 @@ def compile_plan(scene) -> Plan:
     else:
         what = RULE_WHAT[f.rule]
     ops.append(Operation(f"collide_{f.rule}", what, rule_buf))
+    if rods:
+        ops.append(Operation("rod_ghost_momentum", "momentum and angular momentum of the rod ghosts' "
+                             "collision handed to the rods (thesis L3275)"))
+        conf = {"none": "", "constraint": ", midplane constraint (paper II L8100)",
+                "harmonic": ", harmonic midplane potential (paper 4 L9425)"}[scene.rods.confinement]
+        ops.append(Operation("rod_md", f"{scene.rods.substeps} MD substeps: WCA eps = {scene.rods.epsilon:g} kBT"
+                             f"{' + walls' if bd.walls.enabled else ''}, symplectic rigid-body integrator "
+                             f"eqs. (3.20)-(3.23){conf}", {"rod state (12, R) float64": 12 * 8 * R}))
+        ops.append(Operation("repair_overlaps", "fluid particles covered by the moved rods put back on "
+                             "their surface and bounced (thesis L3460)"))
     if le:
         ops.append(Operation("lees_edwards_unbin", "restore v_x of the Lees-Edwards image particles"))
     for o in observers:

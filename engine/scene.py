@@ -119,6 +119,66 @@ class Fluid:
             raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", self.probability)
 
 
+CONFINEMENTS = ("none", "constraint", "harmonic")
+
+
+@dataclass
+class Rods:
+    """Rigid squirmer rods (physics.md sec. 2-3): `count` rods or area fraction `phi` in the slit
+    midplane; geometry (n_spheres, radius, spacing d or aspect_ratio alpha; 0 = not given),
+    squirmer slip B1, beta and pusher/puller chi; WCA epsilon (kBT), MD substeps per MPCD step,
+    midplane confinement. A single rod (count 1) sits at `position` (default: box centre)
+    along `axis`. `trajectory_every`: steps between rod snapshots (0 = observables.every)."""
+    enabled: bool = False
+    count: int = 0
+    phi: float = 0.0
+    n_spheres: int = 10
+    radius: float = 3.0
+    spacing: float = 0.0
+    aspect_ratio: float = 0.0
+    chi: float = 0.0
+    B1: float = 0.1
+    beta: float = 0.0
+    epsilon: float = 1.0e4
+    substeps: int = 10
+    confinement: str = "none"
+    position: tuple = ()
+    axis: tuple = (1.0, 0.0, 0.0)
+    trajectory_every: int = 0
+
+    def shape(self):
+        from .rod_geometry import RodShape
+        return RodShape(n_spheres=self.n_spheres, radius=self.radius,
+                        spacing=self.spacing if self.spacing > 0 else (0.0 if self.n_spheres == 1 and not self.aspect_ratio else None),
+                        aspect_ratio=self.aspect_ratio if self.aspect_ratio > 0 else None,
+                        chi=self.chi, B1=self.B1, beta=self.beta)
+
+    def validate(self, box):
+        if not self.enabled:
+            return
+        self.shape()          # geometry errors name rods.<field>
+        if self.count < 0:
+            raise InputError("rods.count", "an integer >= 0", self.count)
+        if self.count == 0 and not (0.0 < self.phi < 1.0):
+            raise InputError("rods.phi", "a number in (0, 1) when rods.count is 0", self.phi)
+        if not _finite(self.epsilon) or self.epsilon <= 0:
+            raise InputError("rods.epsilon", "a positive WCA energy in kBT (> 0)", self.epsilon)
+        if self.substeps < 1:
+            raise InputError("rods.substeps", "an integer >= 1 (MD steps per MPCD step)", self.substeps)
+        if self.confinement not in CONFINEMENTS:
+            raise InputError("rods.confinement", "one of " + ", ".join(CONFINEMENTS), self.confinement)
+        if self.position and (len(self.position) != 3 or not all(_finite(p) for p in self.position)):
+            raise InputError("rods.position", "three numbers [x, y, z]", self.position)
+        if len(self.axis) != 3 or not all(_finite(a) for a in self.axis) or sum(a * a for a in self.axis) == 0:
+            raise InputError("rods.axis", "three numbers, not all zero", self.axis)
+        if self.trajectory_every < 0:
+            raise InputError("rods.trajectory_every", "an integer >= 0", self.trajectory_every)
+        L = self.shape().length
+        if max(box.cells[0], box.cells[1]) <= L or min(box.cells[0], box.cells[1]) < 4 * self.radius:
+            raise InputError("box.cells", f"longer than the rod (l_S = {L:g}) and at least 4R = "
+                             f"{4 * self.radius:g} in x and y", list(box.cells))
+
+
 @dataclass
 class Profile:
     """A binned profile of a per-particle quantity along an axis, time-averaged."""
@@ -192,6 +252,7 @@ class Scene:
     box: Box = field(default_factory=Box)
     boundaries: Boundaries = field(default_factory=Boundaries)
     fluid: Fluid = field(default_factory=Fluid)
+    rods: Rods = field(default_factory=Rods)
     observables: Observables = field(default_factory=Observables)
     run: Run = field(default_factory=Run)
 
@@ -199,6 +260,10 @@ class Scene:
         self.box.validate()
         self.fluid.validate()
         self.boundaries.validate(self.box)
+        self.rods.validate(self.box)
+        if self.rods.enabled and self.boundaries.lees_edwards.shear_rate != 0.0:
+            raise InputError("boundaries.lees_edwards", "off when rods are present (not supported yet)",
+                             self.boundaries.lees_edwards.shear_rate)
         self.observables.validate()
         self.run.validate()
         if self.observables.collision_rate and self.fluid.rule != "extended":
@@ -223,8 +288,13 @@ class Scene:
 
     @property
     def n_particles(self) -> int:
+        """Fluid particles: density n0 in the box volume outside the rods."""
         Lx, Ly, Lz = self.box.cells
-        return int(round(self.fluid.n0 * Lx * Ly * Lz))
+        V = float(Lx * Ly * Lz)
+        if self.rods.enabled:
+            from .plan import n_rods
+            V -= n_rods(self) * self.rods.shape().volume
+        return int(round(self.fluid.n0 * V))
 
 
 def _finite(x) -> bool:
@@ -259,7 +329,7 @@ def _build(cls, d: Any, prefix: str):
             if not isinstance(val, list):
                 raise InputError(name, "a list of {quantity, axis, bins} mappings", val)
             kwargs[key] = val
-        elif key in ("cells", "g"):
+        elif key in ("cells", "g", "position", "axis"):
             kwargs[key] = val
         else:
             kwargs[key] = _coerce(fields[key], val, name)

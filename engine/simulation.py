@@ -77,9 +77,116 @@ class Simulation:
         self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
         self._inv_L = 1.0 / self._L
         self.wall_s = 0.0
+        self.rods = None
+        if scene.rods.enabled:
+            self._setup_rods()
         if init:
             self._initialise()
         self._rule_kw = dict(kT=f.kT, mass=f.mass)
+
+    # ---------------------------------------------------------------- rods
+    def _setup_rods(self):
+        """Rod shape, placement, rigid-body state and integrator (engine.rod_* modules)."""
+        from .rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
+        from .rod_placement import place_rods
+        from .steric import RodWCA
+        rs, f = self.scene.rods, self.scene.fluid
+        self.rod_shape = shape = rs.shape()
+        box = [float(c) for c in self.cells]
+        self.rod_box = box
+        self.rod_periodic = (True, True, not self._walls)
+        dev, dt_ = self.device, self.dtype
+        if rs.count == 1:
+            pos = torch.tensor([list(rs.position) if rs.position else [0.5 * b for b in box]], dtype=dt_, device=dev)
+            ax = torch.tensor([list(rs.axis)], dtype=dt_, device=dev)
+        else:
+            pl = place_rods(shape, box, phi=rs.phi if not rs.count else None, n_rods=rs.count or None,
+                            generator=self.gen, dtype=dt_, device=dev)
+            pos, ax = pl.position, pl.axis
+        rho0 = f.n0 * f.mass
+        self.rods = RodState.from_shape(shape, rho0, pos, ax)
+        forces = []
+        if pos.shape[0] > 1 or self._walls:
+            forces.append(RodWCA(shape, rs.epsilon, box, walls=self._walls))
+        constraint = None
+        if rs.confinement == "constraint":
+            constraint = MidplaneConstraint()
+        elif rs.confinement == "harmonic":
+            forces.append(MidplaneHarmonic(0.5 * box[2]))
+        self.rod_integrator = RigidRodIntegrator(f.dt, rs.substeps, forces=forces, constraint=constraint)
+        self._rod_dP = torch.zeros_like(pos)
+        self._rod_dL = torch.zeros_like(pos)
+        self._rod_ghost = None
+        self.rod_stats = {"bounced": 0, "repaired": 0}
+
+    def _rod_occupancy(self):
+        from .rod_coupling import RodOccupancy
+        return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic)
+
+    def _op_bounce_back_rods(self):
+        from .rod_coupling import bounce_back_rods
+        occ = self._rod_occupancy()
+        dP, dL, n = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.scene.fluid.dt,
+                                     self.rods, self.rod_shape, self.rod_box, self.rod_periodic, occ)
+        self._rod_dP += dP
+        self._rod_dL += dL
+        self.rod_stats["bounced"] += n
+
+    def _op_rod_ghosts(self):
+        from .rod_coupling import fill_rod_ghosts
+        f = self.scene.fluid
+        gx, gv, rod = fill_rod_ghosts(self._shift, f.n0, f.kT, f.mass, self.rods, self.rod_shape, self.rod_box,
+                                      self.rod_periodic, self.gen, self.dtype, self.device)
+        start = self.n_fluid + self.n_ghost
+        self._ensure_capacity(start + gx.shape[1])
+        self._x[:, start:start + gx.shape[1]] = gx
+        self._v[:, start:start + gx.shape[1]] = gv
+        self.n_ghost += gx.shape[1]
+        self._rod_ghost = (start, gx, gv, rod)
+
+    def _ensure_capacity(self, n):
+        cap = self._x.shape[1]
+        if n <= cap:
+            return
+        new = int(n * 1.2) + 16
+        for name in ("_x", "_v"):
+            old = getattr(self, name)
+            t = torch.zeros(3, new, dtype=old.dtype, device=old.device)
+            t[:, :cap] = old
+            setattr(self, name, t)
+
+    def _op_rod_ghost_momentum(self):
+        from .rod_coupling import ghost_momentum_to_rods
+        start, gx, gv, rod = self._rod_ghost
+        if gx.shape[1]:
+            v_after = self._v[:, start:start + gx.shape[1]]
+            dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, self.scene.fluid.mass, self.rods,
+                                            self.rod_box, self.rod_periodic)
+            self._rod_dP += dP
+            self._rod_dL += dL
+        self._rod_ghost = None
+
+    def _op_rod_md(self):
+        """Fluid impulses of this step to the rods, then the MD substeps (thesis L3340-L3460)."""
+        st = self.rods
+        st.momentum = st.momentum + self._rod_dP
+        st.angular_momentum = st.angular_momentum + self._rod_dL
+        self._rod_dP.zero_()
+        self._rod_dL.zero_()
+        self.rod_integrator.step(st)
+        for i in range(3):
+            if self.rod_periodic[i]:
+                st.position[:, i] = torch.remainder(st.position[:, i], self.rod_box[i])
+
+    def _op_repair_overlaps(self):
+        from .rod_coupling import repair_overlaps
+        dP, dL, n = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods, self.rod_shape,
+                                    self.rod_box, self.rod_periodic, self._rod_occupancy())
+        self.rods.momentum = self.rods.momentum + dP
+        self.rods.angular_momentum = self.rods.angular_momentum + dL
+        if self.rod_integrator.constraint is not None:
+            self.rod_integrator.constraint.apply(self.rods)
+        self.rod_stats["repaired"] += n
 
     # ---------------------------------------------------------------- views
     @property
@@ -112,6 +219,17 @@ class Simulation:
         v -= v.mean(1, keepdim=True)
         if self._le_rate:
             v[0] += self._le_rate * (x[1] - 0.5 * self.cells[1])
+        if self.rods is not None:
+            # fluid fills the box outside the rods at density n0: redraw positions inside rods
+            from .rod_coupling import inside_rods
+            occ = self._rod_occupancy()
+            for _ in range(100):
+                inside = inside_rods(x.T, self.rods.position, self.rods.axis, self.rod_shape, self.rod_box,
+                                     self.rod_periodic, occ) >= 0
+                k = int(inside.sum())
+                if k == 0:
+                    break
+                x[:, inside] = torch.rand(3, k, generator=self.gen, dtype=self.dtype, device=self.device) * L
         self.x_fluid.copy_(x)
         self.v_fluid.copy_(v)
 
@@ -285,6 +403,12 @@ class Simulation:
     # ---------------------------------------------------------------- checks
     def total_momentum(self):
         return self.v_fluid.double().sum(1) * self.scene.fluid.mass
+
+    def total_momentum_with_rods(self):
+        p = self.total_momentum()
+        if self.rods is not None:
+            p = p + self.rods.momentum.double().sum(0) + self._rod_dP.double().sum(0)
+        return p
 
     def kinetic_energy(self):
         return 0.5 * self.scene.fluid.mass * float((self.v_fluid.double() ** 2).sum())

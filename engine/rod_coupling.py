@@ -1,0 +1,301 @@
+"""Coupling of rigid squirmer rods to the MPCD fluid (thesis sec. 3.5, L3209-L3300).
+
+- `RodOccupancy`: which rods may contain a point — a cell list of the rods' bounding boxes on
+  the unit grid (CSR: per cell the rods whose box covers it), vectorised over rods and points.
+- `inside_rods`: for points and candidate rods, the nearest sphere centre on the rod axis
+  decides membership of the union of spheres (exact, one test per point and rod).
+- `bounce_back_rods`: fluid particles that streamed into a rod are reflected at the exact
+  entry point, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s(x)]; the momentum change goes to
+  the rod (force and torque impulse), so fluid + rods conserve linear and angular momentum.
+- `fill_rod_ghosts`: ghost particles at density n0 in the rod parts of the shifted collision
+  cells, eq. (3.16): v = V + w x (x - r) + v_s(nearest surface point) + thermal noise; after
+  the collision their momentum change is handed to the rods (`ghost_momentum_to_rods`).
+- `repair_overlaps`: after the MD substeps, fluid particles that a moving rod now covers are
+  put back on its surface and bounced off it (step 4 of the cycle, thesis L3460), with the
+  momentum change handed to the rod.
+
+Rods are (R, 3) tensors (row per rod), fluid particles (3, N) as in the rest of the engine.
+Positions are periodic in x, y (and z without walls): all rod-relative vectors use the
+minimum image.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from .rod_geometry import RodShape, nearest_sphere_index
+from .squirmer import rod_surface_slip
+
+
+def _min_image(d, box, periodic):
+    """Minimum image of displacements d (..., 3)."""
+    out = d.clone()
+    for i in range(3):
+        if periodic[i]:
+            out[..., i] -= box[i] * torch.round(d[..., i] / box[i])
+    return out
+
+
+class RodOccupancy:
+    """Cell list of rod bounding boxes on the unshifted unit grid of the box.
+
+    `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
+    (index -1 = none) as a (P, K) tensor."""
+
+    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 1.0):
+        dev = positions.device
+        self.box, self.periodic = [float(b) for b in box], periodic
+        self.dims = [int(round(b)) for b in box]
+        Lx, Ly, Lz = self.dims
+        half = 0.5 * shape.length - shape.radius            # end-sphere centres at +-half
+        ext = shape.radius + margin
+        ends = torch.stack((positions - half * axes, positions + half * axes))   # (2, R, 3)
+        lo = torch.floor(ends.min(0).values - ext).to(torch.int64)                 # (R, 3)
+        hi = torch.floor(ends.max(0).values + ext).to(torch.int64)
+        span = (hi - lo + 1)
+        sx, sy, sz = (int(span[:, i].max()) if span.numel() else 1 for i in range(3))
+        R = positions.shape[0]
+        gx = torch.arange(sx, device=dev)
+        gy = torch.arange(sy, device=dev)
+        gz = torch.arange(sz, device=dev)
+        ox, oy, oz = torch.meshgrid(gx, gy, gz, indexing="ij")
+        off = torch.stack((ox.reshape(-1), oy.reshape(-1), oz.reshape(-1)), 1)   # (S, 3)
+        cells = lo.unsqueeze(1) + off.unsqueeze(0)                                 # (R, S, 3)
+        keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)                      # inside each box
+        rod_id = torch.arange(R, device=dev).unsqueeze(1).expand(R, off.shape[0])
+        cells, rod_id = cells[keep], rod_id[keep]
+        valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
+        for i, L in enumerate(self.dims):
+            if periodic[i]:
+                cells[:, i] = torch.remainder(cells[:, i], L)
+            else:
+                valid &= (cells[:, i] >= 0) & (cells[:, i] < L)
+        cells, rod_id = cells[valid], rod_id[valid]
+        lin = cells[:, 0] + Lx * (cells[:, 1] + Ly * cells[:, 2])
+        order = torch.argsort(lin)
+        lin, rod_id = lin[order], rod_id[order]
+        n_cells = Lx * Ly * Lz
+        self.count = torch.bincount(lin, minlength=n_cells)
+        self.start = torch.cumsum(self.count, 0) - self.count
+        self.rods = rod_id
+        self.max_per_cell = int(self.count.max()) if self.count.numel() else 0
+
+    def cell_of(self, x):
+        """Linear unshifted cell index of points x (3, P)."""
+        Lx, Ly, Lz = self.dims
+        c = torch.floor(x).to(torch.int64)
+        c[0].clamp_(0, Lx - 1)
+        c[1].clamp_(0, Ly - 1)
+        c[2].clamp_(0, Lz - 1)
+        return c[0] + Lx * (c[1] + Ly * c[2])
+
+    def near(self, x):
+        """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
+        return torch.nonzero(self.count.index_select(0, self.cell_of(x)) > 0).squeeze(1)
+
+    def candidates(self, x):
+        """(P, K) candidate rods of points x (3, P); -1 pads."""
+        cell = self.cell_of(x)
+        cnt = self.count.index_select(0, cell)
+        st = self.start.index_select(0, cell)
+        K = max(self.max_per_cell, 1)
+        j = torch.arange(K, device=x.device)
+        ok = j.unsqueeze(0) < cnt.unsqueeze(1)
+        idx = (st.unsqueeze(1) + j.unsqueeze(0)).clamp(max=max(self.rods.numel() - 1, 0))
+        cand = self.rods.index_select(0, idx.reshape(-1)).reshape(idx.shape) if self.rods.numel() else \
+            torch.full(idx.shape, -1, dtype=torch.int64, device=x.device)
+        return torch.where(ok, cand, torch.full_like(cand, -1))
+
+
+def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodic):
+    """For points (P, 3) and their rod index (P,): the nearest sphere centre (P, 3, minimum
+    image relative to the point, i.e. point - centre is the short vector) and |point - centre|."""
+    r = positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    d = _min_image(points - r, box, periodic)                 # point relative to rod centre
+    s = (d * e).sum(-1)
+    k = nearest_sphere_index(s, shape)
+    sk = (k.to(points.dtype) - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
+    rel = d - sk.unsqueeze(-1) * e                              # point relative to sphere centre
+    return rel, rel.norm(dim=-1), d
+
+
+def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
+    """For points (P, 3): index of the rod whose union of spheres contains the point (-1: none)."""
+    P = points.shape[0]
+    out = torch.full((P,), -1, dtype=torch.int64, device=points.device)
+    if P == 0 or positions.shape[0] == 0:
+        return out
+    cand = occupancy.candidates(points.T)
+    R2 = shape.radius ** 2
+    for j in range(cand.shape[1]):            # loop over candidate slots (a few), not rods
+        rod = cand[:, j]
+        m = torch.nonzero((rod >= 0) & (out < 0)).squeeze(1)
+        if m.numel() == 0:
+            continue
+        rel, dist, _ = sphere_centre_of(points[m], rod[m], positions, axes, shape, box, periodic)
+        hit = dist * dist < R2
+        out[m[hit]] = rod[m][hit]
+    return out
+
+
+def surface_velocity(points, rod, positions, axes, velocity, omega, shape: RodShape, box, periodic):
+    """Velocity of the rod surface at points (P, 3) of rods `rod` (P,): V + w x (x - r) + v_s."""
+    r = positions.index_select(0, rod)
+    d = _min_image(points - r, box, periodic)
+    u = velocity.index_select(0, rod) + torch.linalg.cross(omega.index_select(0, rod), d, dim=-1)
+    return u + rod_surface_slip(d, torch.zeros_like(d), axes.index_select(0, rod), shape)
+
+
+def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, dt):
+    """Time after x_old at which the straight path x_old + v t first enters the union of the
+    rod's spheres (ray-sphere intersections with all N_sq spheres; the rod is at rest during
+    the streaming step). Returns t in [0, dt]."""
+    n = shape.n_spheres
+    offs = shape.offsets(x_old.dtype, x_old.device)                        # (n,)
+    r = positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    d0 = _min_image(x_old - r, box, periodic)                              # (P, 3)
+    rel = d0.unsqueeze(1) - offs.view(1, n, 1) * e.unsqueeze(1)            # (P, n, 3)
+    b = (rel * v.unsqueeze(1)).sum(-1)
+    a = (v * v).sum(-1).clamp(min=1e-30).unsqueeze(1)
+    c = (rel * rel).sum(-1) - shape.radius ** 2
+    disc = b * b - a * c
+    t = (-b - torch.sqrt(disc.clamp(min=0))) / a                            # first root
+    ok = (disc >= 0) & (t <= dt) & ((t >= 0) | (c <= 0))
+    t = torch.where(ok, t.clamp(min=0), torch.full_like(t, float("inf")))
+    tmin = t.min(1).values
+    return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
+
+
+def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy):
+    """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
+    streaming step, eq. (3.15). Returns (force impulse (R, 3), torque impulse (R, 3),
+    number of bounced particles); impulses are momentum changes of the rods."""
+    Rn = rods.position.shape[0]
+    dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
+    dL = torch.zeros_like(dP)
+    near = occupancy.near(x)
+    if near.numel() == 0:
+        return dP, dL, 0
+    pts = x.index_select(1, near).T
+    rod = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy)
+    hit = rod >= 0
+    if not bool(hit.any()):
+        return dP, dL, 0
+    idx = near[hit]
+    rod = rod[hit]
+    xp = x.index_select(1, idx).T
+    vp = v.index_select(1, idx).T
+    x_old = xp - vp * dt
+    t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
+    xc = x_old + vp * t.unsqueeze(1)
+    us = surface_velocity(xc, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
+                          shape, box, periodic)
+    vn = -vp + 2.0 * us                                                  # eq. (3.15)
+    xn = xc + vn * (dt - t).unsqueeze(1)
+    impulse = mass * (vp - vn)                                           # momentum given to the rod
+    arm = _min_image(xc - rods.position.index_select(0, rod), box, periodic)
+    dP.index_add_(0, rod, impulse)
+    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
+    # angular momentum of the particle about the origin changes by (xn - xp) x m vn as well:
+    # for exact total angular momentum, positions after bounce-back are taken along the path
+    x[:, idx] = xn.T
+    v[:, idx] = vn.T
+    return dP, dL, int(idx.numel())
+
+
+def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device):
+    """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
+    uniform points in every shifted cell that a rod box touches, kept where a rod contains
+    them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
+    slip at the nearest surface point + Maxwell-Boltzmann noise. Returns (x (3, G), v (3, G),
+    rod index (G,))."""
+    Rn = rods.position.shape[0]
+    if Rn == 0:
+        z = torch.zeros(3, 0, dtype=dtype, device=device)
+        return z, z.clone(), torch.zeros(0, dtype=torch.int64, device=device)
+    half = 0.5 * shape.length - shape.radius
+    e = rods.axis
+    ends = torch.stack((rods.position - half * e, rods.position + half * e))
+    s = shift.view(1, 3).to(dtype)
+    lo = torch.floor(ends.min(0).values - shape.radius + s).to(torch.int64)     # shifted cells
+    hi = torch.floor(ends.max(0).values + shape.radius + s).to(torch.int64)
+    span = hi - lo + 1
+    sx, sy, sz = (int(span[:, i].max()) for i in range(3))
+    g = torch.meshgrid(torch.arange(sx, device=device), torch.arange(sy, device=device),
+                       torch.arange(sz, device=device), indexing="ij")
+    off = torch.stack([t.reshape(-1) for t in g], 1)
+    keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)
+    corner = (lo.unsqueeze(1) + off.unsqueeze(0))[keep]                          # (Q, 3) shifted cells
+    rod_of_cell = torch.arange(Rn, device=device).unsqueeze(1).expand_as(keep)[keep]
+    lam = torch.full((corner.shape[0],), float(n0), dtype=torch.float32, device=device)
+    k = torch.poisson(lam, generator=gen).to(torch.int64)
+    cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
+    P = int(cell_of_pt.numel())
+    u = torch.rand(P, 3, generator=gen, dtype=dtype, device=device)
+    pts = corner.index_select(0, cell_of_pt).to(dtype) + u - s                  # lab frame
+    rod = rod_of_cell.index_select(0, cell_of_pt)
+    rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
+    ins = dist < shape.radius
+    # a point inside two overlapping rods' boxes is generated once per box: keep it only for
+    # the rod that contains it (points inside two rods -- overlaps -- count for both)
+    pts, rod, rel, dist = pts[ins], rod[ins], rel[ins], dist[ins]
+    for i in range(3):
+        if periodic[i]:
+            pts[:, i] = torch.remainder(pts[:, i], box[i])
+    # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
+    # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
+    r = rods.position.index_select(0, rod)
+    e = rods.axis.index_select(0, rod)
+    d = _min_image(pts - r, box, periodic)
+    rigid = rods.velocity.index_select(0, rod) + torch.linalg.cross(rods.angular_velocity.index_select(0, rod), d, dim=-1)
+    slip = rod_surface_slip(d, torch.zeros_like(d), e, shape)
+    vel = rigid + slip + torch.randn(pts.shape, generator=gen, dtype=dtype, device=device) * math.sqrt(kT / mass)
+    return pts.T.contiguous(), vel.T.contiguous(), rod
+
+
+def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic):
+    """Momentum and angular momentum the rod ghosts gained in the collision (eq. 3.16: they are
+    handed to the rods). Returns (dP, dL) (R, 3)."""
+    Rn = rods.position.shape[0]
+    dp = mass * (v_after - v_before).T                                   # (G, 3)
+    arm = _min_image(x_g.T - rods.position.index_select(0, rod), box, periodic)
+    dP = torch.zeros(Rn, 3, dtype=dp.dtype, device=dp.device).index_add_(0, rod, dp)
+    dL = torch.zeros_like(dP).index_add_(0, rod, torch.linalg.cross(arm, dp, dim=-1))
+    return dP, dL
+
+
+def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4):
+    """Fluid particles inside rods after the MD substeps are moved radially out of their
+    nearest sphere onto the surface (+eps) and bounced off it (eq. 3.15 at that point); the
+    momentum change goes to the rod. Returns (dP, dL, number repaired)."""
+    Rn = rods.position.shape[0]
+    dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
+    dL = torch.zeros_like(dP)
+    near = occupancy.near(x)
+    if near.numel() == 0:
+        return dP, dL, 0
+    pts = x.index_select(1, near).T
+    rod = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy)
+    hit = rod >= 0
+    if not bool(hit.any()):
+        return dP, dL, 0
+    idx, rod, pts = near[hit], rod[hit], pts[hit]
+    rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
+    xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
+    vp = v.index_select(1, idx).T
+    us = surface_velocity(xn, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
+                          shape, box, periodic)
+    vn = -vp + 2.0 * us
+    impulse = mass * (vp - vn)
+    arm = _min_image(xn - rods.position.index_select(0, rod), box, periodic)
+    dP.index_add_(0, rod, impulse)
+    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
+    for i in range(3):
+        if periodic[i]:
+            xn[:, i] = torch.remainder(xn[:, i], box[i])
+    x[:, idx] = xn.T
+    v[:, idx] = vn.T
+    return dP, dL, int(idx.numel())

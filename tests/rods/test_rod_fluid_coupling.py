@@ -1,0 +1,88 @@
+"""Squirmer rods coupled to the MPCD fluid: conservation, no fluid inside solutes, swimming."""
+import pytest
+import torch
+
+from engine import Scene, Simulation
+from engine.errors import InputError
+from engine.rod_coupling import inside_rods
+
+
+def _scene(rule="at", cells=(30, 16, 16), walls=False, **rods):
+    r = {"enabled": True, "count": 1, "aspect_ratio": 2.5, "B1": 0.1}
+    r.update(rods)
+    return Scene.from_dict({"box": {"cells": list(cells)}, "fluid": {"rule": rule, "n0": 8, "dt": 0.1},
+                            "boundaries": {"walls": walls}, "rods": r,
+                            "run": {"dtype": "float64", "seed": 5}})
+
+
+def _inside(sim):
+    ins = inside_rods(sim.x_fluid.T, sim.rods.position, sim.rods.axis, sim.rod_shape, sim.rod_box,
+                      sim.rod_periodic, sim._rod_occupancy())
+    return int((ins >= 0).sum())
+
+
+@pytest.mark.parametrize("rule", ["at", "srd", "extended"])
+def test_fluid_plus_rod_momentum_conserved_per_step(rule):
+    """Bounce-back, rod ghosts, MD and overlap repair hand every momentum change to the rod:
+    fluid + rod linear momentum is conserved to round-off, step by step."""
+    sim = Simulation(_scene(rule, chi=-0.5, beta=0.5))
+    p0 = sim.total_momentum_with_rods()
+    for _ in range(6):
+        sim.step()
+        p = sim.total_momentum_with_rods()
+        assert float((p - p0).abs().max()) < 1e-9
+    assert sim.rod_stats["bounced"] > 0
+    assert float(sim.rods.momentum.abs().sum()) > 0       # the fluid pushed the rod
+
+
+def test_no_fluid_particle_inside_rods_or_walls():
+    sim = Simulation(_scene(cells=(30, 20, 10), walls=True, confinement="constraint", axis=(1.0, 0.3, 0.0)))
+    assert _inside(sim) == 0
+    for _ in range(8):
+        sim.step()
+        assert _inside(sim) == 0
+        z = sim.x_fluid[2]
+        assert float(z.min()) >= 0 and float(z.max()) <= 10
+    # the constraint keeps the rod in its plane
+    assert float(sim.rods.momentum[:, 2].abs().max()) == 0.0
+    assert float(sim.rods.axis[:, 2].abs().max()) == 0.0
+
+
+def test_rod_swims_forward_along_its_axis():
+    """A neutral rod (chi = 0) swims along +e: after a short start-up its velocity along e is
+    positive and of the order of v0 = 2/3 B1 (measured precisely by `mpcd validate swim`)."""
+    sim = Simulation(_scene(B1=0.3, cells=(32, 16, 16)))
+    sim.run(60)
+    v_along = float((sim.rods.velocity * sim.rods.axis).sum())
+    v0 = 2 / 3 * 0.3
+    assert 0.3 * v0 < v_along < 2.0 * v0
+
+
+def test_fluid_density_outside_rods_is_n0():
+    sc = _scene()
+    sim = Simulation(sc)
+    V = 30 * 16 * 16 - sim.rod_shape.volume
+    assert abs(sim.n_fluid / V - 8) < 1e-3
+
+
+@pytest.mark.parametrize("rods,field", [
+    ({"spacing": 2.7}, "rods.spacing"),
+    ({"chi": 1.5}, "rods.chi"),
+    ({"aspect_ratio": 4.75, "count": 1}, "box.cells"),        # rod longer than the 30-cell box
+    ({"count": 0, "phi": 0.0}, "rods.phi"),
+    ({"confinement": "glue"}, "rods.confinement"),
+])
+def test_bad_rod_input(rods, field):
+    d = {"enabled": True, "count": 1, "aspect_ratio": 2.5}
+    d.update(rods)
+    box = [20, 20, 16] if field == "box.cells" else [30, 16, 16]
+    with pytest.raises(InputError) as exc:
+        Scene.from_dict({"box": {"cells": box}, "rods": d})
+    assert str(exc.value).startswith(field)
+
+
+def test_slit_narrower_than_rod_rejected():
+    with pytest.raises(InputError) as exc:
+        Simulation(Scene.from_dict({"box": {"cells": [60, 60, 5]}, "boundaries": {"walls": True},
+                                    "rods": {"enabled": True, "phi": 0.2, "aspect_ratio": 2.5}}))
+    assert str(exc.value).startswith("box.cells[2]")
