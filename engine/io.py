@@ -88,15 +88,34 @@ class RunDirectory:
                 p = h5.create_group("parameters")
                 for k, v in _flatten(sim.scene.to_dict()).items():
                     p.attrs[k] = v if not isinstance(v, (list, tuple)) else np.asarray(v)
+            if sim.rods is not None and "particles/rods/box" not in h5:
+                box = h5.create_group("particles/rods/box")
+                box.attrs["dimension"] = 3
+                box.attrs["boundary"] = np.array(["periodic", "periodic", "none" if sim._walls else "periodic"],
+                                                 dtype=h5py.string_dtype())
+                box.create_dataset("edges", data=np.asarray(sim.cells, dtype=np.float64))
+                # plain parameter names read by the analysis (analysis.io)
+                sh, sc = sim.rod_shape, sim.scene
+                A = sh.midplane_area
+                plain = {"n_spheres": sh.n_spheres, "radius": sh.radius, "spacing": sh.spacing or 0.0,
+                         "aspect_ratio": sh.length / (2 * sh.radius), "chi": sh.chi, "B1": sh.B1,
+                         "beta": sh.beta, "v0": 2.0 / 3.0 * sh.B1, "dz": float(sim.cells[2]),
+                         "n_rods": int(sim.rods.position.shape[0]),
+                         "phi": sim.rods.position.shape[0] * A / (sim.cells[0] * sim.cells[1]),
+                         "n0": sc.fluid.n0, "dt": sc.fluid.dt, "rule": sc.fluid.rule}
+                for k, v in plain.items():
+                    h5["parameters"].attrs[k] = v
             h5["h5md"].attrs["complete"] = False
             # a resumed run drops samples written after the checkpoint it restarts from
             obs = h5.get("observables")
-            if obs is not None:
-                for o in sim.observers:
-                    if o.name in obs:
-                        n = len(o.steps)
+            for o in sim.observers:
+                n = len(o.steps)
+                groups = ([f"particles/rods/{fld}" for fld in o.fields] if getattr(o, "h5_group", None)
+                          else ([f"observables/{o.name}"] if obs is not None else []))
+                for gname in groups:
+                    if gname in h5 and "step" in h5[gname]:
                         for ds in ("step", "time", "value"):
-                            obs[o.name][ds].resize(n, axis=0)
+                            h5[gname][ds].resize(n, axis=0)
 
     def flush(self, sim):
         """Append the observer samples not yet in the file."""
@@ -107,6 +126,9 @@ class RunDirectory:
             obs = h5.require_group("observables")
             for o in sim.observers:
                 if not o.steps or not o.values:
+                    continue
+                if getattr(o, "h5_group", None):
+                    self._append_rods(h5, o, dt)
                     continue
                 vals = np.asarray(o.values, dtype=np.float64)
                 if vals.ndim == 1:
@@ -133,6 +155,27 @@ class RunDirectory:
         self.meta["updated"] = _now()
         self.meta["step"] = sim.step_count
         atomic_write_json(self.meta_path, self.meta)
+
+    @staticmethod
+    def _append_rods(h5, o, dt):
+        """Rod snapshots into /particles/rods/<field>/{step, time, value} (value (T, N, 3))."""
+        vals = np.asarray(o.values, dtype=np.float64)          # (T, 4, N, 3)
+        n = len(o.steps)
+        for i, fld in enumerate(o.fields):
+            g = h5.require_group(f"{o.h5_group}/{fld}")
+            if "step" not in g:
+                g.create_dataset("step", shape=(0,), maxshape=(None,), dtype="i8", chunks=True)
+                g.create_dataset("time", shape=(0,), maxshape=(None,), dtype="f8", chunks=True)
+                g.create_dataset("value", shape=(0,) + vals.shape[2:], maxshape=(None,) + vals.shape[2:],
+                                 dtype="f8", chunks=True)
+            have = g["step"].shape[0]
+            if n <= have:
+                continue
+            for ds, data in (("step", np.asarray(o.steps[have:], dtype=np.int64)),
+                             ("time", np.asarray(o.steps[have:], dtype=np.float64) * dt),
+                             ("value", vals[have:, i])):
+                g[ds].resize(n, axis=0)
+                g[ds][have:n] = data
 
     def checkpoint(self, sim):
         self.flush(sim)

@@ -14,6 +14,7 @@ from .stats import block_error
 
 class Observer:
     name = "observer"
+    every = None                  # sampling interval; None: observables.every
     needs_pre_collision = False   # wants the velocities just before the collision
     columns: tuple = ()
 
@@ -256,6 +257,25 @@ class Field(Observer):
                 "field cell index (N) int64": 8 * M}
 
 
+class RodTrajectory(Observer):
+    """Rod snapshots for the analysis: centre of mass, unit axis, COM velocity and angular
+    velocity of every rod, written to /particles/rods/<name>/{step,time,value} (H5MD)."""
+    name = "rod_trajectory"
+    h5_group = "particles/rods"
+    fields = ("position", "orientation", "velocity", "angular_velocity")
+
+    def __init__(self, every):
+        super().__init__()
+        self.every = every
+
+    def measure(self, sim, pre=None):
+        st = sim.rods
+        return torch.stack((st.position, st.axis, st.velocity, st.angular_velocity)).double().cpu().numpy()
+
+    def summary(self):
+        return {}
+
+
 def make_observers(scene):
     o = scene.observables
     obs = []
@@ -273,4 +293,6 @@ def make_observers(scene):
         obs.append(Profile(p, scene.box.cells))
     if o.fields:
         obs.append(Field(scene.box.cells))
+    if scene.rods.enabled:
+        obs.append(RodTrajectory(scene.rods.trajectory_every or o.every))
     return obs

@@ -137,7 +137,7 @@ def compile_plan(scene) -> Plan:
                          {"cell index (N+G) int64": 8 * M, "cell index as float (N+G)": M * isz,
                           "position in cell (3, N+G)": 3 * M * isz,
                           "cell counts (C) int64": 8 * C}))
-    observers = make_observers(scene) if obs.any() else []
+    observers = make_observers(scene) if (obs.any() or scene.rods.enabled) else []
     if any(o.needs_pre_collision for o in observers):
         ops.append(Operation("record_pre_collision", "velocities before the collision for the "
                              "collisional momentum flux", {"pre-collision velocities (3, N+G)": 3 * M * isz},

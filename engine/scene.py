@@ -216,6 +216,7 @@ class Observables:
             p.validate(i)
 
     def any(self) -> bool:
+        """Anything to measure besides the rod trajectory (which rods always record)?"""
         return bool(self.temperature or self.momentum or self.pressure or self.shear_stress
                     or self.collision_rate or self.fields or self.profiles)
 

@@ -59,7 +59,7 @@ class Simulation:
         self.bins = None
         self.last_chi = None
         self._pre = None
-        self.observers = make_observers(scene) if scene.observables.any() else []
+        self.observers = make_observers(scene) if (scene.observables.any() or scene.rods.enabled) else []
         # all measure_* operations of the plan run as one `observe` operation at their place
         self._ops = []
         for op in self.plan.ops:
@@ -293,10 +293,10 @@ class Simulation:
                                   le_offset=self.le_offset if self._le_rate else 0.0,
                                   le_dvx=self._le_rate * self.cells[1], v=self.v_all)
 
-    def _sampling(self) -> bool:
+    def _sampling(self, every=None) -> bool:
         s = self.step_count + 1
         eq = self.scene.run.equilibration
-        return s > eq and (s - eq) % self.scene.observables.every == 0
+        return s > eq and (s - eq) % (every or self.scene.observables.every) == 0
 
     def _op_record_pre_collision(self):
         if self._sampling():
@@ -318,8 +318,8 @@ class Simulation:
                                          f.angular_momentum, **self._rule_kw)
 
     def _op_observe(self):
-        if self._sampling():
-            for o in self.observers:
+        for o in self.observers:
+            if self._sampling(o.every):
                 o.record(self.step_count + 1, o.measure(self, self._pre))
         self._pre = None
 
@@ -425,7 +425,9 @@ class Simulation:
                 "step": self.step_count, "time": self.time, "le_offset": self.le_offset,
                 "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
-                "wall_s": self.wall_s}
+                "wall_s": self.wall_s,
+                "rods": None if self.rods is None else {
+                    k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}
 
     def load_state_dict(self, st: dict):
         if st["x"].shape[1] != self.n_fluid:
@@ -440,6 +442,10 @@ class Simulation:
         self.wall_s = float(st.get("wall_s", 0.0))
         for o, s in zip(self.observers, st["observers"]):
             o.load_state(s)
+        if self.rods is not None and st.get("rods") is not None:
+            for k, t in st["rods"].items():
+                setattr(self.rods, k, t.to(self.device, self.dtype))
+            self.rods.force = None       # recomputed at the next MD substep
 
     def save_checkpoint(self, path):
         """Atomic: write a temporary file, then rename over the old checkpoint."""

@@ -86,3 +86,25 @@ def test_slit_narrower_than_rod_rejected():
         Simulation(Scene.from_dict({"box": {"cells": [60, 60, 5]}, "boundaries": {"walls": True},
                                     "rods": {"enabled": True, "phi": 0.2, "aspect_ratio": 2.5}}))
     assert str(exc.value).startswith("box.cells[2]")
+
+
+def test_rod_trajectory_written_and_read_by_analysis(tmp_path):
+    """`mpcd run` with rods writes the H5MD rod trajectory that analysis.read_rod_trajectory
+    reads; a resumed run continues it without duplicates."""
+    import yaml
+    from analysis import read_rod_trajectory
+    from engine.cli import main
+    scene = {"box": {"cells": [40, 40, 8]}, "boundaries": {"walls": True},
+             "fluid": {"rule": "at", "n0": 4, "dt": 0.1},
+             "rods": {"enabled": True, "count": 3, "aspect_ratio": 1.75, "confinement": "constraint",
+                      "trajectory_every": 2},
+             "run": {"steps": 8, "checkpoint_every": 4, "seed": 2}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "4", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--resume", "--quiet"]) == 0
+    tr = read_rod_trajectory(tmp_path / "r" / "trajectory.h5")
+    assert tr.positions.shape == (4, 3, 3)
+    assert list(tr.steps) == [2, 4, 6, 8]
+    assert abs(tr.geometry.aspect_ratio - 1.75) < 1e-9
+    assert (abs(tr.positions[:, :, 2] - 4.0) < 1e-9).all()      # midplane
