@@ -111,10 +111,6 @@ def compile_plan(scene) -> Plan:
         ops.append(Operation("stream", "free flight x += v dt, eq. (1) paper I", state))
     rods = scene.rods.enabled
     R = n_rods(scene)
-    if rods:
-        ops.append(Operation("bounce_back_rods", "bounce-back with slip on the rods' union-of-spheres "
-                             "surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods",
-                             {"rod cell list (CSR over the box grid)": 8 * (Grid(scene.box.cells, False).n_cells + 2000 * R)}))
     if bd.walls.enabled:
         ops.append(Operation("bounce_back_walls", "no-slip bounce-back at z = 0, Lz at the crossing point "
                              "(thesis L3225)"))
@@ -124,6 +120,10 @@ def compile_plan(scene) -> Plan:
     elif bd.walls.enabled or force:
         ops.append(Operation("wrap_periodic", "fold into the periodic box" +
                              (" (x, y)" if bd.walls.enabled else " (x, y, z)")))
+    if rods:
+        ops.append(Operation("bounce_back_rods", "bounce-back with slip on the rods' union-of-spheres "
+                             "surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods",
+                             {"rod cell list (CSR over the box grid)": 8 * (Grid(scene.box.cells, False).n_cells + 2000 * R)}))
     ops.append(Operation("grid_shift", "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"))
     if bd.walls.enabled:
         ops.append(Operation("wall_ghosts", "ghost particles in the wall parts of cut cells, eq. (3.16) "

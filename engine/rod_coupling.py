@@ -43,7 +43,7 @@ class RodOccupancy:
     `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
     (index -1 = none) as a (P, K) tensor."""
 
-    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 1.0):
+    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 0.5):
         dev = positions.device
         self.box, self.periodic = [float(b) for b in box], periodic
         self.dims = [int(round(b)) for b in box]
@@ -65,6 +65,12 @@ class RodOccupancy:
         keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)                      # inside each box
         rod_id = torch.arange(R, device=dev).unsqueeze(1).expand(R, off.shape[0])
         cells, rod_id = cells[keep], rod_id[keep]
+        # keep only cells whose centre lies within R + sqrt(3)/2 + margin of the rod's axis
+        # segment (a capsule): every point inside the rod, and every point within `margin`
+        # of it, lies in such a cell
+        cap = capsule_distance(cells.to(positions.dtype) + 0.5, rod_id, positions, axes, half)
+        near = cap < shape.radius + 0.8661 + margin
+        cells, rod_id = cells[near], rod_id[near]
         valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
         for i, L in enumerate(self.dims):
             if periodic[i]:
@@ -82,13 +88,16 @@ class RodOccupancy:
         self.max_per_cell = int(self.count.max()) if self.count.numel() else 0
 
     def cell_of(self, x):
-        """Linear unshifted cell index of points x (3, P)."""
+        """Linear unshifted cell index of points x (3, P) inside the box [0, L] (x = L, which
+        rounding can give, counts in the last cell)."""
         Lx, Ly, Lz = self.dims
-        c = torch.floor(x).to(torch.int64)
-        c[0].clamp_(0, Lx - 1)
-        c[1].clamp_(0, Ly - 1)
-        c[2].clamp_(0, Lz - 1)
-        return c[0] + Lx * (c[1] + Ly * c[2])
+        if Lx * Ly * Lz >= 2 ** 24 and x.dtype != torch.float64:
+            x = x.double()              # the float index below must be exact
+        c0 = torch.floor(x[0]).clamp_(0, Lx - 1)
+        c1 = torch.floor(x[1]).clamp_(0, Ly - 1)
+        c2 = torch.floor(x[2]).clamp_(0, Lz - 1)
+        lin = c0.add_(c1, alpha=Lx).add_(c2, alpha=Lx * Ly)
+        return lin.to(torch.int64)
 
     def near(self, x):
         """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
@@ -106,6 +115,15 @@ class RodOccupancy:
         cand = self.rods.index_select(0, idx.reshape(-1)).reshape(idx.shape) if self.rods.numel() else \
             torch.full(idx.shape, -1, dtype=torch.int64, device=x.device)
         return torch.where(ok, cand, torch.full_like(cand, -1))
+
+
+def capsule_distance(points, rod, positions, axes, half):
+    """Distance of points (P, 3) from the axis segment (centre +- half e) of rods `rod` (P,);
+    points are taken as they are (callers pass unwrapped cell centres near the rod)."""
+    d = points - positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    s = (d * e).sum(-1).clamp(-half, half)
+    return (d - s.unsqueeze(-1) * e).norm(dim=-1)
 
 
 def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodic):
@@ -169,14 +187,16 @@ def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, 
     return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
 
 
-def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy):
+def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
     """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
-    streaming step, eq. (3.15). Returns (force impulse (R, 3), torque impulse (R, 3),
-    number of bounced particles); impulses are momentum changes of the rods."""
+    streaming step, eq. (3.15). `near`: indices of the particles to test (default: those in
+    cells of the occupancy). Returns (force impulse (R, 3), torque impulse (R, 3), number of
+    bounced particles); impulses are momentum changes of the rods."""
     Rn = rods.position.shape[0]
     dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    near = occupancy.near(x)
+    if near is None:
+        near = occupancy.near(x)
     if near.numel() == 0:
         return dP, dL, 0
     pts = x.index_select(1, near).T
@@ -201,6 +221,11 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
     # angular momentum of the particle about the origin changes by (xn - xp) x m vn as well:
     # for exact total angular momentum, positions after bounce-back are taken along the path
+    for i in range(3):        # the reflected path may cross the periodic boundary
+        if periodic[i]:
+            xn[:, i] = torch.remainder(xn[:, i], box[i])
+        else:                 # or, next to a wall, graze it: stay in the slit
+            xn[:, i] = xn[:, i].clamp(0.0, box[i])
     x[:, idx] = xn.T
     v[:, idx] = vn.T
     return dP, dL, int(idx.numel())
@@ -208,8 +233,8 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
 
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device):
     """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
-    uniform points in every shifted cell that a rod box touches, kept where a rod contains
-    them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
+    uniform points in every shifted cell that the rod surface may cut, kept where the rod
+    contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
     slip at the nearest surface point + Maxwell-Boltzmann noise. Returns (x (3, G), v (3, G),
     rod index (G,))."""
     Rn = rods.position.shape[0]
@@ -230,6 +255,15 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)
     corner = (lo.unsqueeze(1) + off.unsqueeze(0))[keep]                          # (Q, 3) shifted cells
     rod_of_cell = torch.arange(Rn, device=device).unsqueeze(1).expand_as(keep)[keep]
+    # only cells that can intersect the rod: centre within R + sqrt(3)/2 of the axis segment
+    # Cells entirely inside the rod hold no fluid: their ghosts would only collide among
+    # themselves and add spurious torque noise, so they are skipped. The union of spheres is
+    # at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis.
+    centre = corner.to(dtype) + 0.5 - s
+    dist = capsule_distance(centre, rod_of_cell, rods.position, e, half)
+    waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))
+    cut = (dist < shape.radius + 0.8661) & (dist > waist - 0.8661)
+    corner, rod_of_cell = corner[cut], rod_of_cell[cut]
     lam = torch.full((corner.shape[0],), float(n0), dtype=torch.float32, device=device)
     k = torch.poisson(lam, generator=gen).to(torch.int64)
     cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
@@ -267,14 +301,15 @@ def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodi
     return dP, dL
 
 
-def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4):
+def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4, near=None):
     """Fluid particles inside rods after the MD substeps are moved radially out of their
     nearest sphere onto the surface (+eps) and bounced off it (eq. 3.15 at that point); the
-    momentum change goes to the rod. Returns (dP, dL, number repaired)."""
+    momentum change goes to the rod. `near` as in `bounce_back_rods`. Returns (dP, dL, n)."""
     Rn = rods.position.shape[0]
     dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    near = occupancy.near(x)
+    if near is None:
+        near = occupancy.near(x)
     if near.numel() == 0:
         return dP, dL, 0
     pts = x.index_select(1, near).T

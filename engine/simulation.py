@@ -126,8 +126,13 @@ class Simulation:
     def _op_bounce_back_rods(self):
         from .rod_coupling import bounce_back_rods
         occ = self._rod_occupancy()
+        # particles near rods; reused by repair_overlaps after the MD (the rods move far less
+        # than the occupancy margin of 0.5 a0 in one step, checked there)
+        self._rod_near = occ.near(self.x_fluid)
+        self._rod_occ_pos = self.rods.position.clone()
         dP, dL, n = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.scene.fluid.dt,
-                                     self.rods, self.rod_shape, self.rod_box, self.rod_periodic, occ)
+                                     self.rods, self.rod_shape, self.rod_box, self.rod_periodic, occ,
+                                     near=self._rod_near)
         self._rod_dP += dP
         self._rod_dL += dL
         self.rod_stats["bounced"] += n
@@ -180,8 +185,15 @@ class Simulation:
 
     def _op_repair_overlaps(self):
         from .rod_coupling import repair_overlaps
+        moved = self.rods.position - self._rod_occ_pos
+        for i in range(3):
+            if self.rod_periodic[i]:
+                moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
+        reach = float(moved.norm(dim=1).max()) + 0.5 * self.rod_shape.length * float(
+            (self.rods.angular_velocity.norm(dim=1)).max()) * self.scene.fluid.dt if self.rods.position.shape[0] else 0.0
+        near = self._rod_near if reach < 0.4 else None      # else: search all particles again
         dP, dL, n = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods, self.rod_shape,
-                                    self.rod_box, self.rod_periodic, self._rod_occupancy())
+                                    self.rod_box, self.rod_periodic, self._rod_occupancy(), near=near)
         self.rods.momentum = self.rods.momentum + dP
         self.rods.angular_momentum = self.rods.angular_momentum + dL
         if self.rod_integrator.constraint is not None:
