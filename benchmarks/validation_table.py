@@ -2,6 +2,7 @@
 
     python benchmarks/validation_table.py viscosity   # eta by Lees-Edwards and Poiseuille, 4 rules
     python benchmarks/validation_table.py eos         # P/P_id and beta/beta_id vs n0, extended rule
+    python benchmarks/validation_table.py swim        # single-rod swim speed vs aspect ratio
 
 Each case is one `mpcd validate ... --json` run (engine.validate) at its defaults; results go to
 benchmarks/results/<table>.jsonl (one JSON object per case) and a Markdown table <table>.md.
@@ -26,6 +27,9 @@ def cases(table):
         for rule in ("srd", "at", "at_a", "extended"):
             for case in ("shear", "poiseuille"):
                 yield [case, "--rule", rule]
+    elif table == "swim":
+        for alpha in (1.0, 1.75, 2.5, 3.25, 4.0, 4.75):
+            yield ["swim", "--rule", "at", "--aspect-ratio", str(alpha), "--cells", "24", "--steps", "1500"]
     elif table == "eos":
         for prob in ("bounded", "linear"):
             for n0 in (7, 10, 15, 20, 25, 30, 35):
@@ -56,6 +60,14 @@ def markdown(table, rows):
             lines.append(f"| {r['rule']} | {r['n0']} | {r['dt']} | {r['case']} | {r['measured']:.3f} ± {r['stat_error']:.3f} "
                          f"| {kin} | {coll} | {r['theory']:.3f} | {100 * r['rel_error']:+.1f} % | "
                          f"{100 * r['rel_stat_error']:.1f} % | {r['wall_s']:.0f} |")
+    elif table == "swim":
+        lines = ["| alpha | v/v0 measured | eq. (15) estimate | papers | box | steps | wall s |",
+                 "|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if "measured" not in r:
+                continue
+            lines.append(f"| {r['aspect_ratio']:.2f} | {r['measured']:.3f} ± {r['stat_error']:.3f} | {r['theory']:.3f} | "
+                         f"1.1-1.2 | {r['cells']} | {r['steps']} | {r['wall_s']:.0f} |")
     else:
         lines = ["| probability | n0 | P/P_id measured | theory | rel. error | beta/beta_id measured | theory |",
                  "|---|---|---|---|---|---|---|"]
@@ -70,7 +82,7 @@ def markdown(table, rows):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("table", choices=["viscosity", "eos"])
+    ap.add_argument("table", choices=["viscosity", "eos", "swim"])
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()
     os.makedirs(RESULTS, exist_ok=True)

@@ -85,7 +85,7 @@ def cmd_validate(args):
     from .validate import CASES
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
-                                         "device", "dtype", "shear_rate", "g")}
+                                         "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi")}
     kw = {k: v for k, v in kw.items() if v is not None}
     if args.compressibility:
         kw["compressibility"] = True
@@ -150,7 +150,7 @@ def build_parser():
     pl.set_defaults(func=cmd_plan)
 
     v = sub.add_parser("validate", help="one validation case against theory")
-    v.add_argument("name", choices=["eos", "shear", "poiseuille"])
+    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim"])
     v.add_argument("--rule", default="at", choices=RULES)
     v.add_argument("--n0", type=float)
     v.add_argument("--dt", type=float)
@@ -160,6 +160,8 @@ def build_parser():
     v.add_argument("--steps", type=_positive_int("--steps"))
     v.add_argument("--shear-rate", dest="shear_rate", type=float)
     v.add_argument("--g", type=float)
+    v.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, help="swim: rod aspect ratio alpha")
+    v.add_argument("--chi", type=float, help="swim: pusher/puller parameter")
     v.add_argument("--seed", type=int)
     v.add_argument("--device")
     v.add_argument("--dtype", choices=["float32", "float64"])

@@ -209,4 +209,39 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
     return _finish(out, sim, t0, eq + steps)
 
 
-CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille}
+def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                  aspect_ratio=2.5, chi=0.0, beta=0.0, B1=0.1, seed=1, device="cpu", dtype="float32", **_):
+    """Swim speed of one squirmer rod in a periodic bulk box, <v . e> in units of v0 = 2/3 B1,
+    against the surface-average estimate eq. (15) of paper 1 (thesis L4740, which
+    overestimates) and the papers' simulations (1.1-1.2 v0, paper II L8329).
+    Box: (l_S + 2W) x W x W with W = `cells` (default 8R = 24), rod along x at the centre;
+    the first 20 MPCD time units are discarded (start-up)."""
+    from .rod_geometry import RodShape
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    shape = RodShape(aspect_ratio=aspect_ratio if aspect_ratio != 1 else None,
+                     spacing=0.0 if aspect_ratio == 1 else None, n_spheres=10, chi=chi, beta=beta, B1=B1)
+    W = int(cells or 24)
+    Lx = int(math.ceil(shape.length)) + 2 * W
+    steps = steps or _steps_for_time(300.0, f["dt"])
+    eq = _steps_for_time(20.0, f["dt"])
+    rods = {"enabled": True, "count": 1, "n_spheres": 10, "aspect_ratio": shape.length / (2 * shape.radius),
+            "chi": chi, "beta": beta, "B1": B1, "axis": [1.0, 0.0, 0.0], "trajectory_every": 1}
+    sc = _scene(f, (Lx, W, W), steps, eq, seed, device, dtype, rods=rods)
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    sim.run(eq + steps)
+    traj = np.asarray(sim.observers[0].values)             # (T, 4, 1, 3)
+    v_along = (traj[:, 2, 0, :] * traj[:, 1, 0, :]).sum(-1)
+    v0 = 2.0 / 3.0 * B1
+    m, e = block_error(v_along / v0)
+    out = {"case": "swim", "rule": rule, **f, "cells": [Lx, W, W], "steps": steps, "equilibration": eq,
+           "aspect_ratio": shape.length / (2 * shape.radius), "chi": chi, "beta": beta, "B1": B1,
+           "seed": seed, "device": device, "dtype": dtype, "quantity": "v/v0",
+           "measured": m, "stat_error": e, "theory": theory.rod_swim_speed_estimate(shape) / v0,
+           "theory_name": "eq. (15) surface average (an overestimate)", "papers": [1.1, 1.2],
+           "bounced_per_step": sim.rod_stats["bounced"] / (eq + steps)}
+    return _finish(out, sim, t0, eq + steps)
+
+
+CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille,
+         "swim": validate_swim}
