@@ -85,7 +85,7 @@ def cmd_validate(args):
     from .validate import CASES
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
-                                         "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi")}
+                                         "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz")}
     kw = {k: v for k, v in kw.items() if v is not None}
     if args.compressibility:
         kw["compressibility"] = True
@@ -94,6 +94,8 @@ def cmd_validate(args):
     if args.json:
         print(json.dumps(out))
     else:
+        for k, e in out.get("exponents", {}).items():
+            print(f"  {k}: exponent {e['exponent']:.2f} +- {e['error']:.2f} (expected {e['expected']:g})")
         print(f"{args.name} [{args.rule}] {out['quantity']}: measured {out['measured']:.5g} +- "
               f"{out['stat_error']:.2g}, theory {out['theory']:.5g}, rel. error {100 * out['rel_error']:+.2f} % "
               f"(stat {100 * out['rel_stat_error']:.2f} %), {out['wall_s']:.1f} s")
@@ -150,7 +152,7 @@ def build_parser():
     pl.set_defaults(func=cmd_plan)
 
     v = sub.add_parser("validate", help="one validation case against theory")
-    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim"])
+    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles"])
     v.add_argument("--rule", default="at", choices=RULES)
     v.add_argument("--n0", type=float)
     v.add_argument("--dt", type=float)
@@ -161,7 +163,9 @@ def build_parser():
     v.add_argument("--shear-rate", dest="shear_rate", type=float)
     v.add_argument("--g", type=float)
     v.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, help="swim: rod aspect ratio alpha")
-    v.add_argument("--chi", type=float, help="swim: pusher/puller parameter")
+    v.add_argument("--chi", type=float, help="swim, multipoles: pusher/puller parameter")
+    v.add_argument("--kind", choices=["bulk", "slit"], help="multipoles: bulk box or Hele-Shaw slit")
+    v.add_argument("--dz", type=int, help="multipoles: slit height (cells)")
     v.add_argument("--seed", type=int)
     v.add_argument("--device")
     v.add_argument("--dtype", choices=["float32", "float64"])

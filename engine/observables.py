@@ -6,6 +6,8 @@ Units a0 = m0 = kBT = 1 unless the scene says otherwise; V = number of cells.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -276,6 +278,86 @@ class RodTrajectory(Observer):
         return {}
 
 
+class FlowField(Observer):
+    """Flow field around rod 0 in its co-moving frame, accumulated over time (paper 1
+    L4074-L4300, paper II L8125): bulk (`kind: bulk`) -- axisymmetric average of the radial
+    velocity u_r(r, theta), theta from the rod axis e; slit (`kind: slit`) -- height average of
+    the in-plane radial velocity u_rho(rho, phi), phi from e in the midplane. Lab-frame fluid
+    velocities; grids of bin centres for analysis.BulkMultipoles / SlitMultipoles."""
+    name = "flow_field"
+
+    def __init__(self, spec, cells):
+        super().__init__()
+        self.kind = spec["kind"]
+        Lx, Ly, Lz = cells
+        self.r_max = float(spec.get("r_max") or (0.5 * min(Lx, Ly, Lz) if self.kind == "bulk" else 0.5 * min(Lx, Ly)))
+        self.n_r = int(spec.get("bins_r", 40))
+        self.n_a = int(spec.get("bins_angle", 36 if self.kind == "bulk" else 48))
+        self.box = (float(Lx), float(Ly), float(Lz))
+        self.sums = np.zeros((self.n_r, self.n_a))
+        self.counts = np.zeros((self.n_r, self.n_a))
+        self.n = 0
+
+    def measure(self, sim, pre=None):
+        st = sim.rods
+        x, v = sim.x_fluid, sim.v_fluid
+        d = x - st.position[0].view(3, 1).to(x.dtype)
+        for i in range(3):
+            if sim.rod_periodic[i]:
+                d[i] -= self.box[i] * torch.round(d[i] / self.box[i])
+        e = st.axis[0].to(x.dtype)
+        if self.kind == "bulk":
+            r = d.norm(dim=0)
+            sel = torch.nonzero((r < self.r_max) & (r > 0)).squeeze(1)
+            r, dd, vv = r[sel], d[:, sel], v[:, sel]
+            cos = (dd * e.view(3, 1)).sum(0) / r
+            ang = torch.arccos(cos.clamp(-1, 1))
+            ur = (vv * dd).sum(0) / r
+            a_max = math.pi
+        else:
+            dxy = d[:2]
+            exy = e[:2] / e[:2].norm().clamp(min=1e-12)
+            r = dxy.norm(dim=0)
+            sel = torch.nonzero((r < self.r_max) & (r > 0)).squeeze(1)
+            r, dd, vv = r[sel], dxy[:, sel], v[:2, sel]
+            ang = torch.remainder(torch.atan2(exy[0] * dd[1] - exy[1] * dd[0], exy[0] * dd[0] + exy[1] * dd[1]),
+                                  2 * math.pi)
+            ur = (vv * dd).sum(0) / r
+            a_max = 2 * math.pi
+        ir = (r * (self.n_r / self.r_max)).long().clamp_(0, self.n_r - 1)
+        ia = (ang * (self.n_a / a_max)).long().clamp_(0, self.n_a - 1)
+        k = (ir * self.n_a + ia).cpu()
+        self.sums += torch.bincount(k, weights=ur.double().cpu(), minlength=self.n_r * self.n_a).view(self.n_r, self.n_a).numpy()
+        self.counts += torch.bincount(k, minlength=self.n_r * self.n_a).view(self.n_r, self.n_a).numpy()
+        self.n += 1
+        return None
+
+    def record(self, step, value):
+        self.steps.append(step)
+
+    def arrays(self):
+        """radius (n_r,), angle (n_a,) bin centres, u (n_r, n_a) mean radial velocity (NaN where
+        no fluid was seen, e.g. inside the rod), counts."""
+        r = (np.arange(self.n_r) + 0.5) * self.r_max / self.n_r
+        a_max = math.pi if self.kind == "bulk" else 2 * math.pi
+        a = (np.arange(self.n_a) + 0.5) * a_max / self.n_a
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.where(self.counts > 0, self.sums / np.maximum(self.counts, 1), np.nan)
+        return {"radius": r, "angle": a, "u": u, "counts": self.counts.copy()}
+
+    def summary(self):
+        return {}
+
+    def state(self):
+        return {"steps": list(self.steps), "n": self.n, "sums": self.sums.tolist(), "counts": self.counts.tolist()}
+
+    def load_state(self, st):
+        self.steps = list(st["steps"])
+        self.n = st["n"]
+        self.sums = np.asarray(st["sums"])
+        self.counts = np.asarray(st["counts"])
+
+
 def make_observers(scene):
     o = scene.observables
     obs = []
@@ -295,4 +377,6 @@ def make_observers(scene):
         obs.append(Field(scene.box.cells))
     if scene.rods.enabled:
         obs.append(RodTrajectory(scene.rods.trajectory_every or o.every))
+        if o.flow_field:
+            obs.append(FlowField(o.flow_field, scene.box.cells))
     return obs

@@ -205,11 +205,19 @@ class Observables:
     shear_stress: bool = False    # kinetic eq. (34) + collisional eq. (24) of paper I
     collision_rate: bool = False  # extended rule: fraction of cells that collide, <chi>
     fields: bool = False          # time-averaged density and velocity per cell (3D)
+    flow_field: dict = None       # rods: {kind: bulk|slit, r_max, bins_r, bins_angle} around rod 0
     profiles: list = field(default_factory=list)
 
     def validate(self):
         if not isinstance(self.every, int) or self.every < 1:
             raise InputError("observables.every", "an integer >= 1", self.every)
+        if self.flow_field is not None:
+            ff = self.flow_field
+            if not isinstance(ff, dict) or ff.get("kind") not in ("bulk", "slit"):
+                raise InputError("observables.flow_field.kind", "bulk or slit", ff)
+            for k in ff:
+                if k not in ("kind", "r_max", "bins_r", "bins_angle"):
+                    raise InputError(f"observables.flow_field.{k}", "a known key: kind, r_max, bins_r, bins_angle", "unknown key")
         self.profiles = [p if isinstance(p, Profile) else _build(Profile, p, f"observables.profiles[{i}]")
                          for i, p in enumerate(self.profiles)]
         for i, p in enumerate(self.profiles):
@@ -267,6 +275,8 @@ class Scene:
                              self.boundaries.lees_edwards.shear_rate)
         self.observables.validate()
         self.run.validate()
+        if self.observables.flow_field is not None and not self.rods.enabled:
+            raise InputError("observables.flow_field", "used only with rods.enabled = true", self.observables.flow_field)
         if self.observables.collision_rate and self.fluid.rule != "extended":
             raise InputError("observables.collision_rate", "used only with fluid.rule = extended", self.fluid.rule)
         return self
@@ -330,7 +340,7 @@ def _build(cls, d: Any, prefix: str):
             if not isinstance(val, list):
                 raise InputError(name, "a list of {quantity, axis, bins} mappings", val)
             kwargs[key] = val
-        elif key in ("cells", "g", "position", "axis"):
+        elif key in ("cells", "g", "position", "axis", "flow_field"):
             kwargs[key] = val
         else:
             kwargs[key] = _coerce(fields[key], val, name)

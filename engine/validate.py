@@ -243,5 +243,56 @@ def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=N
     return _finish(out, sim, t0, eq + steps)
 
 
+MULTIPOLES = {  # name: (mode n, expected exponent) -- physics.md sec. 4
+    "bulk": {"source_dipole": (1, -3.0), "force_dipole": (2, -2.0), "force_quadrupole": (3, -3.0)},
+    "slit": {"source_dipole": (1, -2.0), "force_dipole": (2, -3.0), "force_quadrupole": (3, -4.0)},
+}
+
+
+def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                        aspect_ratio=4.0, chi=-1.0, kind="bulk", dz=None, B1=0.1, seed=1, device="cpu",
+                        dtype="float32", **_):
+    """Flow-field multipoles of one rod (paper 1 L4074-L4300; paper II L8125): the axisymmetric
+    (bulk) or height-averaged (slit) radial velocity around the rod in its co-moving frame,
+    projected on P_n(cos theta) or cos(n phi) (analysis.BulkMultipoles / SlitMultipoles) and
+    fitted by free power laws beyond the rod (r > l_S/2 + R). `measured` is the exponent of the
+    leading mode (bulk: force dipole, expected -2; slit: source dipole, expected -2);
+    `exponents` maps every mode to (exponent, error). The papers average 5e6-1e7 steps in
+    boxes of L = 100-200; the defaults here are a small, short check."""
+    from analysis.multipoles import BulkMultipoles, SlitMultipoles
+    from .rod_geometry import RodShape
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, chi=chi, B1=B1)
+    W = int(cells or 48)
+    walls = kind == "slit"
+    Lz = int(dz or 18) if walls else W
+    steps = steps or _steps_for_time(400.0, f["dt"])
+    eq = _steps_for_time(20.0, f["dt"])
+    rods = {"enabled": True, "count": 1, "aspect_ratio": aspect_ratio, "chi": chi, "B1": B1,
+            "axis": [1.0, 0.0, 0.0], "confinement": "constraint" if walls else "none", "trajectory_every": 10}
+    sc = _scene(f, (W, W, Lz), steps, eq, seed, device, dtype, rods=rods,
+                boundaries={"walls": walls},
+                observables={"every": 2, "flow_field": {"kind": kind, "r_max": 0.5 * W, "bins_r": 48}})
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    sim.run(eq + steps)
+    ff = next(o for o in sim.observers if o.name == "flow_field").arrays()
+    proj = (BulkMultipoles if kind == "bulk" else SlitMultipoles)(n_max=3).compute(ff["radius"], ff["angle"],
+                                                                                  np.nan_to_num(ff["u"]))
+    r_min = 0.5 * shape.length + shape.radius
+    exps = {}
+    for name, (n, expected) in MULTIPOLES[kind].items():
+        pl = proj.power_law(n, r_min=r_min, r_max=0.45 * W)
+        exps[name] = {"mode": n, "exponent": pl.exponent, "error": pl.exponent_error, "expected": expected,
+                      "r_squared": pl.r_squared, "r_range": [pl.x_min, pl.x_max]}
+    lead = "force_dipole" if kind == "bulk" else "source_dipole"
+    out = {"case": "multipoles", "kind": kind, "rule": rule, **f, "cells": [W, W, Lz], "steps": steps,
+           "equilibration": eq, "aspect_ratio": aspect_ratio, "chi": chi, "B1": B1, "seed": seed,
+           "device": device, "dtype": dtype, "quantity": f"{lead} exponent",
+           "measured": exps[lead]["exponent"], "stat_error": exps[lead]["error"],
+           "theory": exps[lead]["expected"], "exponents": exps}
+    return _finish(out, sim, t0, eq + steps)
+
+
 CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille,
-         "swim": validate_swim}
+         "swim": validate_swim, "multipoles": validate_multipoles}

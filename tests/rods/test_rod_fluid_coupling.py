@@ -108,3 +108,37 @@ def test_rod_trajectory_written_and_read_by_analysis(tmp_path):
     assert list(tr.steps) == [2, 4, 6, 8]
     assert abs(tr.geometry.aspect_ratio - 1.75) < 1e-9
     assert (abs(tr.positions[:, :, 2] - 4.0) < 1e-9).all()      # midplane
+
+
+@pytest.mark.parametrize("kind", ["bulk", "slit"])
+def test_flow_field_accumulator_known_field(kind):
+    """The co-moving flow-field accumulator bins a prescribed radial field u_r = cos(theta)/r^2
+    (bulk) or cos(phi)/rho^2 (slit) around the rod into the right (r, angle) bins; the multipole
+    projection recovers mode 1 with exponent -2 and no mode 2."""
+    import math
+    import numpy as np
+    from analysis.multipoles import BulkMultipoles, SlitMultipoles
+    from engine.observables import FlowField
+    walls = kind == "slit"
+    sc = Scene.from_dict({"box": {"cells": [40, 40, 12 if walls else 40]}, "boundaries": {"walls": walls},
+                          "fluid": {"rule": "at", "n0": 6}, "run": {"dtype": "float64"},
+                          "rods": {"enabled": True, "count": 1, "aspect_ratio": 1.75,
+                                   "axis": [math.cos(0.4), math.sin(0.4), 0.0]},
+                          "observables": {"flow_field": {"kind": kind, "r_max": 18, "bins_r": 18}}})
+    sim = Simulation(sc)
+    ff = next(o for o in sim.observers if isinstance(o, FlowField))
+    d = sim.x_fluid - sim.rods.position[0].view(3, 1)
+    d -= torch.tensor(sim.rod_box, dtype=d.dtype).view(3, 1) * torch.round(d / torch.tensor(sim.rod_box, dtype=d.dtype).view(3, 1))
+    e = sim.rods.axis[0]
+    if walls:
+        d[2] = 0.0
+    r = d.norm(dim=0).clamp(min=1e-9)
+    cos = (d * e.view(3, 1)).sum(0) / r
+    sim.v_fluid.copy_(d / r * (cos / r ** 2))        # radial field with u_r = cos/r^2
+    ff.measure(sim)
+    a = ff.arrays()
+    proj = (BulkMultipoles if kind == "bulk" else SlitMultipoles)(n_max=2).compute(a["radius"], a["angle"],
+                                                                                  np.nan_to_num(a["u"]))
+    pl = proj.power_law(1, r_min=6, r_max=17)
+    assert abs(pl.exponent + 2.0) < 0.05
+    assert np.abs(proj.modes[2][6:17]).max() < 0.05 * np.abs(proj.modes[1][6:17]).max()
