@@ -10,7 +10,11 @@ from .simulation import Simulation
 
 
 def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32", walls=False,
-          warmup=3, breakdown=False, extra_fluid=None, compile=False):
+          warmup=3, breakdown=False, extra_fluid=None, compile=False, slit=0, rods_phi=0.0,
+          aspect_ratio=2.5):
+    """Throughput of one scene: a periodic L^3 box, or with `slit` = dz an L x L x dz Hele-Shaw
+    slit (walls); with `rods_phi` > 0 squirmer rods (aspect ratio `aspect_ratio`, midplane
+    constraint, 3 MD substeps as in paper 4) at that area fraction."""
     fluid = {"rule": rule, "n0": n0}
     fluid.update(extra_fluid or {})
     if rule == "at_a":
@@ -19,8 +23,13 @@ def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32"
         fluid.setdefault("dt", 0.005)
     else:
         fluid.setdefault("dt", 0.1)
-    sc = Scene.from_dict({"box": {"cells": [cells, cells, cells]}, "fluid": fluid,
-                          "boundaries": {"walls": bool(walls)},
+    walls = bool(walls or slit)
+    d = {}
+    if rods_phi:
+        d["rods"] = {"enabled": True, "phi": float(rods_phi), "aspect_ratio": float(aspect_ratio),
+                     "confinement": "constraint", "substeps": 3}
+    sc = Scene.from_dict({"box": {"cells": [cells, cells, int(slit) if slit else cells]}, "fluid": fluid,
+                          "boundaries": {"walls": walls}, **d,
                           "run": {"device": device, "dtype": dtype, "seed": 1, "compile": bool(compile),
                                   "check_every": 0}})
     sim = Simulation(sc)
@@ -34,7 +43,8 @@ def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32"
         sim.run(steps)
     wall = time.perf_counter() - t0
     out = {"rule": rule, "cells": cells, "n0": n0, "dt": fluid["dt"], "steps": steps, "device": device,
-           "dtype": dtype, "walls": bool(walls), "compile": bool(compile), "n_particles": sim.n_fluid, "wall_s": wall,
+           "dtype": dtype, "walls": walls, "compile": bool(compile), "slit": slit, "rods_phi": rods_phi,
+           "n_rods": 0 if sim.rods is None else int(sim.rods.position.shape[0]), "n_particles": sim.n_fluid, "wall_s": wall,
            "particle_steps_per_s": sim.n_fluid * steps / wall, "torch": torch.__version__,
            "workspace_bytes": sim.ws.nbytes()}
     if device.startswith("cuda"):

@@ -107,7 +107,7 @@ def cmd_bench(args):
     threads = _threads(args.threads)
     out = bench(rule=args.rule, cells=args.cells, n0=args.n0, steps=args.steps, device=args.device,
                 dtype=args.dtype, walls=args.walls, warmup=args.warmup, breakdown=args.breakdown,
-                compile=args.compile)
+                compile=args.compile, slit=args.slit, rods_phi=args.rods_phi, aspect_ratio=args.aspect_ratio)
     out["threads"] = threads
     if args.json:
         print(json.dumps(out))
@@ -186,6 +186,9 @@ def build_parser():
     b.add_argument("--walls", action="store_true", help="slit walls normal to z")
     b.add_argument("--breakdown", action="store_true", help="time every plan operation")
     b.add_argument("--compile", action="store_true", help="fuse the per-particle kernels (torch.compile)")
+    b.add_argument("--slit", type=int, default=0, help="Hele-Shaw slit of this height (cells), walls normal to z")
+    b.add_argument("--rods-phi", dest="rods_phi", type=float, default=0.0, help="squirmer rods at this area fraction")
+    b.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, default=2.5)
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     return p
