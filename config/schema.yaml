@@ -1,0 +1,206 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: squirmer-rod parameter study
+description: >
+  Config of the Snakemake workflow (config/README.md describes every key). Validated with
+  snakemake.utils.validate, which also fills in the defaults below. `scene` is passed to the
+  engine (engine/scene.py); its sub-keys are checked here by name, their values by the engine
+  when the Snakefile is parsed, before any job runs.
+type: object
+additionalProperties: false
+required: [study]
+
+$defs:
+  list_of_alpha:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: number, minimum: 1.0, description: "rod aspect ratio alpha = l_S / 2R"}
+  list_of_phi:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: number, exclusiveMinimum: 0.0, exclusiveMaximum: 1.0, description: "2D area fraction phi"}
+  list_of_chi:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: number, minimum: -1.0, maximum: 1.0, description: "pusher (< 0) / puller (> 0) strength chi"}
+  list_of_variants:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: string, pattern: "^[A-Za-z0-9.-]+$"}
+  grid_block:
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    properties:
+      alpha: {$ref: "#/$defs/list_of_alpha"}
+      phi: {$ref: "#/$defs/list_of_phi"}
+      chi: {$ref: "#/$defs/list_of_chi"}
+      variant: {$ref: "#/$defs/list_of_variants"}
+  xyz:
+    type: array
+    minItems: 3
+    maxItems: 3
+    items: {type: number}
+  resources:
+    type: object
+    additionalProperties: false
+    properties:
+      threads: {type: integer, minimum: 1, default: 1}
+      mem_mb: {type: integer, minimum: 1, default: 2000}
+      runtime: {type: integer, minimum: 1, default: 30, description: "minutes on attempt 1; attempt n gets n times this"}
+      gpu: {type: integer, minimum: 0, default: 0}
+      gpu_model: {type: string, default: ""}
+  scene:
+    type: object
+    additionalProperties: false
+    description: "engine scene (engine/scene.py) without rods.aspect_ratio, rods.phi, rods.chi, run.seed (grid and seeds set them)"
+    properties:
+      box:
+        type: object
+        additionalProperties: false
+        properties:
+          cells:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items: {type: integer, minimum: 1}
+      boundaries:
+        type: object
+        additionalProperties: false
+        properties:
+          walls: {type: boolean}
+      fluid:
+        type: object
+        additionalProperties: false
+        properties:
+          rule: {enum: [srd, at, at_a, extended]}
+          n0: {type: number, exclusiveMinimum: 0}
+          kT: {type: number, exclusiveMinimum: 0}
+          mass: {type: number, exclusiveMinimum: 0}
+          dt: {type: number, exclusiveMinimum: 0}
+          srd_angle: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 180}
+          srd_thermostat: {type: boolean}
+          c: {type: number, exclusiveMinimum: 0}
+          probability: {enum: [bounded, linear]}
+          angular_momentum: {type: boolean}
+          thermostat: {type: boolean}
+      rods:
+        type: object
+        additionalProperties: false
+        properties:
+          n_spheres: {type: integer, minimum: 1}
+          radius: {type: number, exclusiveMinimum: 0}
+          B1: {type: number}
+          beta: {type: number}
+          epsilon: {type: number, exclusiveMinimum: 0}
+          substeps: {type: integer, minimum: 1}
+          confinement: {enum: [none, constraint, harmonic]}
+          trajectory_every: {type: integer, minimum: 1}
+      observables:
+        type: object
+        additionalProperties: false
+        properties:
+          every: {type: integer, minimum: 1}
+          temperature: {type: boolean}
+          momentum: {type: boolean}
+          pressure: {type: boolean}
+          fields: {type: boolean}
+      run:
+        type: object
+        additionalProperties: false
+        properties:
+          steps: {type: integer, minimum: 1}
+          equilibration: {type: integer, minimum: 0}
+          device: {type: string, pattern: "^(cpu|cuda(:[0-9]+)?)$"}
+          dtype: {enum: [float32, float64]}
+          checkpoint_every: {type: integer, minimum: 0}
+          write_every: {type: integer, minimum: 0}
+          sort_every: {type: integer, minimum: 0}
+          compile: {type: boolean}
+          check_every: {type: integer, minimum: 0}
+          max_temperature_ratio: {type: number, exclusiveMinimum: 1}
+
+properties:
+  study:
+    type: string
+    pattern: "^[A-Za-z0-9_.-]+$"
+    description: "name of the study: prefix of results/tables/<study>_*.{parquet,csv} and results/figures/<study>*"
+  grid:
+    description: "one block {alpha, phi, chi, variant: lists} (their product) or a list of blocks (union of products)"
+    oneOf:
+      - {$ref: "#/$defs/grid_block"}
+      - type: array
+        minItems: 1
+        items: {$ref: "#/$defs/grid_block"}
+  seeds:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, minimum: 0}
+    default: [1]
+  variants:
+    type: object
+    description: "name -> scene overrides (merged into `scene`), chosen per grid point by the grid key `variant`"
+    default: {}
+    additionalProperties: {$ref: "#/$defs/scene"}
+  scene:
+    $ref: "#/$defs/scene"
+    default: {}
+  threads_per_run:
+    type: integer
+    minimum: 1
+    default: 1
+    description: "torch threads of one simulation (mpcd run --threads)"
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      start: {type: integer, minimum: 0, default: 0, description: "first snapshot analysed"}
+      blocks: {type: integer, minimum: 1, default: 5, description: "time blocks for errors and confidence"}
+      bin_width: {type: number, exclusiveMinimum: 0, default: 1.0, description: "pair-correlation bins (a0)"}
+      cluster_cutoff_diameters: {type: number, exclusiveMinimum: 0, default: 1.02, description: "cluster cutoff in sphere diameters 2R"}
+  plots:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      x: {enum: [alpha, phi, chi], default: phi}
+      y: {enum: [alpha, phi, chi], default: alpha}
+      run_figures: {type: boolean, default: true}
+  resources:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      simulate: {$ref: "#/$defs/resources", default: {}}
+      analyse: {$ref: "#/$defs/resources", default: {}}
+  validation:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      cases:
+        type: array
+        default: []
+        items:
+          type: object
+          additionalProperties: false
+          required: [name, case, rule]
+          properties:
+            name: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}
+            case: {enum: [eos, shear, poiseuille]}
+            rule: {enum: [srd, at, at_a, extended]}
+            n0: {type: number, exclusiveMinimum: 0}
+            dt: {type: number, exclusiveMinimum: 0}
+            c: {type: number, exclusiveMinimum: 0}
+            probability: {enum: [bounded, linear]}
+            cells: {type: integer, minimum: 2}
+            steps: {type: integer, minimum: 1}
+            shear_rate: {type: number}
+            g: {type: number}
+            seed: {type: integer, minimum: 0}
+            compressibility: {type: boolean}

@@ -1,0 +1,17 @@
+# One tidy table: one row per run, and one row per grid point with statistics over seeds.
+
+
+rule aggregate:
+    input:
+        expand(ANALYSIS_DIR + "/summary.parquet", zip,
+               point=[p for p, _ in run_ids()], seed=[s for _, s in run_ids()]) if HAS_GRID else [],
+    output:
+        runs_parquet=f"{TABLES}/{STUDY}_runs.parquet",
+        runs_csv=report(f"{TABLES}/{STUDY}_runs.csv", caption="../report/runs_table.rst", category="Tables"),
+        points_parquet=f"{TABLES}/{STUDY}_points.parquet",
+        points_csv=report(f"{TABLES}/{STUDY}_points.csv", caption="../report/points_table.rst", category="Tables"),
+    log:
+        f"results/logs/{STUDY}/aggregate.log",
+    localrule: True
+    script:
+        "../scripts/aggregate_tables.py"

@@ -1,0 +1,133 @@
+# Grid of the study (Paramspace over formatted values), scenes per grid point x seed, targets.
+import copy
+import itertools
+import os
+import shutil
+import sys
+
+import pandas as pd
+from snakemake.utils import Paramspace
+
+#: fixed float format of the `key~value` path parts (alpha~2.50_phi~0.40_chi~0.00)
+FLOAT_FORMAT = "{:.2f}"
+#: grid key -> scene field it sets
+GRID_KEYS = {"alpha": ("rods", "aspect_ratio"), "phi": ("rods", "phi"), "chi": ("rods", "chi")}
+#: the mpcd console script of the Python that runs Snakemake (the project's .venv)
+MPCD = shutil.which("mpcd", path=os.path.dirname(sys.executable)) or "mpcd"
+
+STUDY = config["study"]
+RUN_DIR = f"runs/{STUDY}/{{point}}/seed~{{seed}}"
+ANALYSIS_DIR = f"results/{STUDY}/runs/{{point}}/seed~{{seed}}"
+TABLES = "results/tables"
+FIGURES = "results/figures"
+
+
+def _format(key, value):
+    if key == "variant":
+        return str(value)
+    text = FLOAT_FORMAT.format(float(value))
+    if float(text) != float(value):
+        raise WorkflowError(f"config grid.{key}: {value} is not representable in the path format "
+                            f"{FLOAT_FORMAT} (use at most two decimals)")
+    return text
+
+
+def _grid_frame(grid):
+    """One row per grid point (strings in the fixed float format); union of block products."""
+    blocks = grid if isinstance(grid, list) else [grid]
+    defaults = config["scene"].get("rods", {})
+    rows = []
+    for block in blocks:
+        keys = [k for k in ("alpha", "phi", "chi", "variant") if k in block]
+        for values in itertools.product(*(block[k] for k in keys)):
+            row = dict(zip(keys, values))
+            if "chi" not in row:
+                row["chi"] = defaults.get("chi", 0.0)
+            for k in ("alpha", "phi"):
+                if k not in row:
+                    raise WorkflowError(f"config grid.{k}: every grid block needs a non-empty list `{k}`")
+            rows.append({k: _format(k, v) for k, v in row.items()})
+    frame = pd.DataFrame(rows)
+    if "variant" in frame:
+        if frame["variant"].isna().any():
+            raise WorkflowError("config grid.variant: give `variant` in every grid block or in none")
+        unknown = sorted(set(frame["variant"]) - set(config["variants"]))
+        if unknown:
+            raise WorkflowError(f"config grid.variant: {unknown} not defined under `variants` "
+                                f"(defined: {sorted(config['variants'])})")
+        frame = frame[["variant", "alpha", "phi", "chi"]]
+    else:
+        frame = frame[["alpha", "phi", "chi"]]
+    if frame.duplicated().any():
+        raise WorkflowError(f"config grid: duplicate grid points {frame[frame.duplicated()].to_dict('records')}")
+    return frame.reset_index(drop=True)
+
+
+def _deep_merge(base, override):
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def scene_for(point, seed):
+    """The engine scene (plain dict) of one grid point and seed."""
+    values = paramspace.instance({"point": point})
+    scene = _deep_merge(config["scene"], config["variants"].get(values.get("variant"), {}))
+    rods = scene.setdefault("rods", {})
+    rods["enabled"] = True
+    for key, (section, field) in GRID_KEYS.items():
+        scene.setdefault(section, {})[field] = float(values[key])
+    scene.setdefault("run", {})["seed"] = int(seed)
+    return scene
+
+
+def _check_scenes():
+    """Every scene through the engine's own validation, before any job runs."""
+    from engine.errors import InputError
+    from engine.scene import Scene
+
+    for point in paramspace.instance_patterns:
+        try:
+            Scene.from_dict(scene_for(point, config["seeds"][0]))
+        except InputError as exc:
+            raise WorkflowError(f"config scene at grid point {point}: {exc}")
+
+
+def grid_values(point):
+    """Grid columns of the tables: grid.alpha, grid.phi, grid.chi (floats), grid.variant."""
+    values = paramspace.instance({"point": point})
+    return {f"grid.{k}": (v if k == "variant" else float(v)) for k, v in values.items()}
+
+
+def run_ids():
+    return [(p, s) for p in paramspace.instance_patterns for s in config["seeds"]]
+
+
+def all_targets():
+    targets = []
+    if HAS_GRID:
+        targets += [f"{TABLES}/{STUDY}_{kind}.{ext}" for kind in ("runs", "points") for ext in ("parquet", "csv")]
+        targets.append(f"{FIGURES}/{STUDY}_state_diagram.png")
+        if config["plots"]["run_figures"]:
+            targets += [f"{FIGURES}/{STUDY}/{p}_seed~{s}.png" for p, s in run_ids()]
+    if config["validation"]["cases"]:
+        targets += [f"{TABLES}/validation.parquet", f"{TABLES}/validation.csv"]
+    return targets
+
+
+HAS_GRID = "grid" in config
+if not HAS_GRID and not config["validation"]["cases"]:
+    raise WorkflowError("config: give `grid` (a study) or `validation.cases` (validation runs); both are missing")
+if HAS_GRID:
+    paramspace = Paramspace(_grid_frame(config["grid"]), filename_params="*", param_sep="~",
+                            filename_sep="_", single_wildcard="point")
+    _check_scenes()
+
+
+wildcard_constraints:
+    point="[A-Za-z0-9.~_-]+",
+    seed="[0-9]+",

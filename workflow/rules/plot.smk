@@ -1,0 +1,31 @@
+# Figures: the state diagram of the study (papers' markers) and one figure per run.
+
+
+rule state_diagram:
+    input:
+        points=f"{TABLES}/{STUDY}_points.parquet",
+    output:
+        report(f"{FIGURES}/{STUDY}_state_diagram.png", caption="../report/state_diagram.rst", category="State diagram"),
+    log:
+        f"results/logs/{STUDY}/state_diagram.log",
+    params:
+        x=config["plots"]["x"],
+        y=config["plots"]["y"],
+        study=STUDY,
+    localrule: True
+    script:
+        "../scripts/plot_state_diagram.py"
+
+
+rule run_figure:
+    input:
+        trajectory=RUN_DIR + "/trajectory.h5",
+        summary=ANALYSIS_DIR + "/summary.parquet",
+        curves=ANALYSIS_DIR + "/curves.npz",
+    output:
+        report(f"{FIGURES}/{STUDY}/{{point}}_seed~{{seed}}.png", caption="../report/run_figure.rst",
+               category="Runs", subcategory="{point}", labels={"point": "{point}", "seed": "{seed}"}),
+    log:
+        f"results/logs/{STUDY}/run_figure/{{point}}_seed~{{seed}}.log",
+    script:
+        "../scripts/plot_run.py"

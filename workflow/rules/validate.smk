@@ -1,0 +1,48 @@
+# `mpcd validate` cases of config `validation.cases`, one job each, into one table.
+
+CASES = {c["name"]: c for c in config["validation"]["cases"]}
+if len(CASES) != len(config["validation"]["cases"]):
+    raise WorkflowError("config validation.cases: names must be unique")
+
+
+def validate_arguments(wc):
+    case = CASES[wc.name]
+    options = [f"--{key.replace('_', '-')} {value}" for key, value in case.items()
+               if key not in ("name", "case", "compressibility")]
+    if case.get("compressibility"):
+        options.append("--compressibility")
+    return " ".join(options)
+
+
+rule validate_case:
+    output:
+        "results/validation/{name}.json",
+    log:
+        "results/logs/validation/{name}.log",
+    threads: 1
+    resources:
+        runtime=lambda wc, attempt: 60 * attempt,
+    params:
+        mpcd=MPCD,
+        case=lambda wc: CASES[wc.name]["case"],
+        options=validate_arguments,
+    wildcard_constraints:
+        name="|".join(CASES) or "NO_CASES",
+    shell:
+        "OMP_NUM_THREADS=1 {params.mpcd} validate {params.case} {params.options} --threads 1 --json"
+        " > {output} 2> {log}"
+
+
+rule validation_table:
+    input:
+        expand("results/validation/{name}.json", name=list(CASES)),
+    output:
+        parquet=f"{TABLES}/validation.parquet",
+        csv=report(f"{TABLES}/validation.csv", caption="../report/validation_table.rst", category="Tables"),
+    log:
+        "results/logs/validation/table.log",
+    params:
+        cases=CASES,
+    localrule: True
+    script:
+        "../scripts/validation_table.py"

@@ -1,0 +1,45 @@
+"""Concatenate the per-run summary rows (one row per run) and reduce them per grid point:
+mean, standard deviation and standard error over seeds of every measure, majority state and
+the fraction of seeds that agree with it."""
+import sys
+
+import numpy as np
+import pandas as pd
+
+sys.stderr = sys.stdout = open(snakemake.log[0], "w")
+runs = pd.concat([pd.read_parquet(p) for p in snakemake.input], ignore_index=True)
+runs = runs.sort_values(["point", "seed"]).reset_index(drop=True)
+grid_columns = [c for c in runs.columns if c.startswith("grid.")]
+skip = {"seed", "n_rods", "n_snapshots", "confidence"} | set(grid_columns)
+measures = [c for c in runs.columns if c not in skip and not c.startswith(("run.", "rods.", "fluid.", "box.",
+            "boundaries.", "observables.")) and pd.api.types.is_numeric_dtype(runs[c])
+            and not pd.api.types.is_bool_dtype(runs[c])]
+measures = [c for c in measures if not c.endswith("_err")]     # block errors stay in the run table
+
+
+def reduce(group):
+    counts = group["state"].value_counts()
+    out = {c: group[c].iloc[0] for c in grid_columns}
+    out.update(n_seeds=len(group), seeds=" ".join(str(s) for s in group["seed"]),
+               n_rods=group["n_rods"].iloc[0], state=counts.index[0],
+               state_agreement=counts.iloc[0] / len(group),
+               states=" ".join(f"{s}:{n}" for s, n in counts.items()),
+               confidence_mean=group["confidence"].mean())
+    for c in measures:
+        values = group[c].to_numpy(dtype=float)
+        good = values[np.isfinite(values)]
+        out[c + "_mean"] = good.mean() if good.size else np.nan
+        out[c + "_std"] = good.std(ddof=1) if good.size > 1 else np.nan
+        out[c + "_sem"] = good.std(ddof=1) / np.sqrt(good.size) if good.size > 1 else np.nan
+    return pd.Series(out)
+
+
+points = pd.DataFrame([reduce(g).rename(p) for p, g in runs.groupby("point", sort=True)])
+points.index.name = "point"
+points = points.reset_index()
+for table, parquet, csv in ((runs, snakemake.output.runs_parquet, snakemake.output.runs_csv),
+                            (points, snakemake.output.points_parquet, snakemake.output.points_csv)):
+    table.to_parquet(parquet, index=False)
+    table.to_csv(csv, index=False)
+print(f"{len(runs)} runs, {len(points)} grid points; states per point:")
+print(points[["point", "state", "states"]].to_string(index=False))
