@@ -87,6 +87,8 @@ class RunDirectory:
                 g.attrs["creator_version"] = VERSION
                 p = h5.create_group("parameters")
                 for k, v in _flatten(sim.scene.to_dict()).items():
+                    if v is None or (isinstance(v, (list, tuple)) and len(v) == 0):
+                        v = "none"
                     p.attrs[k] = v if not isinstance(v, (list, tuple)) else np.asarray(v)
             if sim.rods is not None and "particles/rods/box" not in h5:
                 box = h5.create_group("particles/rods/box")

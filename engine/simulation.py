@@ -380,12 +380,40 @@ class Simulation:
                 f"step {self.step_count}: fluid velocities or positions are NaN/Inf "
                 f"(likely cause: dt = {f.dt} too large for the forces, or a body force/shear rate far "
                 f"beyond the linear regime)")
+        if self.rods is not None and self.rods.position.shape[0]:
+            self._check_rods()
         kT = f.mass * e / (3 * self.n_fluid)
         if kT > self.scene.run.max_temperature_ratio * f.kT:
             raise SimulationError(
                 f"step {self.step_count}: temperature run-away, kinetic kT = {kT:.4g} > "
                 f"{self.scene.run.max_temperature_ratio} x fluid.kT (likely cause: SRD without thermostat "
                 f"under a body force or shear, or dt too large)")
+
+    def _check_rods(self):
+        """Rods overlapping deeper than 20 % of the contact distance 2R, NaN rod states, or
+        fluid particles left inside a rod stop the run."""
+        from .rod_coupling import inside_rods
+        from .steric import rod_wca
+        st, sh = self.rods, self.rod_shape
+        if not bool(torch.isfinite(st.position).all() and torch.isfinite(st.momentum).all()):
+            raise SimulationError(f"step {self.step_count}: rod positions or momenta are NaN/Inf "
+                                  f"(likely cause: WCA epsilon too stiff for the MD substeps, or dt too large)")
+        if st.position.shape[0] > 1:
+            res = rod_wca(st.position, st.axis, sh, self.scene.rods.epsilon, self.rod_box, walls=self._walls)
+            dmin = float(res.min_pair_distance)
+            if dmin < 0.8 * 2 * sh.radius:
+                raise SimulationError(
+                    f"step {self.step_count}: rods overlap, minimum sphere distance {dmin:.3g} < 0.8 x 2R "
+                    f"(likely cause: too few MD substeps (rods.substeps = {self.scene.rods.substeps}) for "
+                    f"rods.epsilon = {self.scene.rods.epsilon:g}, or a start configuration that overlaps)")
+        occ = self._rod_occupancy()
+        near = occ.near(self.x_fluid)
+        ins = inside_rods(self.x_fluid[:, near].T, st.position, st.axis, sh, self.rod_box, self.rod_periodic, occ)
+        n_in = int((ins >= 0).sum())
+        if n_in:
+            raise SimulationError(f"step {self.step_count}: {n_in} fluid particles inside rods "
+                                  f"(likely cause: rods moved more than 0.4 a0 in one step -- rod speed or "
+                                  f"dt too large)")
 
     def run(self, steps: int, progress: bool = False, callback=None, callback_every: int = 0):
         """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr.

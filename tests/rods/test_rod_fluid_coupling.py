@@ -142,3 +142,24 @@ def test_flow_field_accumulator_known_field(kind):
     pl = proj.power_law(1, r_min=6, r_max=17)
     assert abs(pl.exponent + 2.0) < 0.05
     assert np.abs(proj.modes[2][6:17]).max() < 0.05 * np.abs(proj.modes[1][6:17]).max()
+
+
+def test_rod_overlap_and_fluid_inside_are_detected():
+    from engine.errors import SimulationError
+    sc = Scene.from_dict({"box": {"cells": [40, 24, 16]}, "fluid": {"rule": "at", "n0": 4},
+                          "rods": {"enabled": True, "count": 1, "aspect_ratio": 1.75},
+                          "run": {"check_every": 1}})
+    sim = Simulation(sc)
+    sim.run(2)
+    # a fluid particle put inside the rod after the step is found by the health check
+    sim.x_fluid[:, 0] = sim.rods.position[0] + 0.1
+    with pytest.raises(SimulationError, match="fluid particles inside rods"):
+        sim.check_health()
+    # two rods placed on top of each other
+    sc2 = Scene.from_dict({"box": {"cells": [40, 40, 8]}, "boundaries": {"walls": True},
+                           "fluid": {"rule": "at", "n0": 4},
+                           "rods": {"enabled": True, "count": 2, "aspect_ratio": 1.75}, "run": {"check_every": 1}})
+    sim2 = Simulation(sc2)
+    sim2.rods.position[1] = sim2.rods.position[0] + torch.tensor([0.5, 0.0, 0.0], dtype=sim2.dtype)
+    with pytest.raises(SimulationError, match="rods overlap"):
+        sim2.check_health()
