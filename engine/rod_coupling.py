@@ -187,47 +187,61 @@ def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, 
     return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
 
 
-def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
-    """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
-    streaming step, eq. (3.15). `near`: indices of the particles to test (default: those in
-    cells of the occupancy). Returns (force impulse (R, 3), torque impulse (R, 3), number of
-    bounced particles); impulses are momentum changes of the rods."""
-    Rn = rods.position.shape[0]
-    dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
-    dL = torch.zeros_like(dP)
+def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near):
+    """Indices of fluid particles (columns of x) inside some rod, their positions (P, 3) and
+    rods, testing the particles `near` (default: all in cells of the occupancy)."""
     if near is None:
         near = occupancy.near(x)
+    empty = near[:0]
     if near.numel() == 0:
-        return dP, dL, 0
+        return empty, None, empty
     pts = x.index_select(1, near).T
     rod = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy)
     hit = rod >= 0
-    if not bool(hit.any()):
+    return near[hit], pts[hit], rod[hit]
+
+
+def _bounce_at(xs, vp, rod, mass, rods, shape, box, periodic, dP, dL):
+    """Bounce-back at surface points xs, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the
+    momentum change m (v - v') and its torque about the rod centre are added to dP, dL."""
+    us = surface_velocity(xs, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
+                          shape, box, periodic)
+    vn = -vp + 2.0 * us
+    impulse = mass * (vp - vn)                                           # momentum given to the rod
+    arm = _min_image(xs - rods.position.index_select(0, rod), box, periodic)
+    dP.index_add_(0, rod, impulse)
+    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
+    return vn
+
+
+def _store(x, v, idx, xn, vn, box, periodic):
+    """Write moved particles back, folded into the periodic box (clamped into a slit)."""
+    for i in range(3):
+        if periodic[i]:
+            xn[:, i] = torch.remainder(xn[:, i], box[i])
+        else:
+            xn[:, i] = xn[:, i].clamp(0.0, box[i])
+    x[:, idx] = xn.T
+    v[:, idx] = vn.T
+
+
+def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
+    """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
+    streaming step at the exact entry point, eq. (3.15), and stream them for the rest of dt.
+    `near`: indices of the particles to test (default: those in cells of the occupancy).
+    Returns (dP, dL, n): the rods' momentum and angular-momentum changes (R, 3) and the
+    number of bounced particles."""
+    dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
+    dL = torch.zeros_like(dP)
+    idx, xp, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    if idx.numel() == 0:
         return dP, dL, 0
-    idx = near[hit]
-    rod = rod[hit]
-    xp = x.index_select(1, idx).T
     vp = v.index_select(1, idx).T
     x_old = xp - vp * dt
     t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
     xc = x_old + vp * t.unsqueeze(1)
-    us = surface_velocity(xc, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
-                          shape, box, periodic)
-    vn = -vp + 2.0 * us                                                  # eq. (3.15)
-    xn = xc + vn * (dt - t).unsqueeze(1)
-    impulse = mass * (vp - vn)                                           # momentum given to the rod
-    arm = _min_image(xc - rods.position.index_select(0, rod), box, periodic)
-    dP.index_add_(0, rod, impulse)
-    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
-    # angular momentum of the particle about the origin changes by (xn - xp) x m vn as well:
-    # for exact total angular momentum, positions after bounce-back are taken along the path
-    for i in range(3):        # the reflected path may cross the periodic boundary
-        if periodic[i]:
-            xn[:, i] = torch.remainder(xn[:, i], box[i])
-        else:                 # or, next to a wall, graze it: stay in the slit
-            xn[:, i] = xn[:, i].clamp(0.0, box[i])
-    x[:, idx] = xn.T
-    v[:, idx] = vn.T
+    vn = _bounce_at(xc, vp, rod, mass, rods, shape, box, periodic, dP, dL)
+    _store(x, v, idx, xc + vn * (dt - t).unsqueeze(1), vn, box, periodic)
     return dP, dL, int(idx.numel())
 
 
@@ -305,32 +319,13 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     """Fluid particles inside rods after the MD substeps are moved radially out of their
     nearest sphere onto the surface (+eps) and bounced off it (eq. 3.15 at that point); the
     momentum change goes to the rod. `near` as in `bounce_back_rods`. Returns (dP, dL, n)."""
-    Rn = rods.position.shape[0]
-    dP = torch.zeros(Rn, 3, dtype=x.dtype, device=x.device)
+    dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    if near is None:
-        near = occupancy.near(x)
-    if near.numel() == 0:
+    idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    if idx.numel() == 0:
         return dP, dL, 0
-    pts = x.index_select(1, near).T
-    rod = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy)
-    hit = rod >= 0
-    if not bool(hit.any()):
-        return dP, dL, 0
-    idx, rod, pts = near[hit], rod[hit], pts[hit]
     rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
     xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
-    vp = v.index_select(1, idx).T
-    us = surface_velocity(xn, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
-                          shape, box, periodic)
-    vn = -vp + 2.0 * us
-    impulse = mass * (vp - vn)
-    arm = _min_image(xn - rods.position.index_select(0, rod), box, periodic)
-    dP.index_add_(0, rod, impulse)
-    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
-    for i in range(3):
-        if periodic[i]:
-            xn[:, i] = torch.remainder(xn[:, i], box[i])
-    x[:, idx] = xn.T
-    v[:, idx] = vn.T
+    vn = _bounce_at(xn, v.index_select(1, idx).T, rod, mass, rods, shape, box, periodic, dP, dL)
+    _store(x, v, idx, xn, vn, box, periodic)
     return dP, dL, int(idx.numel())
