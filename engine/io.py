@@ -75,6 +75,8 @@ class RunDirectory:
                          "device": str(sim.device), "dtype": sim.scene.run.dtype,
                          "host": platform.node(), "threads": torch.get_num_threads(),
                          "started": _now(), "plan": sim.plan.names}
+            if getattr(sim, "swimmer_numbers", None):
+                self.meta["swimmer_numbers"] = sim.swimmer_numbers
         self.meta["status"] = "running"
         self.meta["updated"] = _now()
         atomic_write_json(self.meta_path, self.meta)

@@ -11,10 +11,12 @@ an uninterrupted one.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import sys
 import time
+import warnings
 
 import torch
 
@@ -118,6 +120,17 @@ class Simulation:
         self._rod_dL = torch.zeros_like(pos)
         self._rod_ghost = None
         self.rod_stats = {"bounced": 0, "repaired": 0}
+        # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
+        from . import theory
+        from .validate import theory_viscosity
+        eta = theory_viscosity(dataclasses.asdict(f))["total"]
+        v = theory.rod_swim_speed_estimate(shape) if shape.B1 else 0.0
+        self.swimmer_numbers = theory.swimmer_numbers(shape.radius, shape.length, v, f.n0, eta, f.kT, f.mass)
+        self.swimmer_numbers["eta"] = eta
+        if self.swimmer_numbers["mach"] > theory.MACH_LIMIT or self.swimmer_numbers["reynolds"] > theory.REYNOLDS_LIMIT:
+            warnings.warn(f"fast swimmers: Ma = {self.swimmer_numbers['mach']:.3g} (limit {theory.MACH_LIMIT}), "
+                          f"Re = {self.swimmer_numbers['reynolds']:.3g} (limit {theory.REYNOLDS_LIMIT}); "
+                          f"compressibility or inertia affect the flow (lower rods.B1)", stacklevel=2)
 
     def _rod_occupancy(self):
         from .rod_coupling import RodOccupancy

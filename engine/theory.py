@@ -425,3 +425,21 @@ def peclet_number(R, v0, eta, kT=1.0):
 
 __all__ += ["squirmer_swim_speed", "rod_swim_speed_eq15", "rod_swim_speed_estimate",
             "translational_diffusion", "peclet_number"]
+
+
+def swimmer_numbers(R, length, v, n0, eta, kT=1.0, m=1.0):
+    """Dimensionless numbers of a swimmer of sphere radius R (rod length l_S) moving at speed v
+    in an MPCD fluid of density n0 and viscosity eta: Mach Ma = v / sqrt(kT/m) (isothermal
+    sound speed of the ideal MPCD gas), Reynolds Re = rho v R / eta (rho = m n0; the rod-length
+    Reynolds number is Re l_S / R) and Peclet Pe = R v / D_T. The papers' parameters
+    (v0 = 0.067, n0 = 10, eta = 16, R = 3) give Ma = 0.07, Re = 0.13."""
+    rho = m * n0
+    return {"mach": _as_float(v / math.sqrt(kT / m)), "reynolds": _as_float(rho * v * R / eta),
+            "reynolds_length": _as_float(rho * v * length / eta), "peclet": peclet_number(R, v, eta, kT)}
+
+
+#: limits above which a run warns that compressibility or inertia matter (issue: stability)
+MACH_LIMIT = 0.1
+REYNOLDS_LIMIT = 1.0
+
+__all__ += ["swimmer_numbers", "MACH_LIMIT", "REYNOLDS_LIMIT"]

@@ -163,3 +163,11 @@ def test_rod_overlap_and_fluid_inside_are_detected():
     sim2.rods.position[1] = sim2.rods.position[0] + torch.tensor([0.5, 0.0, 0.0], dtype=sim2.dtype)
     with pytest.raises(SimulationError, match="rods overlap"):
         sim2.check_health()
+
+
+def test_fast_swimmers_warn_with_mach_and_reynolds():
+    sc = _scene(B1=0.1)
+    sim = Simulation(sc)
+    assert sim.swimmer_numbers["mach"] < 0.1 and sim.swimmer_numbers["reynolds"] < 1
+    with pytest.warns(UserWarning, match="fast swimmers: Ma"):
+        Simulation(_scene(B1=0.5))
