@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: test install clean
+.PHONY: test install clean demo
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -16,6 +16,11 @@ install: $(BIN)/.installed
 
 test: $(BIN)/.installed
 	OMP_NUM_THREADS=2 $(BIN)/python -m pytest tests
+
+# the default study (config/config.yaml): simulate, analyse, tables, state diagram, HTML report
+demo: $(BIN)/.installed
+	PATH=$(abspath $(BIN)):$$PATH OMP_NUM_THREADS=1 $(BIN)/snakemake --cores 2 --workflow-profile workflow/profiles/default
+	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake --cores 2 --workflow-profile workflow/profiles/default --report results/report.html
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -3,18 +3,18 @@
 study: demo
 grid:
   alpha: [2.5, 4.0]
-  phi: [0.2, 0.4, 0.6]
+  phi: [0.15, 0.3, 0.45]   # random placement; see config/README.md for phi >= 0.6
   chi: [0.0]
 seeds: [1, 2]
 scene:
   box: {cells: [40, 40, 6]}          # L = 40, slit height dz = 6 = 4R
   boundaries: {walls: true}
   fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
-  rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, substeps: 5, confinement: constraint,
-         trajectory_every: 100}
-  run: {steps: 3000, device: cpu, dtype: float32}
+  rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, substeps: 10, confinement: constraint,
+         trajectory_every: 50}
+  run: {steps: 1500, device: cpu, dtype: float32}
 threads_per_run: 1
-analysis: {start: 5, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
+analysis: {start: 6, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
 plots: {x: phi, y: alpha, run_figures: true}
 resources:
   simulate: {threads: 1, mem_mb: 1000, runtime: 20, gpu: 0}

@@ -130,11 +130,12 @@ properties:
     description: "name of the study: prefix of results/tables/<study>_*.{parquet,csv} and results/figures/<study>*"
   grid:
     description: "one block {alpha, phi, chi, variant: lists} (their product) or a list of blocks (union of products)"
-    oneOf:
-      - {$ref: "#/$defs/grid_block"}
-      - type: array
-        minItems: 1
-        items: {$ref: "#/$defs/grid_block"}
+    if: {type: array}
+    then:
+      type: array
+      minItems: 1
+      items: {$ref: "#/$defs/grid_block"}
+    else: {$ref: "#/$defs/grid_block"}
   seeds:
     type: array
     minItems: 1

@@ -3,7 +3,7 @@
 
 rule aggregate:
     input:
-        expand(ANALYSIS_DIR + "/summary.parquet", zip,
+        expand(f"{ANALYSIS_DIR}/summary.parquet", zip,
                point=[p for p, _ in run_ids()], seed=[s for _, s in run_ids()]) if HAS_GRID else [],
     output:
         runs_parquet=f"{TABLES}/{STUDY}_runs.parquet",
@@ -12,6 +12,8 @@ rule aggregate:
         points_csv=report(f"{TABLES}/{STUDY}_points.csv", caption="../report/points_table.rst", category="Tables"),
     log:
         f"results/logs/{STUDY}/aggregate.log",
+    conda:
+        "../envs/mpcd.yaml"
     localrule: True
     script:
         "../scripts/aggregate_tables.py"

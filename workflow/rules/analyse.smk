@@ -5,12 +5,14 @@
 
 rule analyse:
     input:
-        trajectory=RUN_DIR + "/trajectory.h5",
+        trajectory=f"{RUN_DIR}/trajectory.h5",
     output:
-        summary=ANALYSIS_DIR + "/summary.parquet",
-        curves=ANALYSIS_DIR + "/curves.npz",
+        summary=f"{ANALYSIS_DIR}/summary.parquet",
+        curves=f"{ANALYSIS_DIR}/curves.npz",
     log:
         f"results/logs/{STUDY}/analyse/{{point}}_seed~{{seed}}.log",
+    conda:
+        "../envs/mpcd.yaml"
     threads: 1
     resources:
         mem_mb=config["resources"]["analyse"]["mem_mb"],

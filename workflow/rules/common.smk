@@ -119,6 +119,28 @@ def all_targets():
     return targets
 
 
+def _simulate_resources():
+    res = config["resources"]["simulate"]
+    out = dict(mem_mb=res["mem_mb"], gpu=res["gpu"])
+    if res["gpu_model"]:
+        out["gpu_model"] = res["gpu_model"]
+    return out
+
+
+CASES = {c["name"]: c for c in config["validation"]["cases"]}
+if len(CASES) != len(config["validation"]["cases"]):
+    raise WorkflowError("config validation.cases: names must be unique")
+
+
+def validate_arguments(wc):
+    case = CASES[wc.name]
+    options = [f"--{key.replace('_', '-')} {value}" for key, value in case.items()
+               if key not in ("name", "case", "compressibility")]
+    if case.get("compressibility"):
+        options.append("--compressibility")
+    return " ".join(options)
+
+
 HAS_GRID = "grid" in config
 if not HAS_GRID and not config["validation"]["cases"]:
     raise WorkflowError("config: give `grid` (a study) or `validation.cases` (validation runs); both are missing")

@@ -8,6 +8,8 @@ rule state_diagram:
         report(f"{FIGURES}/{STUDY}_state_diagram.png", caption="../report/state_diagram.rst", category="State diagram"),
     log:
         f"results/logs/{STUDY}/state_diagram.log",
+    conda:
+        "../envs/mpcd.yaml"
     params:
         x=config["plots"]["x"],
         y=config["plots"]["y"],
@@ -19,13 +21,15 @@ rule state_diagram:
 
 rule run_figure:
     input:
-        trajectory=RUN_DIR + "/trajectory.h5",
-        summary=ANALYSIS_DIR + "/summary.parquet",
-        curves=ANALYSIS_DIR + "/curves.npz",
+        trajectory=f"{RUN_DIR}/trajectory.h5",
+        summary=f"{ANALYSIS_DIR}/summary.parquet",
+        curves=f"{ANALYSIS_DIR}/curves.npz",
     output:
         report(f"{FIGURES}/{STUDY}/{{point}}_seed~{{seed}}.png", caption="../report/run_figure.rst",
                category="Runs", subcategory="{point}", labels={"point": "{point}", "seed": "{seed}"}),
     log:
         f"results/logs/{STUDY}/run_figure/{{point}}_seed~{{seed}}.log",
+    conda:
+        "../envs/mpcd.yaml"
     script:
         "../scripts/plot_run.py"

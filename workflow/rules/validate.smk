@@ -1,24 +1,12 @@
 # `mpcd validate` cases of config `validation.cases`, one job each, into one table.
 
-CASES = {c["name"]: c for c in config["validation"]["cases"]}
-if len(CASES) != len(config["validation"]["cases"]):
-    raise WorkflowError("config validation.cases: names must be unique")
-
-
-def validate_arguments(wc):
-    case = CASES[wc.name]
-    options = [f"--{key.replace('_', '-')} {value}" for key, value in case.items()
-               if key not in ("name", "case", "compressibility")]
-    if case.get("compressibility"):
-        options.append("--compressibility")
-    return " ".join(options)
-
-
 rule validate_case:
     output:
         "results/validation/{name}.json",
     log:
         "results/logs/validation/{name}.log",
+    conda:
+        "../envs/mpcd.yaml"
     threads: 1
     resources:
         runtime=lambda wc, attempt: 60 * attempt,
@@ -41,6 +29,8 @@ rule validation_table:
         csv=report(f"{TABLES}/validation.csv", caption="../report/validation_table.rst", category="Tables"),
     log:
         "results/logs/validation/table.log",
+    conda:
+        "../envs/mpcd.yaml"
     params:
         cases=CASES,
     localrule: True

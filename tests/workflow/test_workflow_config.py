@@ -1,0 +1,102 @@
+"""Bad workflow configs stop before any job with the schema's message naming the key
+(config/schema.yaml through snakemake.utils.validate, as the Snakefile does)."""
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+ROOT = Path(__file__).resolve().parents[2]
+SCHEMA = str(ROOT / "config" / "schema.yaml")
+CONFIGS = ["config", "ci", "neutral", "pusher", "puller", "chi_phi", "traditional_vs_extended", "validation"]
+
+
+def load(name):
+    return yaml.safe_load((ROOT / "config" / f"{name}.yaml").read_text())
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_shipped_configs_are_valid_and_get_defaults(name):
+    config = load(name)
+    validate(config, SCHEMA)
+    assert config["analysis"]["blocks"] >= 1 and "simulate" in config["resources"]
+    assert config["seeds"]
+
+
+def message(config):
+    with pytest.raises(WorkflowError) as info:
+        validate(config, SCHEMA)
+    return str(info.value)
+
+
+def test_unknown_top_level_key_is_named():
+    config = load("ci")
+    config["gird"] = {"phi": [0.1]}
+    text = message(config)
+    assert "Additional properties are not allowed" in text and "'gird'" in text
+
+
+def test_unknown_scene_key_is_named_with_its_path():
+    config = load("ci")
+    config["scene"]["rods"]["radious"] = 2.0
+    text = message(config)
+    assert "'radious' was unexpected" in text and "['scene']['rods']" in text
+
+
+@pytest.mark.parametrize("phi", [1.5, 0.0, -0.1])
+def test_phi_out_of_range_is_named(phi):
+    config = load("ci")
+    config["grid"]["phi"] = [0.2, phi]
+    text = message(config)
+    assert "instance['grid']['phi'][1]" in text and str(phi) in text
+
+
+def test_empty_grid_list_is_named():
+    config = load("ci")
+    config["grid"]["alpha"] = []
+    text = message(config)
+    assert "instance['grid']['alpha']" in text and "non-empty" in text
+
+
+def test_empty_grid_mapping_is_named():
+    config = load("ci")
+    config["grid"] = {}
+    text = message(config)
+    assert "instance['grid']" in text and "non-empty" in text
+
+
+def test_grid_block_in_a_list_is_checked_too():
+    config = load("traditional_vs_extended")
+    config["grid"][1]["phi"] = [1.2]
+    assert "instance['grid'][1]['phi'][0]" in message(config)
+
+
+def test_bad_config_stops_snakemake_before_any_job(tmp_path):
+    config = load("ci")
+    config["grid"]["phi"] = [0.2, 1.5]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(bad), "--cores", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "instance['grid']['phi'][1]" in result.stdout + result.stderr
+    assert not (tmp_path / "runs").exists() and not (tmp_path / "results").exists()
+
+
+def test_engine_errors_stop_snakemake_before_any_job(tmp_path):
+    """A scene the engine rejects (box shorter than the rod) is caught at parse time, naming the field."""
+    config = load("ci")
+    config["scene"]["box"]["cells"] = [6, 6, 6]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(bad), "--cores", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "box.cells" in result.stdout + result.stderr
+    assert not (tmp_path / "runs").exists()
