@@ -1,0 +1,63 @@
+"""CI: the tiny end-to-end study config/ci.yaml (2 grid points x 2 seeds, 400 steps) through
+simulate -> analyse -> aggregate -> figures; the tables have their columns, every run has a
+state, and a second run has nothing to do."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from analysis.states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT
+
+ROOT = Path(__file__).resolve().parents[2]
+STATES = {DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT}
+RUN_COLUMNS = ["point", "seed", "grid.alpha", "grid.phi", "grid.chi", "n_rods", "n_snapshots", "phi_box",
+               "swim_speed", "swim_speed_err", "largest_cluster_fraction", "largest_cluster_fraction_err",
+               "phi_loc_std", "feature_cv_zero_crossings", "feature_ek_peak", "state", "confidence", "state_reason"]
+POINT_COLUMNS = ["point", "grid.alpha", "grid.phi", "grid.chi", "n_seeds", "state", "state_agreement", "states",
+                 "swim_speed_mean", "swim_speed_std", "swim_speed_sem", "largest_cluster_fraction_mean"]
+
+
+def snakemake(workdir, *args):
+    return subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                           "--directory", str(workdir), "--configfile", str(ROOT / "config" / "ci.yaml"),
+                           "--cores", "2", *args], capture_output=True, text=True, timeout=600,
+                          env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
+
+
+@pytest.fixture(scope="module")
+def ci_run(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("ci_workflow")
+    result = snakemake(workdir)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return workdir
+
+
+def test_run_table_has_one_row_per_run_with_a_state(ci_run):
+    runs = pd.read_parquet(ci_run / "results/tables/ci_runs.parquet")
+    assert len(runs) == 4                                  # 2 grid points x 2 seeds
+    assert set(RUN_COLUMNS) <= set(runs.columns)
+    assert runs["state"].isin(STATES).all() and runs["state_reason"].str.len().gt(0).all()
+    assert sorted(runs["grid.phi"].unique()) == [0.2, 0.4] and sorted(runs["seed"].unique()) == [1, 2]
+    assert runs["n_rods"].gt(0).all() and runs["n_snapshots"].ge(5).all()
+    csv = pd.read_csv(ci_run / "results/tables/ci_runs.csv")
+    assert list(csv["state"]) == list(runs["state"])
+
+
+def test_point_table_has_seed_statistics(ci_run):
+    runs = pd.read_parquet(ci_run / "results/tables/ci_runs.parquet")
+    points = pd.read_parquet(ci_run / "results/tables/ci_points.parquet")
+    assert len(points) == 2 and set(POINT_COLUMNS) <= set(points.columns)
+    assert points["n_seeds"].eq(2).all() and points["state"].isin(STATES).all()
+    for _, point in points.iterrows():
+        seeds = runs[runs["point"] == point["point"]]
+        assert point["swim_speed_mean"] == pytest.approx(seeds["swim_speed"].mean())
+        assert point["swim_speed_std"] == pytest.approx(seeds["swim_speed"].std(ddof=1))
+
+
+def test_figures_and_rerun_does_nothing(ci_run):
+    assert (ci_run / "results/figures/ci_state_diagram.png").stat().st_size > 10_000
+    assert len(list((ci_run / "results/figures/ci").glob("*_seed~*.png"))) == 4
+    result = snakemake(ci_run, "-n")
+    assert result.returncode == 0 and "Nothing to be done" in result.stdout + result.stderr
