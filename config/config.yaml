@@ -3,7 +3,7 @@
 study: demo
 grid:
   alpha: [2.5, 4.0]
-  phi: [0.15, 0.3, 0.45]   # random placement; see config/README.md for phi >= 0.6
+  phi: [0.1, 0.2, 0.3]      # see config/README.md for denser systems
   chi: [0.0]
 seeds: [1, 2]
 scene:
@@ -12,9 +12,9 @@ scene:
   fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
   rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, substeps: 10, confinement: constraint,
          trajectory_every: 50}
-  run: {steps: 1500, device: cpu, dtype: float32}
+  run: {steps: 1200, device: cpu, dtype: float32}
 threads_per_run: 1
-analysis: {start: 6, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
+analysis: {start: 4, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
 plots: {x: phi, y: alpha, run_figures: true}
 resources:
   simulate: {threads: 1, mem_mb: 1000, runtime: 20, gpu: 0}
