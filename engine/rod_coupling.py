@@ -24,6 +24,7 @@ import math
 
 import torch
 
+from .errors import SimulationError
 from .rod_geometry import RodShape, nearest_sphere_index
 from .squirmer import rod_surface_slip
 
@@ -101,7 +102,12 @@ class RodOccupancy:
 
     def near(self, x):
         """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
-        return torch.nonzero(self.count.index_select(0, self.cell_of(x)) > 0).squeeze(1)
+        try:
+            covered = self.count.index_select(0, self.cell_of(x)) > 0
+        except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
+            raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
+                                  "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
+        return torch.nonzero(covered).squeeze(1)
 
     def candidates(self, x):
         """(P, K) candidate rods of points x (3, P); -1 pads."""
@@ -315,17 +321,38 @@ def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodi
     return dP, dL
 
 
-def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4, near=None):
+def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4, near=None,
+                    gen=None, passes=3):
     """Fluid particles inside rods after the MD substeps are moved radially out of their
     nearest sphere onto the surface (+eps) and bounced off it (eq. 3.15 at that point); the
-    momentum change goes to the rod. `near` as in `bounce_back_rods`. Returns (dP, dL, n)."""
+    momentum change goes to the rod. `near` as in `bounce_back_rods`.
+
+    Between two rods pressed together (a WCA overlap) the push out of one rod can land inside
+    the other; up to `passes` passes repeat the repair, and a particle still inside after them
+    is moved, with its velocity, to a random point outside all rods (momentum unchanged).
+    Returns (dP, dL, n repaired, n relocated)."""
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
+    total = 0
+    for _ in range(passes):
+        idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+        if idx.numel() == 0:
+            return dP, dL, total, 0
+        near = idx
+        rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
+        xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
+        vn = _bounce_at(xn, v.index_select(1, idx).T, rod, mass, rods, shape, box, periodic, dP, dL)
+        _store(x, v, idx, xn, vn, box, periodic)
+        total += int(idx.numel())
     idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
-    if idx.numel() == 0:
-        return dP, dL, 0
-    rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
-    xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
-    vn = _bounce_at(xn, v.index_select(1, idx).T, rod, mass, rods, shape, box, periodic, dP, dL)
-    _store(x, v, idx, xn, vn, box, periodic)
-    return dP, dL, int(idx.numel())
+    left = idx
+    for _ in range(100):
+        if left.numel() == 0:
+            break
+        lo = torch.tensor([0.0 if periodic[i] else 1e-6 for i in range(3)], dtype=x.dtype, device=x.device)
+        span = torch.tensor(box, dtype=x.dtype, device=x.device) - 2 * lo
+        new = lo + span * torch.rand(left.numel(), 3, generator=gen, dtype=x.dtype, device=x.device)
+        x[:, left] = new.T
+        ins = inside_rods(new, rods.position, rods.axis, shape, box, periodic, occupancy)
+        left = left[ins >= 0]
+    return dP, dL, total, int(idx.numel())

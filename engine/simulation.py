@@ -107,6 +107,13 @@ class Simulation:
             pos, ax = pl.position, pl.axis
         rho0 = f.n0 * f.mass
         self.rods = RodState.from_shape(shape, rho0, pos, ax)
+        from . import theory as _th
+        if pos.shape[0] > 1 or self._walls:
+            k_min = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt)
+            if rs.substeps < k_min:
+                raise InputError("rods.substeps", f"at least {k_min} for rods.epsilon = {rs.epsilon:g} kBT, "
+                                 f"rod mass {self.rods.mass:.4g} and dt = {f.dt:g} (WCA contacts need "
+                                 f"omega dt/K <= 0.5), or a softer epsilon", rs.substeps)
         forces = []
         if pos.shape[0] > 1 or self._walls:
             forces.append(RodWCA(shape, rs.epsilon, box, walls=self._walls))
@@ -205,8 +212,10 @@ class Simulation:
         reach = float(moved.norm(dim=1).max()) + 0.5 * self.rod_shape.length * float(
             (self.rods.angular_velocity.norm(dim=1)).max()) * self.scene.fluid.dt if self.rods.position.shape[0] else 0.0
         near = self._rod_near if reach < 0.4 else None      # else: search all particles again
-        dP, dL, n = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods, self.rod_shape,
-                                    self.rod_box, self.rod_periodic, self._rod_occupancy(), near=near)
+        dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
+                                               self.rod_shape, self.rod_box, self.rod_periodic,
+                                               self._rod_occupancy(), near=near, gen=self.gen)
+        self.rod_stats["relocated"] = self.rod_stats.get("relocated", 0) + relocated
         self.rods.momentum = self.rods.momentum + dP
         self.rods.angular_momentum = self.rods.angular_momentum + dL
         if self.rod_integrator.constraint is not None:

@@ -443,3 +443,22 @@ MACH_LIMIT = 0.1
 REYNOLDS_LIMIT = 1.0
 
 __all__ += ["swimmer_numbers", "MACH_LIMIT", "REYNOLDS_LIMIT"]
+
+
+def wca_stiffness(epsilon, sigma):
+    """Curvature of the WCA potential at its cutoff r_c = 2^(1/6) sigma, where it is largest
+    for thermal collisions: V''(r_c) = 72 epsilon / r_c^2 (thesis eq. 3.17, L3312)."""
+    rc = 2.0 ** (1.0 / 6.0) * sigma
+    return 72.0 * epsilon / rc ** 2
+
+
+def md_substeps_needed(epsilon, radius, mass, dt, max_phase=0.5):
+    """Smallest number of MD substeps K (delta t = dt/K) that resolves a WCA contact between two
+    rods of mass M: omega delta t <= max_phase with omega = sqrt(2 V''(r_c) / M) (the reduced
+    mass of two equal rods is M/2). Fewer substeps make stiff rods explode (stability suite)."""
+    sigma = 2.0 * radius / 2.0 ** (1.0 / 6.0)
+    omega = math.sqrt(2.0 * wca_stiffness(epsilon, sigma) / mass)
+    return max(1, int(math.ceil(omega * dt / max_phase)))
+
+
+__all__ += ["wca_stiffness", "md_substeps_needed"]

@@ -171,3 +171,46 @@ def test_fast_swimmers_warn_with_mach_and_reynolds():
     assert sim.swimmer_numbers["mach"] < 0.1 and sim.swimmer_numbers["reynolds"] < 1
     with pytest.warns(UserWarning, match="fast swimmers: Ma"):
         Simulation(_scene(B1=0.5))
+
+
+def test_too_few_md_substeps_for_stiff_wca_rejected():
+    """Light rods (R = 1.5, n0 = 3) with eps = 1e4 kBT need about 7 substeps at dt = 0.1
+    (omega dt / K <= 0.5); 3 substeps made such rods explode in a dense start."""
+    d = {"box": {"cells": [32, 32, 6]}, "boundaries": {"walls": True}, "fluid": {"rule": "at", "n0": 3},
+         "rods": {"enabled": True, "phi": 0.2, "aspect_ratio": 2.5, "radius": 1.5, "substeps": 3}}
+    with pytest.raises(InputError) as exc:
+        Simulation(Scene.from_dict(d))
+    assert str(exc.value).startswith("rods.substeps: must be at least 7")
+    d["rods"]["substeps"] = 7
+    Simulation(Scene.from_dict(d))
+
+
+def test_nan_near_rods_is_a_simulation_error():
+    from engine.errors import SimulationError
+    sim = Simulation(_scene())
+    sim.x_fluid[0, 3] = float("nan")
+    with pytest.raises(SimulationError, match="NaN"):
+        sim.step()
+
+
+def test_repair_clears_the_lens_between_overlapping_rods():
+    """A particle in the overlap of two pressed rods cannot be pushed out of one without
+    entering the other; the repair passes and the relocation leave no particle inside."""
+    from engine.rod_coupling import RodOccupancy, repair_overlaps
+    sc = Scene.from_dict({"box": {"cells": [40, 40, 10]}, "boundaries": {"walls": True},
+                          "fluid": {"rule": "at", "n0": 4}, "run": {"dtype": "float64"},
+                          "rods": {"enabled": True, "count": 2, "aspect_ratio": 1.75, "substeps": 10}})
+    sim = Simulation(sc)
+    st = sim.rods
+    st.position[0] = torch.tensor([20.0, 20.0, 5.0], dtype=sim.dtype)
+    st.position[1] = torch.tensor([20.0, 25.5, 5.0], dtype=sim.dtype)     # 0.5 overlap in y
+    st.axis[:] = torch.tensor([1.0, 0.0, 0.0], dtype=sim.dtype)
+    sim.x_fluid[:, :50] = (torch.tensor([20.0, 22.75, 5.0], dtype=sim.dtype).view(3, 1)
+                           + 0.05 * torch.randn(3, 50, dtype=sim.dtype))
+    occ = RodOccupancy(st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic)
+    assert _inside(sim) >= 50
+    p0 = sim.v_fluid.sum(1) + st.momentum.sum(0)
+    dP, dL, n, relocated = repair_overlaps(sim.x_fluid, sim.v_fluid, 1.0, st, sim.rod_shape, sim.rod_box,
+                                           sim.rod_periodic, occ)
+    assert n >= 50 and _inside(sim) == 0
+    assert torch.allclose(sim.v_fluid.sum(1) + st.momentum.sum(0) + dP.sum(0), p0, atol=1e-9)
