@@ -3,7 +3,7 @@
 study: demo
 grid:
   alpha: [2.5, 4.0]
-  phi: [0.1, 0.2, 0.3]      # see config/README.md for denser systems
+  phi: [0.1, 0.3, 0.6]      # random placement below 0.6, lattice at 0.6
   chi: [0.0]
 seeds: [1, 2]
 scene:
