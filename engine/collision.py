@@ -141,14 +141,20 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     return None
 
 
-def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
-    """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
-    Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
-    C, M = b.n_cells, v.shape[1]
+def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float) -> torch.Tensor:
+    """Maxwell-Boltzmann velocities dv ~ N(0, kT/m) per component, (3, M), in a reused buffer."""
     dv = ws.get("at_dv", (3, M))
     torch.randn(3, M, generator=gen, out=dv)
     if kT != mass:
         dv.mul_(math.sqrt(kT / mass))
+    return dv
+
+
+def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
+    """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
+    Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
+    C, M = b.n_cells, v.shape[1]
+    dv = thermal_draws(ws, gen, M, kT, mass)
     w = ws.get("at_w", (3, M))
     torch.sub(v, dv, out=w)
     mean = b.cell_sum(w, out=ws.get("at_mean", (3, C)))
@@ -172,10 +178,7 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     """MPCD-AT+a, thesis L2797: v' = u + dv - <dv> + omega x x_c with
     I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged)."""
     C, M = b.n_cells, v.shape[1]
-    dv = ws.get("at_dv", (3, M))
-    torch.randn(3, M, generator=gen, out=dv)
-    if kT != mass:
-        dv.mul_(math.sqrt(kT / mass))
+    dv = thermal_draws(ws, gen, M, kT, mass)
     rows = ws.get("ata_rows", (15, M))
     r = b.r
     ws.k.at_a_rows(rows, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
