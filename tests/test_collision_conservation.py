@@ -29,12 +29,16 @@ def _cell_sums(sim, v):
     return mom, ang, energy
 
 
-def _extended_scene(make_scene, **kw):
-    # a large c makes most cells collide, so the test exercises the collision branch
-    return make_scene("extended", n0=10, dt=0.05, fluid_extra=None, **kw)
+def _sums_around_collision(sim):
+    """Per-cell (momentum, angular momentum, energy) just before and just after the collision."""
+    collide = _prepare(sim)
+    before = _cell_sums(sim, sim.v_all)
+    collide()
+    return before, _cell_sums(sim, sim.v_all)
 
 
 def scene_for(make_scene, rule, **kw):
+    # extended: a large c makes most cells collide, so the tests exercise the collision branch
     sc = make_scene(rule, **kw)
     if rule == "extended":
         sc.fluid.c = 0.5
@@ -45,11 +49,7 @@ def scene_for(make_scene, rule, **kw):
 def test_cell_momentum_conserved(make_scene, rule):
     sim = Simulation(scene_for(make_scene, rule))
     sim.run(3)
-    collide = _prepare(sim)
-    v = sim.v_all
-    m0, _, _ = _cell_sums(sim, v)
-    collide()
-    m1, _, _ = _cell_sums(sim, v)
+    (m0, _, _), (m1, _, _) = _sums_around_collision(sim)
     assert torch.allclose(m0, m1, rtol=0, atol=1e-11 * float(m0.abs().max()) + 1e-12)
     # and the velocities did change
     assert sim.v_fluid.abs().sum() > 0
@@ -59,11 +59,7 @@ def test_cell_momentum_conserved(make_scene, rule):
 def test_cell_angular_momentum(make_scene, rule, conserves):
     sim = Simulation(scene_for(make_scene, rule))
     sim.run(2)
-    collide = _prepare(sim)
-    v = sim.v_all
-    _, L0, _ = _cell_sums(sim, v)
-    collide()
-    _, L1, _ = _cell_sums(sim, v)
+    (_, L0, _), (_, L1, _) = _sums_around_collision(sim)
     err = float((L1 - L0).abs().max())
     if conserves:
         assert err < 1e-10 * max(1.0, float(L0.abs().max()))
