@@ -106,17 +106,19 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     to a kinetic energy drawn from the Gamma distribution of 3(n-1) degrees of freedom (L2751)."""
     C, M = b.n_cells, v.shape[1]
     dt_, dev = v.dtype, v.device
-    u = b.cell_sum(v, out=ws.get("srd_u", (3, C)))
+    u = ws.zeros("srd_u", (3, C))
+    ws.k.scatter_rows(list(u.unbind(0)), b.cell, list(v.unbind(0)))
+    b.grid.fold(u)
     u.mul_(_inv_counts(b, dt_))
     axis = torch.randn(3, C, generator=gen, dtype=dt_, device=dev)
-    axis.div_(axis.norm(dim=0).clamp(min=1e-30))
+    ws.k.unit_rows(axis[0], axis[1], axis[2])    # (a strided norm over dim 0 cost 60 ms at L = 64)
     b.grid.mirror(axis)
     ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    if not thermostat:
+        ws.k.srd_rotate(v[0], v[1], v[2], b.cell, list(u.unbind(0)), list(axis.unbind(0)), ca, sa)
+        return None
     uu = b.gather(u, out=ws.get("srd_uu", (3, M)))
     nn = b.gather(axis, out=ws.get("srd_nn", (3, M)))
-    if not thermostat:
-        ws.k.srd_rotate(v[0], v[1], v[2], uu[0], uu[1], uu[2], nn[0], nn[1], nn[2], ca, sa)
-        return None
     w = ws.get("srd_w", (3, M))
     torch.sub(v, uu, out=w)
     tmp = ws.get("srd_tmp", (3, M))
@@ -142,8 +144,13 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
 
 
 def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float) -> torch.Tensor:
-    """Maxwell-Boltzmann velocities dv ~ N(0, kT/m) per component, (3, M), in a reused buffer."""
+    """Maxwell-Boltzmann velocities dv ~ N(0, kT/m) per component, (3, M), in a reused buffer:
+    from the counter-based generator (fused kernel) when the run has one (run.rng), else from
+    the torch generator."""
     dv = ws.get("at_dv", (3, M))
+    if ws.counter_rng is not None:
+        ws.k.normal_rows(dv[0], dv[1], dv[2], ws.counter_rng.next_key(), math.sqrt(kT / mass))
+        return dv
     torch.randn(3, M, generator=gen, out=dv)
     if kT != mass:
         dv.mul_(math.sqrt(kT / mass))
@@ -155,12 +162,12 @@ def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float =
     Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
     C, M = b.n_cells, v.shape[1]
     dv = thermal_draws(ws, gen, M, kT, mass)
-    w = ws.get("at_w", (3, M))
-    torch.sub(v, dv, out=w)
-    mean = b.cell_sum(w, out=ws.get("at_mean", (3, C)))
+    mean = ws.zeros("at_mean", (3, C))
+    rows = list(mean.unbind(0))
+    ws.k.at_sums(rows, b.cell, v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    b.grid.fold(mean)
     mean.mul_(_inv_counts(b, v.dtype))
-    b.gather(mean, out=w)
-    torch.add(dv, w, out=v)
+    ws.k.at_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], b.cell, rows)
     return None
 
 
@@ -179,16 +186,16 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged)."""
     C, M = b.n_cells, v.shape[1]
     dv = thermal_draws(ws, gen, M, kT, mass)
-    rows = ws.get("ata_rows", (15, M))
     r = b.r
-    ws.k.at_a_rows(rows, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
-    s = b.cell_sum(rows, out=ws.get("ata_sums", (15, C)))
+    s = ws.zeros("ata_sums", (15, C))
+    ws.k.at_a_sums(list(s.unbind(0)), b.cell, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    b.grid.fold(s)
     cnt = b.counts.to(v.dtype)
     # L about the centre of mass: sum (r - xc) x (v - dv) = sum r x w - xc x sum w
     omega, xc = cell_angular_velocity(ws, cnt, s[0:3], s[3:9], s[12:15], s[9:12])
     W = s[9:12] * _inv_counts(b, v.dtype)
-    g = b.gather(torch.cat((W, omega, xc), 0), out=ws.get("ata_g", (9, M)))
-    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], g)
+    table = torch.cat((W, omega, xc), 0)
+    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, list(table.unbind(0)))
     return None
 
 
@@ -221,19 +228,19 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.mirror(k)
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
-    nhat = ws.get("ext_nhat", (3, M))
-    rows = ws.get("ext_rows", (3, M))
+    inA = ws.get("ext_inA", (M,))
     proj = ws.get("ext_proj", (M,))
     wn = ws.get("ext_wn", (M,))
     ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
-    torch.index_select(ncell, 1, b.cell, out=nhat)                   # ... and per particle
     r = b.r
-    ws.k.extended_projections(proj, wn, r[0], r[1], r[2], v[0], v[1], v[2], nhat[0], nhat[1], nhat[2])
-    xcn = b.cell_sum(proj.view(1, M), out=ws.get("ext_xcn", (1, C)))[0]
-    xcn.mul_(inv_n)                                                  # n . x_xi (centre of mass)
-    xcn_p = b.gather(xcn.view(1, C), out=ws.get("ext_xcnp", (1, M)))[0]
-    ws.k.extended_sides(rows, proj, xcn_p, wn)                       # [inA, inA w_n, w_n]
-    s = b.cell_sum(rows, out=ws.get("ext_s", (3, C)))
+    xcn = ws.zeros("ext_xcn", (1, C))
+    ws.k.extended_projections(proj, wn, xcn[0], r[0], r[1], r[2], v[0], v[1], v[2], b.cell,
+                              list(ncell.unbind(0)))
+    b.grid.fold(xcn)
+    xcn = xcn[0].mul_(inv_n)                                         # n . x_xi (centre of mass)
+    s = ws.zeros("ext_s", (3, C))
+    ws.k.extended_sides(list(s.unbind(0)), inA, b.cell, proj, xcn, wn)   # sums [inA, inA w_n, w_n]
+    b.grid.fold(s)
     un, p, gainA, gainB, nB = ws.k.extended_cell(cnt, s[0], s[1], s[2], float(c), probability == "bounded")
     nA = s[0]
     chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
@@ -244,7 +251,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     if idx.numel() == 0:
         return chi
     cs = b.cell.index_select(0, idx)
-    a_s = rows[0].index_select(0, idx) > 0.5                          # particle in half A
+    a_s = inA.index_select(0, idx) > 0.5                             # particle in half A
     half = cs * 2 + a_s.to(torch.int64)                               # (cell, half) bins
     mb = torch.randn(idx.numel(), generator=gen, dtype=dtype, device=dev)
     if kT != mass:

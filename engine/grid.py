@@ -122,19 +122,17 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     Lx, Ly, Lz = grid.cells
     nx, ny, nz = grid.shape
     r = ws.get("bin_r", (3, M))
-    cf = ws.get("bin_cellf", (M,), x.dtype if grid.n_cells < 2 ** 24 else torch.float64)
+    cell = ws.get("bin_cell", (M,), torch.int64)
+    counts = ws.zeros("bin_counts", (grid.n_cells,))
     s3 = shift.view(3, 1)
     cmax = grid.index_max(x.dtype, x.device)
     m = [float(n - 1) for n in grid.shape]
-    if cf.dtype == x.dtype:
-        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cf,
-                       m[0], m[1], m[2], float(nx), float(nx * ny))
-    else:   # float32 cannot hold the index exactly: index arithmetic in float64
-        xd, sd = x.double(), shift.double()
-        rd = ws.get("bin_rd", (3, M), torch.float64)
-        ws.k.bin_cells(xd[0], xd[1], xd[2], sd[0], sd[1], sd[2], rd[0], rd[1], rd[2], cf,
-                       m[0], m[1], m[2], float(nx), float(nx * ny))
-        r.copy_(rd)
+    try:
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell, counts,
+                       m[0], m[1], m[2], nx, nx * ny)
+    except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
+        raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
+                              "(likely cause: NaN velocities from dt too large or an extreme force)") from None
     le_index = None
     if le_dvx != 0.0 or le_offset != 0.0:
         # particles whose shifted y lies in the top layer(s) are the images below the box
@@ -146,18 +144,12 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
             xi = xi - Lx * torch.floor(xi / Lx)
             cx = torch.floor(xi).clamp(0, Lx - 1)
             r[0, le_index] = xi - cx
-            cf[le_index] = (cx + nx * c[1] + nx * ny * c[2]).to(cf.dtype)
+            moved = (cx + nx * c[1] + nx * ny * c[2]).to(torch.int64)
+            counts.index_add_(0, cell.index_select(0, le_index), torch.ones_like(xi), alpha=-1)
+            counts.index_add_(0, moved, torch.ones_like(xi))
+            cell[le_index] = moved
             if v is not None and le_dvx != 0.0:
                 v[0, le_index] -= le_dvx
-    cell = ws.get("bin_cell", (M,), torch.int64)
-    cell.copy_(cf)
-    try:
-        counts = torch.bincount(cell, minlength=grid.n_cells)
-    except RuntimeError:          # negative index: a NaN/Inf position
-        counts = None
-    if counts is None or counts.numel() != grid.n_cells:
-        raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
-                              "(likely cause: NaN velocities from dt too large or an extreme force)")
     grid.fold(counts)
     return Binning(cell=cell, r=r, n_cells=grid.n_cells, counts=counts, grid=grid,
                    le_index=le_index, le_dvx=le_dvx)

@@ -2,11 +2,14 @@
 
 Eager, each line is a separate pass over memory; with `run.compile: true` the same functions are
 compiled by `torch.compile` (inductor: C++/OpenMP on CPU, Triton on CUDA) into single loops.
-Kernels take one 1-D tensor per vector component ("rows" of the (3, N) layout): inductor
-vectorises such loops well, while stacked (3, N) expressions and gathers inside a compiled
-kernel were measured to be several times slower. Gathers (index_select) and scatter
-reductions (index_add_) therefore stay eager, as do the random draws, so a compiled run
-draws exactly the same random numbers as an eager one. Outputs are written into
+Kernels take one 1-D tensor per vector component ("rows" of the (3, N) layout) and per-cell
+tables as lists of 1-D rows: inductor vectorises such loops well, and gathers
+(`table[k].index_select(0, cell)`) and scatter sums (`out[k].index_add_(0, cell, value)`)
+fuse into the same loop, so per-particle intermediates are never written to memory
+(measured, L = 64, one core: AT+a sums 30 ms fused against 123 ms as rows + a (15, M)
+index_add_; indexing a stacked (K, M) tensor inside a compiled function was several times
+slower, hence the row lists). Random numbers come from the torch generator outside the
+kernels, or from the counter-based `normal_rows` kernel (run.rng). Outputs are written into
 preallocated tensors (arguments mutated in place): no large allocation per step.
 """
 from __future__ import annotations
@@ -14,6 +17,8 @@ from __future__ import annotations
 import types
 
 import torch
+
+from .random_numbers import normal_rows  # noqa: F401  (a kernel: counter-based thermal draws)
 
 
 def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
@@ -23,11 +28,12 @@ def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: flo
         x.copy_(xn - torch.floor(xn * (1.0 / L)) * L)
 
 
-def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cellf, m0: float, m1: float, m2: float,
-              nx: float, nxy: float):
+def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, counts, m0: float, m1: float, m2: float,
+              nx: int, nxy: int):
     """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
-    rounding at the edges), r = x + s - c (position inside the cell), and the linear
-    extended-grid index c0 + nx c1 + nxy c2 as a float (exact below 2^24 cells in float32)."""
+    rounding at the edges), r = x + s - c (position inside the cell), the linear extended-grid
+    index cell = c0 + nx c1 + nxy c2 (int64) and the particle count per index (counts, zeroed
+    by the caller). A NaN position gives an out-of-range index, which index_add_ refuses."""
     xs0, xs1, xs2 = x0 + s0, x1 + s1, x2 + s2
     c0 = torch.floor(xs0).clamp(0.0, m0)
     c1 = torch.floor(xs1).clamp(0.0, m1)
@@ -35,11 +41,37 @@ def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cellf, m0: float, m1: float, m
     r0.copy_(xs0 - c0)
     r1.copy_(xs1 - c1)
     r2.copy_(xs2 - c2)
-    cellf.copy_(c0 + nx * c1 + nxy * c2)
+    ci = c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64)
+    cell.copy_(ci)
+    counts.index_add_(0, ci, torch.ones_like(x0, dtype=counts.dtype))
 
 
-def srd_rotate(v0, v1, v2, u0, u1, u2, n0, n1, n2, cos_a: float, sin_a: float):
-    """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula, u and n per particle."""
+def scatter_rows(out, cell, rows):
+    """Per-cell sums: out[k] += rows[k] scattered by cell (lists of 1-D tensors). Row by row,
+    1-D index_add_ is twice as fast as one (K, M) index_add_ along dim 1 (eager, measured)."""
+    for o, val in zip(out, rows):
+        o.index_add_(0, cell, val)
+
+
+def gather_rows(out, cell, table):
+    """out[k] = table[k][cell] (lists of 1-D tensors)."""
+    for o, t in zip(out, table):
+        o.copy_(t.index_select(0, cell))
+
+
+def unit_rows(a0, a1, a2):
+    """Normalise per-cell random vectors in place (SRD rotation axes)."""
+    inv = torch.rsqrt((a0 * a0 + a1 * a1 + a2 * a2).clamp(min=1e-30))
+    a0.mul_(inv)
+    a1.mul_(inv)
+    a2.mul_(inv)
+
+
+def srd_rotate(v0, v1, v2, cell, u, n, cos_a: float, sin_a: float):
+    """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula; u (mean velocity) and
+    n (rotation axis) are per-cell tables (3 row lists), gathered by cell."""
+    u0, u1, u2 = (t.index_select(0, cell) for t in u)
+    n0, n1, n2 = (t.index_select(0, cell) for t in n)
     w0, w1, w2 = v0 - u0, v1 - u1, v2 - u2
     d = (n0 * w0 + n1 * w1 + n2 * w2) * (1.0 - cos_a)
     v0.copy_(u0 + w0 * cos_a + (n1 * w2 - n2 * w1) * sin_a + n0 * d)
@@ -47,39 +79,58 @@ def srd_rotate(v0, v1, v2, u0, u1, u2, n0, n1, n2, cos_a: float, sin_a: float):
     v2.copy_(u2 + w2 * cos_a + (n0 * w1 - n1 * w0) * sin_a + n2 * d)
 
 
-def at_a_rows(rows, r0, r1, r2, v0, v1, v2, d0, d1, d2):
-    """Per-particle rows for MPCD-AT+a: [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
-    r x w (3)], written into rows (15, M)."""
+def at_sums(out, cell, v0, v1, v2, d0, d1, d2):
+    """MPCD-AT: per-cell sums of w = v - dv into out (3 row list)."""
+    for o, val in zip(out, (v0 - d0, v1 - d1, v2 - d2)):
+        o.index_add_(0, cell, val)
+
+
+def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
+    """MPCD-AT: v <- dv + <v - dv>_cell, mean a per-cell table (3 row list)."""
+    v0.copy_(d0 + mean[0].index_select(0, cell))
+    v1.copy_(d1 + mean[1].index_select(0, cell))
+    v2.copy_(d2 + mean[2].index_select(0, cell))
+
+
+def at_a_sums(out, cell, r0, r1, r2, v0, v1, v2, d0, d1, d2):
+    """MPCD-AT+a: per-cell sums of [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
+    r x w (3)] into out (15 row list). Fused, the rows are never written to memory."""
     w0, w1, w2 = v0 - d0, v1 - d1, v2 - d2
     vals = (r0, r1, r2, r0 * r0, r1 * r1, r2 * r2, r0 * r1, r0 * r2, r1 * r2, w0, w1, w2,
             r1 * w2 - r2 * w1, r2 * w0 - r0 * w2, r0 * w1 - r1 * w0)
-    for i, val in enumerate(vals):
-        rows[i].copy_(val)
+    for o, val in zip(out, vals):
+        o.index_add_(0, cell, val)
 
 
-def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, g):
-    """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g (9, M) = gathered [W, omega, x_xi]."""
-    c0, c1, c2 = r0 - g[6], r1 - g[7], r2 - g[8]
-    o0, o1, o2 = g[3], g[4], g[5]
-    v0.copy_(d0 + g[0] + (o1 * c2 - o2 * c1))
-    v1.copy_(d1 + g[1] + (o2 * c0 - o0 * c2))
-    v2.copy_(d2 + g[2] + (o0 * c1 - o1 * c0))
+def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
+    """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g = per-cell table [W, omega, x_xi]
+    (9 row list), gathered by cell."""
+    W0, W1, W2, o0, o1, o2, x0, x1, x2 = (t.index_select(0, cell) for t in g)
+    c0, c1, c2 = r0 - x0, r1 - x1, r2 - x2
+    v0.copy_(d0 + W0 + (o1 * c2 - o2 * c1))
+    v1.copy_(d1 + W1 + (o2 * c0 - o0 * c2))
+    v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
-def extended_projections(proj, wn, r0, r1, r2, v0, v1, v2, n0, n1, n2):
-    """Extended rule: n . r and n . v per particle (n the cell's plane normal)."""
-    proj.copy_(n0 * r0 + n1 * r1 + n2 * r2)
+def extended_projections(proj, wn, xcn, r0, r1, r2, v0, v1, v2, cell, n):
+    """Extended rule: n . r and n . v per particle (n the cell's plane normal, a per-cell
+    3 row list), and the per-cell sums of n . r into xcn (centre of mass along n)."""
+    n0, n1, n2 = (t.index_select(0, cell) for t in n)
+    p = n0 * r0 + n1 * r1 + n2 * r2
+    proj.copy_(p)
     wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
+    xcn.index_add_(0, cell, p)
 
 
-def extended_sides(rows, proj, xcn, wn):
-    """Halves relative to the plane through the centre of mass (xcn = n . x_xi per particle):
-    rows = [inA, inA w_n, w_n] with inA = 1.0 where n . (x - x_xi) > 0 (half A), else 0.0.
-    (A bool output made the compiled loop scalar and 3x slower, hence the float flag.)"""
-    af = torch.where(proj > xcn, 1.0, 0.0).to(wn.dtype)
-    rows[0].copy_(af)
-    rows[1].copy_(af * wn)
-    rows[2].copy_(wn)
+def extended_sides(out, inA, cell, proj, xcn, wn):
+    """Halves relative to the plane through the centre of mass (xcn[cell] = n . x_xi):
+    inA = 1.0 where n . (x - x_xi) > 0 (half A), else 0.0; per-cell sums of
+    [inA, inA w_n, w_n] into out (3 row list). (A bool output made the compiled loop scalar
+    and 3x slower, hence the float flag.)"""
+    af = torch.where(proj > xcn.index_select(0, cell), 1.0, 0.0).to(wn.dtype)
+    inA.copy_(af)
+    for o, val in zip(out, (af, af * wn, wn)):
+        o.index_add_(0, cell, val)
 
 
 def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
@@ -129,8 +180,9 @@ def extended_cell(n, nA, WA, W, c: float, bounded: bool):
     return un, p, gainA, gainB, nB
 
 
-_NAMES = ("stream_wrap", "bin_cells", "srd_rotate", "at_a_rows", "at_a_finish",
-          "extended_projections", "extended_sides", "cell_rotation", "extended_cell")
+_NAMES = ("stream_wrap", "bin_cells", "scatter_rows", "gather_rows", "normal_rows", "unit_rows", "srd_rotate",
+          "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_projections", "extended_sides",
+          "cell_rotation", "extended_cell")
 
 
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:

@@ -134,28 +134,25 @@ def compile_plan(scene) -> Plan:
                              {"rod ghost index and pre-collision velocities (4, G)": 4 * G * isz}))
     ops.append(Operation("bin_cells", "cell index and position inside the cell" +
                          (", Lees-Edwards images" if le else ""),
-                         {"cell index (N+G) int64": 8 * M, "cell index as float (N+G)": M * isz,
-                          "position in cell (3, N+G)": 3 * M * isz,
-                          "cell counts (C) int64": 8 * C}))
+                         {"cell index (N+G) int64": 8 * M, "position in cell (3, N+G)": 3 * M * isz,
+                          "cell counts (C)": C * isz}))
     observers = make_observers(scene) if (obs.any() or scene.rods.enabled) else []
     if any(o.needs_pre_collision for o in observers):
         ops.append(Operation("record_pre_collision", "velocities before the collision for the "
                              "collisional momentum flux", {"pre-collision velocities (3, N+G)": 3 * M * isz},
                              when=f"every {obs.every} steps"))
-    rule_buf = {
-        "srd": {"cell mean velocity + axis (6, C)": 6 * C * isz,
-                "gathered u, axis, relative and rotated velocities (12, N+G)": 12 * M * isz},
-        "at": {"thermal draws (3, N+G)": 3 * M * isz, "cell means (3, C)": 3 * C * isz,
-               "gathered means (3, N+G)": 3 * M * isz},
+    rule_buf = {   # per-particle gathers and sums are fused (engine.kernels): per-cell tables only
+        "srd": {"cell mean velocity + axis (6, C)": 6 * C * isz},
+        "at": {"thermal draws (3, N+G)": 3 * M * isz, "cell means (3, C)": 3 * C * isz},
         "at_a": {"thermal draws (3, N+G)": 3 * M * isz,
-                 "moments, inertia tensor, angular momentum rows (15, N+G)": 15 * M * isz,
                  "cell sums incl. inertia tensors (15, C)": 15 * C * isz,
-                 "gathered mean, omega, centre (9, N+G)": 9 * M * isz},
-        "extended": {"plane normals and projections (5, N+G)": 5 * M * isz,
-                     "cell sums (6, C)": 6 * C * isz,
+                 "cell mean, omega, centre (9, C)": 9 * C * isz},
+        "extended": {"plane projections, normal velocities, half flags (3, N+G)": 3 * M * isz,
+                     "cell sums (4, C)": 4 * C * isz,
                      "colliding particles' draws and kicks (~0.3 x 8, N+G)": int(0.3 * 8 * M * isz)},
     }[f.rule]
     if f.rule == "srd" and f.srd_thermostat:
+        rule_buf["gathered u, axis, relative velocities (9, N+G)"] = 9 * M * isz
         rule_buf["cell energies and Gamma draws (3, C)"] = 3 * C * isz
         what = RULE_WHAT["srd"] + " + cell thermostat (thesis L2751)"
     elif f.rule == "extended":
@@ -184,6 +181,6 @@ def compile_plan(scene) -> Plan:
                              f"{scene.run.equilibration} equilibration steps"))
     if scene.run.sort_every:
         ops.append(Operation("sort_by_cell", "reorder particles by cell for memory locality",
-                             {"permutation (N) int64": 8 * N, "sort scratch (3, N)": 3 * N * isz},
+                             {"sorted keys and permutation (2, N) int64": 16 * N, "sort scratch (3, N)": 3 * N * isz},
                              when=f"every {scene.run.sort_every} steps"))
     return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=C, dtype=scene.run.dtype)

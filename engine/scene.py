@@ -229,6 +229,9 @@ class Observables:
                     or self.collision_rate or self.fields or self.profiles)
 
 
+RNG_KINDS = ("auto", "torch", "counter")
+
+
 @dataclass
 class Run:
     steps: int = 1000
@@ -238,10 +241,19 @@ class Run:
     dtype: str = "float32"
     checkpoint_every: int = 0     # steps; 0 = only at the end
     write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
-    sort_every: int = 0           # reorder particles by cell every N steps (0 = never)
+    sort_every: int = 20          # reorder particles by cell every N steps (0 = never): the per-cell
+                                  # gathers and sums of a sorted fluid are ~10x faster (cache locality)
     compile: bool = False         # fuse the per-particle kernels with torch.compile (engine.kernels)
+    rng: str = "auto"             # thermal draws: torch (torch.Generator), counter (engine.random_numbers,
+                                  # fused), auto = counter when compiled, else torch
     check_every: int = 100        # health check (NaN/Inf, temperature run-away) every N steps (0 = off)
     max_temperature_ratio: float = 3.0   # stop when the measured kT exceeds this multiple of fluid.kT
+
+    def rng_kind(self) -> str:
+        """The generator of the thermal draws: "counter" or "torch" (auto resolved)."""
+        if self.rng == "auto":
+            return "counter" if self.compile else "torch"
+        return self.rng
 
     def validate(self):
         if not _finite(self.max_temperature_ratio) or self.max_temperature_ratio <= 1:
@@ -250,6 +262,8 @@ class Run:
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 0:
                 raise InputError(f"run.{name}", "an integer >= 0", val)
+        if self.rng not in RNG_KINDS:
+            raise InputError("run.rng", "one of " + ", ".join(RNG_KINDS), self.rng)
         if self.dtype not in DTYPES:
             raise InputError("run.dtype", "one of float32, float64", self.dtype)
         if not (self.device == "cpu" or self.device.startswith("cuda")):

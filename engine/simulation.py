@@ -76,6 +76,9 @@ class Simulation:
         self.grid = Grid(self.cells, self._walls)
         from .kernels import make_kernels
         self.ws = Workspace(self.device, self.dtype, make_kernels(scene.run.compile))
+        if scene.run.rng_kind() == "counter":
+            from .random_numbers import CounterRNG
+            self.ws.counter_rng = CounterRNG(scene.run.seed, self.device)
         self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
         self._inv_L = 1.0 / self._L
         self.wall_s = 0.0
@@ -365,7 +368,7 @@ class Simulation:
     def _op_sort_by_cell(self):
         if (self.step_count + 1) % self.scene.run.sort_every:
             return
-        perm = torch.argsort(self.bins.cell[:self.n_fluid])
+        perm = torch.sort(self.bins.cell[:self.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
         self.x_fluid.copy_(self.x_fluid.index_select(1, perm))
         self.v_fluid.copy_(self.v_fluid.index_select(1, perm))
 
@@ -486,6 +489,7 @@ class Simulation:
         return {"x": self.x_fluid.cpu().clone(), "v": self.v_fluid.cpu().clone(),
                 "step": self.step_count, "time": self.time, "le_offset": self.le_offset,
                 "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
+                "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
                 "wall_s": self.wall_s,
                 "rods": None if self.rods is None else {
@@ -501,6 +505,8 @@ class Simulation:
         self.le_offset = float(st["le_offset"])
         self.le_momentum = float(st["le_momentum"])
         self.gen.set_state(st["generator"])
+        if self.ws.counter_rng is not None and st.get("counter_rng") is not None:
+            self.ws.counter_rng.load_state(st["counter_rng"])
         self.wall_s = float(st.get("wall_s", 0.0))
         for o, s in zip(self.observers, st["observers"]):
             o.load_state(s)

@@ -11,6 +11,7 @@ class Workspace:
         self.dtype = dtype
         self.k = kernels or make_kernels(False)   # fused per-particle kernels (engine.kernels)
         self._store: dict = {}
+        self.counter_rng = None   # engine.random_numbers.CounterRNG: fused thermal draws (run.rng)
 
     def get(self, name: str, shape, dtype=None) -> torch.Tensor:
         """A contiguous tensor of `shape` backed by a buffer that only grows."""

@@ -31,12 +31,17 @@ def test_temperature_observable(make_scene, rule):
                     observables={"every": 1, "temperature": True}, run={"steps": 200, "equilibration": 20})
     sc.fluid.kT = 0.8
     sc.fluid.srd_thermostat = rule == "srd_thermostat"
+    steps = 220
     if rule == "extended":
         sc.fluid.dt = 0.02
         sc.fluid.angular_momentum = False   # see test_extended_angular_momentum_cooling
+        # the extended rule's temperature relaxes over ~100 steps at this dt: a long series,
+        # so that 16 blocks are longer than the correlation time
+        steps = 2100
+        sc.run.steps, sc.run.equilibration = 2000, 100
     sc.validate()
     sim = Simulation(sc)
-    sim.run(220)
+    sim.run(steps)
     s = sim.summary()
     assert abs(s["kT_cell"] - 0.8) < 4 * s["kT_cell_err"] + 2e-3
 

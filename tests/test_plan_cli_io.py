@@ -26,12 +26,12 @@ def _names_and_buffers(plan):
 def test_periodic_at_plan_is_minimal():
     plan = compile_plan(Scene.from_dict({"box": {"cells": [16, 16, 16]}, "fluid": {"rule": "at"}}))
     names, bufs = _names_and_buffers(plan)
-    assert plan.names == ["stream_periodic", "grid_shift", "bin_cells", "collide_at"]
+    assert plan.names == ["stream_periodic", "grid_shift", "bin_cells", "collide_at", "sort_by_cell"]
     for w in WALL_WORDS + INERTIA_WORDS + OBS_WORDS + ("lees", "force"):
         assert w not in names and w not in bufs, w
-    # memory: particle state + binning + AT scratch, nothing else
+    # memory: particle state + binning + AT scratch + sorting, nothing else
     N, C = plan.n_particles, plan.n_cells
-    expected = (6 * N * 4) + (8 * N + N * 4 + 3 * N * 4 + 8 * C) + (3 * N * 4 + 3 * C * 4 + 3 * N * 4)
+    expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 4 * C) + (3 * N * 4 + 3 * C * 4) + (16 * N + 3 * N * 4)
     assert plan.memory_bytes() == expected
 
 
