@@ -25,6 +25,7 @@ include: "workflow/rules/analyse.smk"
 include: "workflow/rules/aggregate.smk"
 include: "workflow/rules/plot.smk"
 include: "workflow/rules/validate.smk"
+include: "workflow/rules/studies.smk"
 
 
 rule all:

@@ -168,12 +168,13 @@ def poiseuille_profile(y, L, n0, g, eta, mass=1.0):
 
 
 def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
-                        g=None, seed=1, device="cpu", dtype="float32", **_):
+                        g=None, seed=1, device="cpu", dtype="float32", callback=None, callback_every=0, **_):
     """Viscosity from a double Poiseuille flow (paper I sec. V A 2, thesis L6925): periodic
     L x 2L x L box, body force +-g; eta from a least-squares fit of the two parabolic profiles
     (equivalent to eta = dp L / (8 v_max) with dp/L = n0 m g, but using every bin). The flow
     starts from the theoretical profile and is equilibrated for 4 momentum-diffusion times
-    rho L^2 / (pi^2 eta)."""
+    rho L^2 / (pi^2 eta). `callback(sim)` is called every `callback_every` steps (Simulation.run),
+    e.g. to evaluate the running average at several run lengths of one run."""
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     L = int(cells or POISEUILLE_DEFAULTS[rule][0])
     steps = steps or _steps_for_time(POISEUILLE_DEFAULTS[rule][1], f["dt"])
@@ -192,7 +193,7 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
     prof0 = poiseuille_profile(sim.x_fluid[1].double().cpu().numpy(), L, f["n0"], g, eta_th)
     import torch
     sim.v_fluid[0] += torch.as_tensor(prof0, dtype=sim.dtype, device=sim.device)
-    sim.run(eq + steps)
+    sim.run(eq + steps, callback=callback, callback_every=callback_every)
     prof = sim.observers[0].series()                     # (T, 2L)
     shape = poiseuille_profile(y, L, f["n0"], g, 1.0)     # profile for eta = 1
     # v = shape / eta  ->  least squares for 1/eta per sample, then block errors over time
@@ -251,14 +252,16 @@ MULTIPOLES = {  # name: (mode n, expected exponent) -- physics.md sec. 4
 
 def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
                         aspect_ratio=4.0, chi=-1.0, kind="bulk", dz=None, B1=0.1, seed=1, device="cpu",
-                        dtype="float32", **_):
+                        dtype="float32", callback=None, callback_every=0, **_):
     """Flow-field multipoles of one rod (paper 1 L4074-L4300; paper II L8125): the axisymmetric
     (bulk) or height-averaged (slit) radial velocity around the rod in its co-moving frame,
     projected on P_n(cos theta) or cos(n phi) (analysis.BulkMultipoles / SlitMultipoles) and
     fitted by free power laws beyond the rod (r > l_S/2 + R). `measured` is the exponent of the
     leading mode (bulk: force dipole, expected -2; slit: source dipole, expected -2);
     `exponents` maps every mode to (exponent, error). The papers average 5e6-1e7 steps in
-    boxes of L = 100-200; the defaults here are a small, short check."""
+    boxes of L = 100-200; the defaults here are a small, short check. `callback(sim)`, called
+    every `callback_every` steps (as in validate_poiseuille), sees the partial averages
+    (benchmarks/error_vs_runtime.py uses it for error against run length)."""
     from analysis.multipoles import BulkMultipoles, SlitMultipoles
     from .rod_geometry import RodShape
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
@@ -275,7 +278,7 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
                 observables={"every": 2, "flow_field": {"kind": kind, "r_max": 0.5 * W, "bins_r": 48}})
     t0 = time.perf_counter()
     sim = Simulation(sc)
-    sim.run(eq + steps)
+    sim.run(eq + steps, callback=callback, callback_every=callback_every)
     ff = next(o for o in sim.observers if o.name == "flow_field").arrays()
     proj = (BulkMultipoles if kind == "bulk" else SlitMultipoles)(n_max=3).compute(ff["radius"], ff["angle"],
                                                                                   np.nan_to_num(ff["u"]))

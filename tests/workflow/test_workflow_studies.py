@@ -1,0 +1,44 @@
+"""The issue-6 study targets (workflow/rules/studies.smk): `error_vs_runtime` and `stability`
+dry-run to one job per group/case plus the report, and the workflow passes --lint."""
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+def snakemake(workdir, *args):
+    return subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                           "--directory", str(workdir), "--configfile", str(ROOT / "config" / "config.yaml"),
+                           "--cores", "1", "--nolock", *args],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+
+
+def job_counts(text):
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", text, re.M)}
+
+
+@pytest.mark.parametrize("target, group_rule, module, names", [
+    ("error_vs_runtime", "error_vs_runtime_group", "error_vs_runtime", "GROUPS"),
+    ("stability", "stability_case", "stability_suite", "SUITE"),
+])
+def test_study_target_dry_run_lists_one_job_per_group(tmp_path, target, group_rule, module, names):
+    result = snakemake(tmp_path, "-n", target)
+    assert result.returncode == 0, result.stderr[-2000:]
+    counts = job_counts(result.stdout)
+    expected = len(getattr(__import__(module), names))   # the workflow's list equals the script's
+    assert counts[group_rule] == expected and counts[target] == 1
+    assert not (tmp_path / "results" / "studies").exists()
+
+
+def test_workflow_lint_is_clean():
+    result = subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(ROOT), "--lint", "--nolock"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "Congratulations" in result.stdout + result.stderr

@@ -1,0 +1,96 @@
+# Studies of issue 6: `snakemake --cores 1 error_vs_runtime` and `snakemake --cores 1 stability`.
+# One job per group of points (one thread each), then one job for the table and the figures.
+# Outputs under results/studies/; the final table/figure are also copied to benchmarks/results/.
+# Independent of the study grid of the config (any config works; the default is used if none).
+
+#: groups of benchmarks/error_vs_runtime.py (one job each)
+ERROR_GROUPS = ["shear", "eos", "poiseuille", "swim", "multipoles", "collective", "dt_scan", "n0_scan", "cost"]
+#: cases of engine.stability (one job each)
+STABILITY_CASES = ["wca_substeps", "dense_start", "half_passive", "largest_aspect_ratio", "dt_edges",
+                   "small_n0", "precision", "fast_swimmers", "failure_detection"]
+STUDIES = "results/studies"
+#: the Python that runs Snakemake (the project's .venv)
+PYTHON = sys.executable
+
+
+rule error_vs_runtime_group:
+    output:
+        f"{STUDIES}/error_vs_runtime/{{group}}.jsonl",
+    log:
+        "results/logs/studies/error_vs_runtime_{group}.log",
+    conda:
+        "../envs/mpcd.yaml"
+    threads: 1
+    resources:
+        runtime=lambda wc, attempt: 20 * attempt,
+    params:
+        python=PYTHON,
+    wildcard_constraints:
+        group="|".join(ERROR_GROUPS),
+    shell:
+        "OMP_NUM_THREADS=1 {params.python} benchmarks/error_vs_runtime.py run {wildcards.group} --out {output}"
+        " > {log} 2>&1"
+
+
+rule error_vs_runtime:
+    input:
+        expand(f"{STUDIES}/error_vs_runtime/{{group}}.jsonl", group=ERROR_GROUPS),
+    output:
+        csv=f"{STUDIES}/error_vs_runtime/error_vs_runtime.csv",
+        cost=f"{STUDIES}/error_vs_runtime/error_vs_runtime_cost.csv",
+        md=f"{STUDIES}/error_vs_runtime/error_vs_runtime.md",
+        png=f"{STUDIES}/error_vs_runtime/error_vs_runtime.png",
+        figures=expand(f"{STUDIES}/error_vs_runtime/figures/{{name}}.png",
+                       name=["shear", "poiseuille", "eos", "swim", "multipoles", "collective", "scans"]),
+        copies=multiext("benchmarks/results/error_vs_runtime", ".md", ".csv", ".jsonl", ".png", "_cost.csv",
+                        "_scans.png"),
+    log:
+        "results/logs/studies/error_vs_runtime.log",
+    conda:
+        "../envs/mpcd.yaml"
+    params:
+        python=PYTHON,
+        out_dir=lambda wc, output: os.path.dirname(output.md),
+    localrule: True
+    shell:
+        "{params.python} benchmarks/error_vs_runtime.py report {input} --out-dir {params.out_dir}"
+        " --copy-to benchmarks/results > {log} 2>&1"
+
+
+rule stability_case:
+    output:
+        f"{STUDIES}/stability/{{case}}.jsonl",
+    log:
+        "results/logs/studies/stability_{case}.log",
+    conda:
+        "../envs/mpcd.yaml"
+    threads: 1
+    resources:
+        runtime=lambda wc, attempt: 15 * attempt,
+    params:
+        python=PYTHON,
+    wildcard_constraints:
+        case="|".join(STABILITY_CASES),
+    shell:
+        "OMP_NUM_THREADS=1 {params.python} benchmarks/stability_suite.py run {wildcards.case} --out {output}"
+        " > {log} 2>&1"
+
+
+rule stability:
+    input:
+        expand(f"{STUDIES}/stability/{{case}}.jsonl", case=STABILITY_CASES),
+    output:
+        csv=f"{STUDIES}/stability/stability.csv",
+        md=f"{STUDIES}/stability/stability.md",
+        copies=multiext("benchmarks/results/stability", ".md", ".csv", ".jsonl"),
+    log:
+        "results/logs/studies/stability.log",
+    conda:
+        "../envs/mpcd.yaml"
+    params:
+        python=PYTHON,
+        out_dir=lambda wc, output: os.path.dirname(output.md),
+    localrule: True
+    shell:
+        "{params.python} benchmarks/stability_suite.py report {input} --out-dir {params.out_dir}"
+        " --copy-to benchmarks/results > {log} 2>&1"
