@@ -128,8 +128,9 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     cmax = grid.index_max(x.dtype, x.device)
     m = [float(n - 1) for n in grid.shape]
     try:
-        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell, counts,
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell,
                        m[0], m[1], m[2], nx, nx * ny)
+        ws.k.count_cells(counts, cell)
     except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
         raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
                               "(likely cause: NaN velocities from dt too large or an extreme force)") from None

@@ -28,12 +28,11 @@ def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: flo
         x.copy_(xn - torch.floor(xn * (1.0 / L)) * L)
 
 
-def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, counts, m0: float, m1: float, m2: float,
+def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, m0: float, m1: float, m2: float,
               nx: int, nxy: int):
     """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
-    rounding at the edges), r = x + s - c (position inside the cell), the linear extended-grid
-    index cell = c0 + nx c1 + nxy c2 (int64) and the particle count per index (counts, zeroed
-    by the caller). A NaN position gives an out-of-range index, which index_add_ refuses."""
+    rounding at the edges), r = x + s - c (position inside the cell) and the linear
+    extended-grid index cell = c0 + nx c1 + nxy c2 (int64)."""
     xs0, xs1, xs2 = x0 + s0, x1 + s1, x2 + s2
     c0 = torch.floor(xs0).clamp(0.0, m0)
     c1 = torch.floor(xs1).clamp(0.0, m1)
@@ -41,9 +40,13 @@ def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, counts, m0: float, m1: f
     r0.copy_(xs0 - c0)
     r1.copy_(xs1 - c1)
     r2.copy_(xs2 - c2)
-    ci = c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64)
-    cell.copy_(ci)
-    counts.index_add_(0, ci, torch.ones_like(x0, dtype=counts.dtype))
+    cell.copy_(c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64))
+
+
+def count_cells(counts, cell):
+    """Particles per cell index (counts zeroed by the caller). A NaN position gives an
+    out-of-range index, which index_add_ refuses."""
+    counts.index_add_(0, cell, torch.ones_like(cell, dtype=counts.dtype))
 
 
 def scatter_rows(out, cell, rows):
@@ -133,6 +136,35 @@ def extended_sides(out, inA, cell, proj, xcn, wn):
         o.index_add_(0, cell, val)
 
 
+def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
+    """Per point, the number of rods whose occupancy covers its unshifted unit cell
+    (engine.rod_coupling.RodOccupancy; x = L, which rounding can give, counts in the last cell)."""
+    c0 = torch.floor(x0).clamp(0.0, L0 - 1.0).to(torch.int64)
+    c1 = torch.floor(x1).clamp(0.0, L1 - 1.0).to(torch.int64)
+    c2 = torch.floor(x2).clamp(0.0, L2 - 1.0).to(torch.int64)
+    return count.index_select(0, c0 + L0 * (c1 + L1 * c2))
+
+
+def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0: float, m1: float,
+                  m2: float, spacing: float, half_n: float, n_max: float, radius: float):
+    """Distance of points from the surface of rods `rod` (per point): |x - c_k| - R with c_k the
+    sphere centre nearest along the axis (negative inside the union of spheres). pos, ax: rows
+    (3 lists) of the rods' centres and axes; m_i = 1.0 where direction i is periodic (minimum
+    image), else 0.0; half_n = (N_sq - 1)/2, n_max = N_sq - 1 (spacing 0: one sphere)."""
+    d0 = p0 - pos[0].index_select(0, rod)
+    d1 = p1 - pos[1].index_select(0, rod)
+    d2 = p2 - pos[2].index_select(0, rod)
+    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
+    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
+    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    e0, e1, e2 = ax[0].index_select(0, rod), ax[1].index_select(0, rod), ax[2].index_select(0, rod)
+    s = d0 * e0 + d1 * e1 + d2 * e2
+    k = torch.round(s * (1.0 / max(spacing, 1e-30)) + half_n).clamp(0.0, n_max)
+    sk = (k - half_n) * spacing
+    r0, r1, r2 = d0 - sk * e0, d1 - sk * e1, d2 - sk * e2
+    return torch.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius
+
+
 def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
     """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
 
@@ -180,9 +212,16 @@ def extended_cell(n, nA, WA, W, c: float, bounded: bool):
     return un, p, gainA, gainB, nB
 
 
-_NAMES = ("stream_wrap", "bin_cells", "scatter_rows", "gather_rows", "normal_rows", "unit_rows", "srd_rotate",
+_NAMES = ("stream_wrap", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "unit_rows", "srd_rotate",
           "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_projections", "extended_sides",
-          "cell_rotation", "extended_cell")
+          "rod_cell_count", "rod_clearance", "cell_rotation", "extended_cell")
+
+
+# Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
+# inductor use atomic float adds: 474 ms against 24 ms serial for AT+a's 15 sums at L = 64 on
+# 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
+# on CUDA, where Triton's atomics are fast); all other kernels use every thread.
+SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_projections", "extended_sides")
 
 
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
@@ -190,5 +229,6 @@ def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
     (dynamic shapes, so the particle count may change between calls without recompiling)."""
     fns = {name: globals()[name] for name in _NAMES}
     if compiled:
-        fns = {name: torch.compile(f, dynamic=True) for name, f in fns.items()}
+        fns = {name: torch.compile(f, dynamic=True, options={"cpp.threads": 1} if name in SERIAL else None)
+               for name, f in fns.items()}
     return types.SimpleNamespace(compiled=compiled, **fns)

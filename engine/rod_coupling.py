@@ -44,7 +44,9 @@ class RodOccupancy:
     `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
     (index -1 = none) as a (P, K) tensor."""
 
-    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 0.5):
+    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 0.5, kernels=None):
+        from .kernels import make_kernels
+        self.k = kernels or make_kernels(False)      # engine.kernels: fused near/inside tests
         dev = positions.device
         self.box, self.periodic = [float(b) for b in box], periodic
         self.dims = [int(round(b)) for b in box]
@@ -102,8 +104,9 @@ class RodOccupancy:
 
     def near(self, x):
         """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
+        Lx, Ly, Lz = self.dims
         try:
-            covered = self.count.index_select(0, self.cell_of(x)) > 0
+            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.count, Lx, Ly, Lz) > 0
         except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
             raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
                                   "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
@@ -145,23 +148,34 @@ def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodi
     return rel, rel.norm(dim=-1), d
 
 
-def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
-    """For points (P, 3): index of the rod whose union of spheres contains the point (-1: none)."""
+def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy,
+                clearance: bool = False):
+    """For points (P, 3): index of the rod whose union of spheres contains the point (-1: none).
+    With `clearance`, also the distance of each point from the nearest candidate rod's surface
+    (min over candidates of |x - nearest sphere centre| - R; negative inside, inf without
+    candidates): a rod that moves less than it cannot cover the point."""
     P = points.shape[0]
     out = torch.full((P,), -1, dtype=torch.int64, device=points.device)
+    clear = torch.full((P,), float("inf"), dtype=points.dtype, device=points.device) if clearance else None
     if P == 0 or positions.shape[0] == 0:
-        return out
+        return (out, clear) if clearance else out
     cand = occupancy.candidates(points.T)
-    R2 = shape.radius ** 2
+    pts = points.T
+    pos, ax = list(positions.T), list(axes.T)
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n = shape.n_spheres if shape.spacing else 1
     for j in range(cand.shape[1]):            # loop over candidate slots (a few), not rods
         rod = cand[:, j]
-        m = torch.nonzero((rod >= 0) & (out < 0)).squeeze(1)
-        if m.numel() == 0:
-            continue
-        rel, dist, _ = sphere_centre_of(points[m], rod[m], positions, axes, shape, box, periodic)
-        hit = dist * dist < R2
-        out[m[hit]] = rod[m][hit]
-    return out
+        valid = rod >= 0
+        c = occupancy.k.rod_clearance(pts[0], pts[1], pts[2], rod.clamp(min=0), pos, ax,
+                                      float(box[0]), float(box[1]), float(box[2]), *flags,
+                                      float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1),
+                                      float(shape.radius))
+        c = torch.where(valid, c, torch.full_like(c, float("inf")))
+        out = torch.where((out < 0) & (c < 0), rod, out)
+        if clearance:
+            clear = torch.minimum(clear, c)
+    return (out, clear) if clearance else out
 
 
 def surface_velocity(points, rod, positions, axes, velocity, omega, shape: RodShape, box, periodic):
@@ -193,17 +207,22 @@ def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, 
     return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
 
 
-def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near):
+def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance=False):
     """Indices of fluid particles (columns of x) inside some rod, their positions (P, 3) and
-    rods, testing the particles `near` (default: all in cells of the occupancy)."""
+    rods, testing the particles `near` (default: all in cells of the occupancy). With
+    `clearance`, also (near, clearance of every near particle) as in `inside_rods`."""
     if near is None:
         near = occupancy.near(x)
     empty = near[:0]
     if near.numel() == 0:
-        return empty, None, empty
+        none = (near, torch.zeros(0, dtype=x.dtype, device=x.device))
+        return (empty, None, empty, none) if clearance else (empty, None, empty)
     pts = x.index_select(1, near).T
-    rod = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy)
+    res = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy, clearance=clearance)
+    rod, clear = res if clearance else (res, None)
     hit = rod >= 0
+    if clearance:
+        return near[hit], pts[hit], rod[hit], (near, clear)
     return near[hit], pts[hit], rod[hit]
 
 
@@ -235,20 +254,23 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
     streaming step at the exact entry point, eq. (3.15), and stream them for the rest of dt.
     `near`: indices of the particles to test (default: those in cells of the occupancy).
-    Returns (dP, dL, n): the rods' momentum and angular-momentum changes (R, 3) and the
-    number of bounced particles."""
+    Returns (dP, dL, n, (near, clearance)): the rods' momentum and angular-momentum changes
+    (R, 3), the number of bounced particles, and the tested particles with their distance from
+    the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`."""
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    idx, xp, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    idx, xp, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
+                                                     clearance=True)
     if idx.numel() == 0:
-        return dP, dL, 0
+        return dP, dL, 0, (near, clear)
+    clear.masked_fill_(clear < 0, 0.0)       # the bounced particles sit next to the surface
     vp = v.index_select(1, idx).T
     x_old = xp - vp * dt
     t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
     xc = x_old + vp * t.unsqueeze(1)
     vn = _bounce_at(xc, vp, rod, mass, rods, shape, box, periodic, dP, dL)
     _store(x, v, idx, xc + vn * (dt - t).unsqueeze(1), vn, box, periodic)
-    return dP, dL, int(idx.numel())
+    return dP, dL, int(idx.numel()), (near, clear)
 
 
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device):

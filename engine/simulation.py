@@ -144,18 +144,19 @@ class Simulation:
 
     def _rod_occupancy(self):
         from .rod_coupling import RodOccupancy
-        return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic)
+        return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic,
+                            kernels=self.ws.k)
 
     def _op_bounce_back_rods(self):
         from .rod_coupling import bounce_back_rods
         occ = self._rod_occupancy()
-        # particles near rods; reused by repair_overlaps after the MD (the rods move far less
-        # than the occupancy margin of 0.5 a0 in one step, checked there)
-        self._rod_near = occ.near(self.x_fluid)
-        self._rod_occ_pos = self.rods.position.clone()
-        dP, dL, n = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.scene.fluid.dt,
-                                     self.rods, self.rod_shape, self.rod_box, self.rod_periodic, occ,
-                                     near=self._rod_near)
+        # the occupancy, the particles near rods and their clearance from the rod surfaces are
+        # reused by repair_overlaps after the MD (the rods move far less than the occupancy
+        # margin of 0.5 a0 in one step, checked there)
+        self._rod_occ, self._rod_occ_pos, self._rod_occ_axis = occ, self.rods.position.clone(), self.rods.axis.clone()
+        dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
+                                                     self.scene.fluid.dt, self.rods, self.rod_shape,
+                                                     self.rod_box, self.rod_periodic, occ)
         self._rod_dP += dP
         self._rod_dL += dL
         self.rod_stats["bounced"] += n
@@ -212,12 +213,21 @@ class Simulation:
         for i in range(3):
             if self.rod_periodic[i]:
                 moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
-        reach = float(moved.norm(dim=1).max()) + 0.5 * self.rod_shape.length * float(
-            (self.rods.angular_velocity.norm(dim=1)).max()) * self.scene.fluid.dt if self.rods.position.shape[0] else 0.0
-        near = self._rod_near if reach < 0.4 else None      # else: search all particles again
+        # farthest any sphere centre moved: |dr| + s_max |de| (membership of the union of spheres
+        # depends on the centres only)
+        s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
+        reach = float((moved.norm(dim=1) + s_max * (self.rods.axis - self._rod_occ_axis).norm(dim=1)).max()) \
+            if self.rods.position.shape[0] else 0.0
+        if reach < 0.4:
+            # only particles closer to a rod surface than the farthest any surface point moved
+            # can now be covered (fluid positions have not changed since the bounce-back)
+            near_idx, clear = self._rod_near
+            near, occ = near_idx[clear < reach + 1e-6], self._rod_occ
+        else:               # search all particles again
+            near, occ = None, self._rod_occupancy()
         dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
                                                self.rod_shape, self.rod_box, self.rod_periodic,
-                                               self._rod_occupancy(), near=near, gen=self.gen)
+                                               occ, near=near, gen=self.gen)
         self.rod_stats["relocated"] = self.rod_stats.get("relocated", 0) + relocated
         self.rods.momentum = self.rods.momentum + dP
         self.rods.angular_momentum = self.rods.angular_momentum + dL

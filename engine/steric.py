@@ -237,9 +237,16 @@ def rod_wca_bruteforce(positions, axes, shape: RodShape, epsilon, box, walls=Fal
     return _wca(positions, axes, shape, epsilon, box, walls, "brute")
 
 
+# Below this many spheres the all-pairs search is cheaper than building the cell list
+# (measured: 180 spheres, all pairs 0.3 ms against 3.3 ms for the cell list, CPU); both give
+# the same forces (tests/rods/test_steric.py).
+BRUTE_FORCE_SPHERES = 384
+
+
 class RodWCA:
     """WCA steric interaction as a force callback for the rigid-body integrator:
-    ``RodWCA(shape, epsilon, box, walls)(positions, axes) -> StericResult``."""
+    ``RodWCA(shape, epsilon, box, walls)(positions, axes) -> StericResult``. Cell-list search
+    (linear in the number of rods), or all pairs for small systems (BRUTE_FORCE_SPHERES)."""
 
     def __init__(self, shape: RodShape, epsilon, box, walls=False):
         if not math.isfinite(float(epsilon)) or float(epsilon) < 0:
@@ -249,5 +256,7 @@ class RodWCA:
         self.last = None
 
     def __call__(self, positions, axes) -> StericResult:
-        self.last = rod_wca(positions, axes, self.shape, self.epsilon, self.box, self.walls)
+        n_spheres = positions.shape[0] * (1 if self.shape.spacing == 0.0 else self.shape.n_spheres)
+        search = "brute" if n_spheres <= BRUTE_FORCE_SPHERES else "cells"
+        self.last = _wca(positions, axes, self.shape, self.epsilon, self.box, self.walls, search)
         return self.last
