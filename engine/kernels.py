@@ -137,12 +137,12 @@ def extended_sides(out, inA, cell, proj, xcn, wn):
 
 
 def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
-    """Per point, the number of rods whose occupancy covers its unshifted unit cell
+    """Per point, whether some rod's occupancy covers its unshifted unit cell
     (engine.rod_coupling.RodOccupancy; x = L, which rounding can give, counts in the last cell)."""
     c0 = torch.floor(x0).clamp(0.0, L0 - 1.0).to(torch.int64)
     c1 = torch.floor(x1).clamp(0.0, L1 - 1.0).to(torch.int64)
     c2 = torch.floor(x2).clamp(0.0, L2 - 1.0).to(torch.int64)
-    return count.index_select(0, c0 + L0 * (c1 + L1 * c2))
+    return count.index_select(0, c0 + L0 * (c1 + L1 * c2)) > 0
 
 
 def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0: float, m1: float,

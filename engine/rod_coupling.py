@@ -25,7 +25,7 @@ import math
 import torch
 
 from .errors import SimulationError
-from .rod_geometry import RodShape, nearest_sphere_index
+from .rod_geometry import RodShape, nearest_sphere_index, norm3
 from .squirmer import rod_surface_slip
 
 
@@ -36,6 +36,12 @@ def _min_image(d, box, periodic):
         if periodic[i]:
             out[..., i] -= box[i] * torch.round(d[..., i] / box[i])
     return out
+
+
+def _columns(x, idx):
+    """x[:, idx].T as (P, 3), gathered row by row (index_select along dim 1 of a strided view
+    of the particle buffer first copies the whole buffer)."""
+    return torch.stack([x[i].index_select(0, idx) for i in range(3)], 1)
 
 
 class RodOccupancy:
@@ -106,7 +112,7 @@ class RodOccupancy:
         """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
         Lx, Ly, Lz = self.dims
         try:
-            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.count, Lx, Ly, Lz) > 0
+            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.count, Lx, Ly, Lz)
         except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
             raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
                                   "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
@@ -132,7 +138,7 @@ def capsule_distance(points, rod, positions, axes, half):
     d = points - positions.index_select(0, rod)
     e = axes.index_select(0, rod)
     s = (d * e).sum(-1).clamp(-half, half)
-    return (d - s.unsqueeze(-1) * e).norm(dim=-1)
+    return norm3(d - s.unsqueeze(-1) * e)
 
 
 def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodic):
@@ -145,7 +151,7 @@ def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodi
     k = nearest_sphere_index(s, shape)
     sk = (k.to(points.dtype) - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
     rel = d - sk.unsqueeze(-1) * e                              # point relative to sphere centre
-    return rel, rel.norm(dim=-1), d
+    return rel, norm3(rel), d
 
 
 def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy,
@@ -217,7 +223,7 @@ def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance
     if near.numel() == 0:
         none = (near, torch.zeros(0, dtype=x.dtype, device=x.device))
         return (empty, None, empty, none) if clearance else (empty, None, empty)
-    pts = x.index_select(1, near).T
+    pts = _columns(x, near)
     res = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy, clearance=clearance)
     rod, clear = res if clearance else (res, None)
     hit = rod >= 0
@@ -264,7 +270,7 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     if idx.numel() == 0:
         return dP, dL, 0, (near, clear)
     clear.masked_fill_(clear < 0, 0.0)       # the bounced particles sit next to the surface
-    vp = v.index_select(1, idx).T
+    vp = _columns(v, idx)
     x_old = xp - vp * dt
     t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
     xc = x_old + vp * t.unsqueeze(1)
@@ -273,7 +279,7 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     return dP, dL, int(idx.numel()), (near, clear)
 
 
-def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device):
+def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None):
     """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
     uniform points in every shifted cell that the rod surface may cut, kept where the rod
     contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
@@ -310,26 +316,37 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     k = torch.poisson(lam, generator=gen).to(torch.int64)
     cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
     P = int(cell_of_pt.numel())
-    u = torch.rand(P, 3, generator=gen, dtype=dtype, device=device)
-    pts = corner.index_select(0, cell_of_pt).to(dtype) + u - s                  # lab frame
+    u = torch.rand(3, P, generator=gen, dtype=dtype, device=device)
+    pts = corner.to(dtype).T.contiguous().index_select(1, cell_of_pt).add_(u).sub_(s.view(3, 1))  # lab frame
     rod = rod_of_cell.index_select(0, cell_of_pt)
-    rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
-    ins = dist < shape.radius
-    # a point inside two overlapping rods' boxes is generated once per box: keep it only for
-    # the rod that contains it (points inside two rods -- overlaps -- count for both)
-    pts, rod, rel, dist = pts[ins], rod[ins], rel[ins], dist[ins]
+    # keep the points inside their cell's rod (fused distance test, as in inside_rods); a point
+    # inside two overlapping rods' boxes is generated once per box, so it counts for each rod
+    # that contains it
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n = shape.n_spheres if shape.spacing else 1
+    kern = kernels or _eager_kernels()
+    clear = kern.rod_clearance(pts[0], pts[1], pts[2], rod, list(rods.position.T), list(e.T),
+                               float(box[0]), float(box[1]), float(box[2]), *flags,
+                               float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
+    keep = torch.nonzero(clear < 0).squeeze(1)
+    pts, rod = pts.index_select(1, keep).T, rod.index_select(0, keep)
     for i in range(3):
         if periodic[i]:
             pts[:, i] = torch.remainder(pts[:, i], box[i])
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     r = rods.position.index_select(0, rod)
-    e = rods.axis.index_select(0, rod)
+    er = e.index_select(0, rod)
     d = _min_image(pts - r, box, periodic)
     rigid = rods.velocity.index_select(0, rod) + torch.linalg.cross(rods.angular_velocity.index_select(0, rod), d, dim=-1)
-    slip = rod_surface_slip(d, torch.zeros_like(d), e, shape)
+    slip = rod_surface_slip(d, torch.zeros_like(d), er, shape)
     vel = rigid + slip + torch.randn(pts.shape, generator=gen, dtype=dtype, device=device) * math.sqrt(kT / mass)
     return pts.T.contiguous(), vel.T.contiguous(), rod
+
+
+def _eager_kernels():
+    from .kernels import make_kernels
+    return make_kernels(False)
 
 
 def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic):
@@ -363,7 +380,7 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
         near = idx
         rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
         xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
-        vn = _bounce_at(xn, v.index_select(1, idx).T, rod, mass, rods, shape, box, periodic, dP, dL)
+        vn = _bounce_at(xn, _columns(v, idx), rod, mass, rods, shape, box, periodic, dP, dL)
         _store(x, v, idx, xn, vn, box, periodic)
         total += int(idx.numel())
     idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)

@@ -205,6 +205,12 @@ class RodShape:
         return rho0 * i_perp, rho0 * i_par
 
 
+def norm3(x: torch.Tensor) -> torch.Tensor:
+    """|x| over the last dimension of size 3, written out: torch's reduction over a length-3
+    inner dimension was measured 10x slower (3.5 ms for 36k points)."""
+    return torch.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
+
+
 def nearest_sphere_index(s: torch.Tensor, shape: RodShape) -> torch.Tensor:
     """Index k of the sphere centre nearest to axial coordinate ``s`` (from the rod centre).
 

@@ -147,16 +147,31 @@ class Simulation:
         return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic,
                             kernels=self.ws.k)
 
+    def _rod_reach(self) -> float:
+        """Farthest any rod sphere centre moved since the occupancy was built: |dr| + s_max |de|
+        (membership of the union of spheres depends on the centres only)."""
+        if self.rods.position.shape[0] == 0:
+            return 0.0
+        moved = self.rods.position - self._rod_occ_pos
+        for i in range(3):
+            if self.rod_periodic[i]:
+                moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
+        s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
+        return float((moved.norm(dim=1) + s_max * (self.rods.axis - self._rod_occ_axis).norm(dim=1)).max())
+
     def _op_bounce_back_rods(self):
         from .rod_coupling import bounce_back_rods
-        occ = self._rod_occupancy()
-        # the occupancy, the particles near rods and their clearance from the rod surfaces are
-        # reused by repair_overlaps after the MD (the rods move far less than the occupancy
-        # margin of 0.5 a0 in one step, checked there)
-        self._rod_occ, self._rod_occ_pos, self._rod_occ_axis = occ, self.rods.position.clone(), self.rods.axis.clone()
+        # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
+        # moved by more than half its margin since it was built: it then still covers every
+        # point within 0.25 a0 of every rod. The particles near rods and their clearance from
+        # the rod surfaces are reused by repair_overlaps after the MD.
+        if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.25:
+            self._rod_occ = self._rod_occupancy()
+            self._rod_occ_pos, self._rod_occ_axis = self.rods.position.clone(), self.rods.axis.clone()
+        self._rod_reach_before = self._rod_reach()
         dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
                                                      self.scene.fluid.dt, self.rods, self.rod_shape,
-                                                     self.rod_box, self.rod_periodic, occ)
+                                                     self.rod_box, self.rod_periodic, self._rod_occ)
         self._rod_dP += dP
         self._rod_dL += dL
         self.rod_stats["bounced"] += n
@@ -165,7 +180,7 @@ class Simulation:
         from .rod_coupling import fill_rod_ghosts
         f = self.scene.fluid
         gx, gv, rod = fill_rod_ghosts(self._shift, f.n0, f.kT, f.mass, self.rods, self.rod_shape, self.rod_box,
-                                      self.rod_periodic, self.gen, self.dtype, self.device)
+                                      self.rod_periodic, self.gen, self.dtype, self.device, kernels=self.ws.k)
         start = self.n_fluid + self.n_ghost
         self._ensure_capacity(start + gx.shape[1])
         self._x[:, start:start + gx.shape[1]] = gx
@@ -209,21 +224,16 @@ class Simulation:
 
     def _op_repair_overlaps(self):
         from .rod_coupling import repair_overlaps
-        moved = self.rods.position - self._rod_occ_pos
-        for i in range(3):
-            if self.rod_periodic[i]:
-                moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
-        # farthest any sphere centre moved: |dr| + s_max |de| (membership of the union of spheres
-        # depends on the centres only)
-        s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
-        reach = float((moved.norm(dim=1) + s_max * (self.rods.axis - self._rod_occ_axis).norm(dim=1)).max()) \
-            if self.rods.position.shape[0] else 0.0
-        if reach < 0.4:
-            # only particles closer to a rod surface than the farthest any surface point moved
-            # can now be covered (fluid positions have not changed since the bounce-back)
+        total = self._rod_reach()                      # since the occupancy was built
+        if total < 0.4:
+            # only particles closer to a rod surface than the farthest any sphere centre moved
+            # since the bounce-back can now be covered (fluid positions have not changed since;
+            # the clearance was measured from the rods at the bounce-back)
+            reach = total + self._rod_reach_before    # bound on the motion since the bounce-back
             near_idx, clear = self._rod_near
             near, occ = near_idx[clear < reach + 1e-6], self._rod_occ
         else:               # search all particles again
+            self._rod_occ = None
             near, occ = None, self._rod_occupancy()
         dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
                                                self.rod_shape, self.rod_box, self.rod_periodic,
@@ -379,8 +389,9 @@ class Simulation:
         if (self.step_count + 1) % self.scene.run.sort_every:
             return
         perm = torch.sort(self.bins.cell[:self.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
-        self.x_fluid.copy_(self.x_fluid.index_select(1, perm))
-        self.v_fluid.copy_(self.v_fluid.index_select(1, perm))
+        for t in (self.x_fluid, self.v_fluid):
+            for i in range(3):        # row by row: the fluid rows are views of a larger buffer
+                t[i].copy_(t[i].index_select(0, perm))
 
     # ---------------------------------------------------------------- driving
     def step(self):
@@ -524,6 +535,7 @@ class Simulation:
             for k, t in st["rods"].items():
                 setattr(self.rods, k, t.to(self.device, self.dtype))
             self.rods.force = None       # recomputed at the next MD substep
+            self._rod_occ = None         # the rods' cell list is rebuilt at the next step
 
     def save_checkpoint(self, path):
         """Atomic: write a temporary file, then rename over the old checkpoint."""

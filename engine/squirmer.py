@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import torch
 
-from .rod_geometry import RodShape, nearest_sphere_index
+from .rod_geometry import RodShape, nearest_sphere_index, norm3
 
 __all__ = ["sphere_slip", "rod_envelope", "rod_surface_slip", "minimum_image"]
 
@@ -66,7 +66,7 @@ def rod_surface_slip(points: torch.Tensor, rod_centre: torch.Tensor, e: torch.Te
     n = shape.n_spheres
     sk = (k.to(points.dtype) - 0.5 * (n - 1)) * shape.spacing
     rel = x - sk.unsqueeze(-1) * e                       # from the owning sphere centre
-    xhat = rel / rel.norm(dim=-1, keepdim=True).clamp_min(torch.finfo(points.dtype).tiny)
+    xhat = rel / norm3(rel).unsqueeze(-1).clamp_min(torch.finfo(points.dtype).tiny)
     vs = sphere_slip(xhat, e, shape.B1, shape.beta)
     if shape.chi != 0.0:
         vs = vs * rod_envelope(s, shape.chi, shape.length).unsqueeze(-1)
