@@ -120,6 +120,7 @@ $defs:
           write_every: {type: integer, minimum: 0}
           sort_every: {type: integer, minimum: 0}
           compile: {type: boolean}
+          rng: {enum: [auto, torch, counter]}
           check_every: {type: integer, minimum: 0}
           max_temperature_ratio: {type: number, exclusiveMinimum: 1}
 

@@ -89,6 +89,8 @@ def cmd_validate(args):
     kw = {k: v for k, v in kw.items() if v is not None}
     if args.compressibility:
         kw["compressibility"] = True
+    if args.compile:
+        kw["compile"] = True
     out = CASES[args.name](rule=args.rule, **kw)
     out["threads"] = threads
     if args.json:
@@ -171,6 +173,7 @@ def build_parser():
     v.add_argument("--dtype", choices=["float32", "float64"])
     v.add_argument("--threads", type=int)
     v.add_argument("--compressibility", action="store_true", help="eos: also beta/beta_id from n0 +- 2")
+    v.add_argument("--compile", action="store_true", help="swim, multipoles: fused kernels (run.compile)")
     v.add_argument("--json", action="store_true")
     v.set_defaults(func=cmd_validate)
 

@@ -110,7 +110,11 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     ws.k.scatter_rows(list(u.unbind(0)), b.cell, list(v.unbind(0)))
     b.grid.fold(u)
     u.mul_(_inv_counts(b, dt_))
-    axis = torch.randn(3, C, generator=gen, dtype=dt_, device=dev)
+    axis = ws.get("srd_axis", (3, C))
+    if ws.counter_rng is not None:
+        ws.k.normal_rows(axis[0], axis[1], axis[2], ws.counter_rng.next_key(), 1.0)
+    else:
+        torch.randn(3, C, generator=gen, out=axis)
     ws.k.unit_rows(axis[0], axis[1], axis[2])    # (a strided norm over dim 0 cost 60 ms at L = 64)
     b.grid.mirror(axis)
     ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))

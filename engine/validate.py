@@ -69,9 +69,10 @@ def _finish(out, sim, t0, steps):
     return out
 
 
-def _scene(fluid, cells, steps, equilibration, seed, device, dtype, **extra):
+def _scene(fluid, cells, steps, equilibration, seed, device, dtype, compile=False, **extra):
     d = {"box": {"cells": list(cells)}, "fluid": fluid,
-         "run": {"steps": steps, "equilibration": equilibration, "seed": seed, "device": device, "dtype": dtype}}
+         "run": {"steps": steps, "equilibration": equilibration, "seed": seed, "device": device, "dtype": dtype,
+                 "compile": bool(compile)}}
     for k, v in extra.items():
         d[k] = v
     return Scene.from_dict(d)
@@ -211,7 +212,8 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
 
 
 def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
-                  aspect_ratio=2.5, chi=0.0, beta=0.0, B1=0.1, seed=1, device="cpu", dtype="float32", **_):
+                  aspect_ratio=2.5, chi=0.0, beta=0.0, B1=0.1, seed=1, device="cpu", dtype="float32", compile=False,
+                  **_):
     """Swim speed of one squirmer rod in a periodic bulk box, <v . e> in units of v0 = 2/3 B1,
     against the surface-average estimate eq. (15) of paper 1 (thesis L4740, which
     overestimates) and the papers' simulations (1.1-1.2 v0, paper II L8329).
@@ -227,7 +229,7 @@ def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=N
     eq = _steps_for_time(20.0, f["dt"])
     rods = {"enabled": True, "count": 1, "n_spheres": 10, "aspect_ratio": shape.length / (2 * shape.radius),
             "chi": chi, "beta": beta, "B1": B1, "axis": [1.0, 0.0, 0.0], "trajectory_every": 1}
-    sc = _scene(f, (Lx, W, W), steps, eq, seed, device, dtype, rods=rods)
+    sc = _scene(f, (Lx, W, W), steps, eq, seed, device, dtype, compile=compile, rods=rods)
     t0 = time.perf_counter()
     sim = Simulation(sc)
     sim.run(eq + steps)
@@ -273,7 +275,7 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
     eq = _steps_for_time(20.0, f["dt"])
     rods = {"enabled": True, "count": 1, "aspect_ratio": aspect_ratio, "chi": chi, "B1": B1,
             "axis": [1.0, 0.0, 0.0], "confinement": "constraint" if walls else "none", "trajectory_every": 10}
-    sc = _scene(f, (W, W, Lz), steps, eq, seed, device, dtype, rods=rods,
+    sc = _scene(f, (W, W, Lz), steps, eq, seed, device, dtype, compile=compile, rods=rods,
                 boundaries={"walls": walls},
                 observables={"every": 2, "flow_field": {"kind": kind, "r_max": 0.5 * W, "bins_r": 48}})
     t0 = time.perf_counter()
