@@ -169,8 +169,8 @@ def group_poiseuille(scale=1.0):
 
 
 SWIM = dict(rule="at", cells=16, aspect_ratio=2.5, chi=0.0)
-SWIM_STEPS = (250, 500, 1000)
-SWIM_REFERENCE_STEPS = 3000
+SWIM_STEPS = (250, 500, 1000, 2000)
+SWIM_REFERENCE_STEPS = 4000
 
 
 def group_swim(scale=1.0):
@@ -404,10 +404,12 @@ def run_group(name, out, scale=1.0):
     _threads()
     rows = globals()["group_" + name](scale)
     m = machine()
+    load = os.getloadavg()[0]
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     with open(out, "w") as fh:
         for r in rows:
             r["machine"] = m
+            r["load_average_at_end"] = load
             fh.write(json.dumps(r) + "\n")
     return rows
 
@@ -484,6 +486,7 @@ def figures(rows, out_dir):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
     paths = []
     colours = {"srd": "C0", "at": "C1", "at_a": "C2", "extended": "C3"}
 
@@ -501,6 +504,14 @@ def figures(rows, out_dir):
             w = np.array(sorted(r["wall_s"] for r in pts))
             s0 = np.median([r["stat_error"] * math.sqrt(r["wall_s"]) for r in pts])
             ax.loglog(w, s0 / np.sqrt(w), ":", color="grey", label="∝ t^-1/2")
+        refs = sorted({(r["case"], r["reference_stat_error"]) for r in pts if r.get("reference_stat_error")})
+        for k, (case, e) in enumerate(refs):
+            ax.axhline(e, ls="--", lw=0.8, color=f"C{4 + k}" if group == "collective" else "C1",
+                       label=("reference run: stat. error" if group != "collective" else
+                              f"{case.split(': ')[1]}: reference stat. error"))
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("wall time (s, one core)")
         ax.set_ylabel("error (absolute exponent)" if group == "multipoles" else "relative error")
         ax.set_title(title, fontsize=9)
@@ -533,6 +544,7 @@ def figures(rows, out_dir):
             x = [r[key] for r in sel]
             ax.loglog(x, [max(r["error"], 1e-5) for r in sel], "o", color=colours[rule], label=f"{rule}: |error|")
             ax.loglog(x, [r["stat_error"] for r in sel], "-", color=colours[rule], label=f"{rule}: stat. error")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(lab)
         ax.set_ylabel("relative error of eta (Lees–Edwards)")
         ax.set_title(f"viscosity error against {lab}" + (" (same steps)" if key == "dt" else " (same particle-steps)"),
