@@ -4,9 +4,20 @@ fast swimmers, and every failure mode provoked and caught. Physics asserted, no 
 import math
 
 import pytest
+import torch
 
 from engine import stability as S
 from engine import theory
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Small scenes: one intra-op thread (tests/conftest.py sets two, which only spin on a
+    shared 2-core machine); restored afterwards."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
 
 
 def test_wca_energy_error_falls_with_substeps():
@@ -32,10 +43,10 @@ def test_stiffer_wca_needs_more_substeps_and_overlaps_less():
 
 def test_dense_lattice_start_runs_without_overlap_beyond_the_bound():
     """phi = 0.77, alpha = 4.75 lattice in a slit, health checked every step."""
-    (r,) = S.dense_start(steps=10, cells=(30, 36, 9), n0=6.0)
+    (r,) = S.dense_start(steps=20)            # 58 x 36 x 9 cells, n0 = 10, 10 rods
     assert r["outcome"] == "stable", r["detail"]
-    assert r["n_rods"] >= 5 and r["phi"] > 0.7
-    assert r["steps_done"] == 10
+    assert r["n_rods"] == 10 and r["phi"] > 0.75
+    assert r["steps_done"] == 20
     assert r["min_distance_over_2R"] > 1.0 - S.OVERLAP_BOUND
 
 
