@@ -1,7 +1,7 @@
 """Fluid throughput on this machine: `mpcd bench` for every rule, 1 and 2 threads, with the
 memory bandwidth (tensor copy) measured in the same run.
 
-    python benchmarks/bench_fluid.py [--cells 64] [--n0 10] [--steps 10] [--dtypes float32,float64]
+    python benchmarks/bench_fluid.py [--cells 64] [--n0 10] [--steps 40] [--dtypes float32,float64]
 
 Writes benchmarks/results/fluid_<device>.jsonl and .md. Run it on an otherwise idle machine.
 """
@@ -28,7 +28,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cells", type=int, default=64)
     ap.add_argument("--n0", type=float, default=10)
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=40)   # two sorts (every 20 steps) in the timed steps
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--rules", default="srd,at,at_a,extended")

@@ -10,7 +10,7 @@ from .simulation import Simulation
 
 
 def bench(rule="srd", cells=64, n0=10.0, steps=20, device="cpu", dtype="float32", walls=False,
-          warmup=3, breakdown=False, extra_fluid=None, compile=False, slit=0, rods_phi=0.0,
+          warmup=20, breakdown=False, extra_fluid=None, compile=False, slit=0, rods_phi=0.0,
           aspect_ratio=2.5):
     """Throughput of one scene: a periodic L^3 box, or with `slit` = dz an L x L x dz Hele-Shaw
     slit (walls); with `rods_phi` > 0 squirmer rods (aspect ratio `aspect_ratio`, midplane

@@ -117,6 +117,11 @@ class Simulation:
                 raise InputError("rods.substeps", f"at least {k_min} for rods.epsilon = {rs.epsilon:g} kBT, "
                                  f"rod mass {self.rods.mass:.4g} and dt = {f.dt:g} (WCA contacts need "
                                  f"omega dt/K <= 0.5), or a softer epsilon", rs.substeps)
+            k_acc = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt, _th.MD_PHASE_ACCURATE)
+            if rs.substeps < k_acc:
+                warnings.warn(f"rods.substeps = {rs.substeps} resolves WCA contacts only coarsely at rods.epsilon = "
+                              f"{rs.epsilon:g} kBT: {k_acc} keep the energy error of a contact below 1 % "
+                              f"(stability suite)", stacklevel=2)
         forces = []
         if pos.shape[0] > 1 or self._walls:
             forces.append(RodWCA(shape, rs.epsilon, box, walls=self._walls))
@@ -343,6 +348,12 @@ class Simulation:
         try:
             self._bin()
         except SimulationError as exc:
+            if self.rods is not None and not all(bool(torch.isfinite(t).all()) for t in (
+                    self.rods.position, self.rods.momentum, self.rods.angular_momentum)):
+                raise SimulationError(
+                    f"step {self.step_count + 1}: the rod state is NaN/Inf (and has spread to the fluid) "
+                    f"(likely cause: too few rods.substeps for rods.epsilon = {self.scene.rods.epsilon:g}, "
+                    f"or dt too large)") from None
             raise SimulationError(f"step {self.step_count + 1}: {exc}") from None
 
     def _bin(self):
@@ -419,6 +430,8 @@ class Simulation:
         positions, or a temperature run-away (kinetic temperature above
         run.max_temperature_ratio * kT). Costs two reductions; runs every run.check_every steps."""
         f = self.scene.fluid
+        if self.rods is not None and self.rods.position.shape[0]:
+            self._check_rods()           # first: a rod blow-up spreads NaN to the fluid
         v = self.v_fluid
         e = float((v.double() ** 2).sum())
         if not math.isfinite(e) or not bool(torch.isfinite(self.x_fluid).all()):
@@ -426,8 +439,6 @@ class Simulation:
                 f"step {self.step_count}: fluid velocities or positions are NaN/Inf "
                 f"(likely cause: dt = {f.dt} too large for the forces, or a body force/shear rate far "
                 f"beyond the linear regime)")
-        if self.rods is not None and self.rods.position.shape[0]:
-            self._check_rods()
         kT = f.mass * e / (3 * self.n_fluid)
         if kT > self.scene.run.max_temperature_ratio * f.kT:
             raise SimulationError(

@@ -452,13 +452,19 @@ def wca_stiffness(epsilon, sigma):
     return 72.0 * epsilon / rc ** 2
 
 
-def md_substeps_needed(epsilon, radius, mass, dt, max_phase=0.5):
+MD_PHASE_STABLE = 0.5      # omega dt/K above this: stiff rods explode (refused)
+MD_PHASE_ACCURATE = 0.25   # ... above this: energy error of a contact above ~1 % (warned)
+
+
+def md_substeps_needed(epsilon, radius, mass, dt, max_phase=MD_PHASE_STABLE):
     """Smallest number of MD substeps K (delta t = dt/K) that resolves a WCA contact between two
     rods of mass M: omega delta t <= max_phase with omega = sqrt(2 V''(r_c) / M) (the reduced
-    mass of two equal rods is M/2). Fewer substeps make stiff rods explode (stability suite)."""
+    mass of two equal rods is M/2). The stability suite (benchmarks/results/stability.md)
+    measured the energy error of a head-on collision: max_phase = 0.5 (no blow-up) left 4 % at
+    eps = 1e4 kBT and 2 % at 1e5; below 1 % needs max_phase = 0.25 (MD_PHASE_ACCURATE)."""
     sigma = 2.0 * radius / 2.0 ** (1.0 / 6.0)
     omega = math.sqrt(2.0 * wca_stiffness(epsilon, sigma) / mass)
     return max(1, int(math.ceil(omega * dt / max_phase)))
 
 
-__all__ += ["wca_stiffness", "md_substeps_needed"]
+__all__ += ["wca_stiffness", "md_substeps_needed", "MD_PHASE_STABLE", "MD_PHASE_ACCURATE"]

@@ -181,8 +181,14 @@ def test_too_few_md_substeps_for_stiff_wca_rejected():
     with pytest.raises(InputError) as exc:
         Simulation(Scene.from_dict(d))
     assert str(exc.value).startswith("rods.substeps: must be at least 7")
-    d["rods"]["substeps"] = 7
-    Simulation(Scene.from_dict(d))
+    d["rods"]["substeps"] = 7           # stable, but a contact's energy error is ~4 %: warned
+    with pytest.warns(UserWarning, match="resolves WCA contacts only coarsely"):
+        Simulation(Scene.from_dict(d))
+    d["rods"]["substeps"] = 14          # omega dt/K <= 0.25: no warning
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        Simulation(Scene.from_dict(d))
 
 
 def test_nan_near_rods_is_a_simulation_error():
