@@ -14,6 +14,7 @@ preallocated tensors (arguments mutated in place): no large allocation per step.
 """
 from __future__ import annotations
 
+import functools
 import types
 
 import torch
@@ -222,6 +223,12 @@ _NAMES = ("stream_wrap", "bin_cells", "count_cells", "scatter_rows", "gather_row
 # 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread.
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_projections", "extended_sides")
+
+
+@functools.lru_cache(maxsize=None)
+def eager_kernels() -> types.SimpleNamespace:
+    """The plain (uncompiled) kernel set, built once: the default wherever no set is passed."""
+    return make_kernels(False)
 
 
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:

@@ -51,8 +51,8 @@ class RodOccupancy:
     (index -1 = none) as a (P, K) tensor."""
 
     def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 0.5, kernels=None):
-        from .kernels import make_kernels
-        self.k = kernels or make_kernels(False)      # engine.kernels: fused near/inside tests
+        from .kernels import eager_kernels
+        self.k = kernels or eager_kernels()          # engine.kernels: fused near/inside tests
         dev = positions.device
         self.box, self.periodic = [float(b) for b in box], periodic
         self.dims = [int(round(b)) for b in box]
@@ -324,7 +324,8 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     # that contains it
     flags = [1.0 if p else 0.0 for p in periodic]
     n = shape.n_spheres if shape.spacing else 1
-    kern = kernels or _eager_kernels()
+    from .kernels import eager_kernels
+    kern = kernels or eager_kernels()
     clear = kern.rod_clearance(pts[0], pts[1], pts[2], rod, list(rods.position.T), list(e.T),
                                float(box[0]), float(box[1]), float(box[2]), *flags,
                                float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
@@ -342,11 +343,6 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     slip = rod_surface_slip(d, torch.zeros_like(d), er, shape)
     vel = rigid + slip + torch.randn(pts.shape, generator=gen, dtype=dtype, device=device) * math.sqrt(kT / mass)
     return pts.T.contiguous(), vel.T.contiguous(), rod
-
-
-def _eager_kernels():
-    from .kernels import make_kernels
-    return make_kernels(False)
 
 
 def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic):

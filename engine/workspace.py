@@ -6,10 +6,10 @@ import torch
 
 class Workspace:
     def __init__(self, device, dtype, kernels=None):
-        from .kernels import make_kernels
+        from .kernels import eager_kernels
         self.device = device
         self.dtype = dtype
-        self.k = kernels or make_kernels(False)   # fused per-particle kernels (engine.kernels)
+        self.k = kernels or eager_kernels()   # fused per-particle kernels (engine.kernels)
         self._store: dict = {}
         self.counter_rng = None   # engine.random_numbers.CounterRNG: fused thermal draws (run.rng)
 
