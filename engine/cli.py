@@ -96,6 +96,9 @@ def cmd_validate(args):
     if args.json:
         print(json.dumps(out))
     else:
+        for r in out.get("rows", []):
+            print(f"  chi = {r['chi']:+.2f}: A2 = {r['A2']:.4g} +- {r['A2_error']:.2g}, "
+                  f"v/v0 = {r['v_over_v0']:.3f} +- {r['v_error']:.3f}")
         for k, e in out.get("exponents", {}).items():
             print(f"  {k}: exponent {e['exponent']:.2f} +- {e['error']:.2f} (expected {e['expected']:g})")
         print(f"{args.name} [{args.rule}] {out['quantity']}: measured {out['measured']:.5g} +- "
@@ -154,7 +157,7 @@ def build_parser():
     pl.set_defaults(func=cmd_plan)
 
     v = sub.add_parser("validate", help="one validation case against theory")
-    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles"])
+    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles", "dipole"])
     v.add_argument("--rule", default="at", choices=RULES)
     v.add_argument("--n0", type=float)
     v.add_argument("--dt", type=float)

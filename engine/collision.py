@@ -80,18 +80,21 @@ def solve_inertia(I: torch.Tensor, L: torch.Tensor) -> torch.Tensor:
 def cell_angular_velocity(ws, n, sr, q, l, w):
     """omega = I^-1 L for every cell from the per-cell sums (see kernels.cell_rotation); cells
     with a singular inertia tensor get the pseudo-inverse solution (n = 2: exact restoration of
-    the angular momentum it can carry; n < 2: omega = 0). Returns omega (3, C), x_xi (3, C)."""
+    the angular momentum it can carry; n < 2: omega = 0). sr, l, w: 3 rows, q: 6 rows (tensors or
+    lists of 1-D tensors). Returns omega and x_xi as lists of 3 rows (C,)."""
     tiny = torch.finfo(n.dtype).eps * 1e3
     o0, o1, o2, good, x0, x1, x2 = ws.k.cell_rotation(n, sr[0], sr[1], sr[2], q[0], q[1], q[2], q[3], q[4], q[5],
                                                       l[0], l[1], l[2], w[0], w[1], w[2], tiny)
-    omega = torch.stack((o0, o1, o2))
-    xc = torch.stack((x0, x1, x2))
+    omega, xc = [o0, o1, o2], [x0, x1, x2]
     bad = torch.nonzero(~good & (n > 1)).squeeze(1)
     if bad.numel():
+        rows = lambda t, k: torch.stack([t[i].index_select(0, bad) for i in range(k)])  # noqa: E731
         nb = n.index_select(0, bad)
-        I, xcb = inertia_about_com(nb, sr[:, bad], q[:, bad])
-        Lb = l[:, bad] - cross(xcb, w[:, bad])
-        omega[:, bad] = solve_inertia(I, Lb)
+        I, xcb = inertia_about_com(nb, rows(sr, 3), rows(q, 6))
+        Lb = rows(l, 3) - cross(xcb, rows(w, 3))
+        wb = solve_inertia(I, Lb)
+        for i in range(3):
+            omega[i] = omega[i].index_copy(0, bad, wb[i])
     return omega, xc
 
 
@@ -197,9 +200,8 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     cnt = b.counts.to(v.dtype)
     # L about the centre of mass: sum (r - xc) x (v - dv) = sum r x w - xc x sum w
     omega, xc = cell_angular_velocity(ws, cnt, s[0:3], s[3:9], s[12:15], s[9:12])
-    W = s[9:12] * _inv_counts(b, v.dtype)
-    table = torch.cat((W, omega, xc), 0)
-    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, list(table.unbind(0)))
+    W = s[9:12].mul_(_inv_counts(b, v.dtype))
+    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, list(W.unbind(0)) + omega + xc)
     return None
 
 
@@ -232,58 +234,57 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.mirror(k)
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
+    ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
+    e = list(ncell.unbind(0))
     inA = ws.get("ext_inA", (M,))
     proj = ws.get("ext_proj", (M,))
     wn = ws.get("ext_wn", (M,))
-    ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
     r = b.r
-    xcn = ws.zeros("ext_xcn", (1, C))
-    ws.k.extended_projections(proj, wn, xcn[0], r[0], r[1], r[2], v[0], v[1], v[2], b.cell,
-                              list(ncell.unbind(0)))
-    b.grid.fold(xcn)
-    xcn = xcn[0].mul_(inv_n)                                         # n . x_xi (centre of mass)
-    s = ws.zeros("ext_s", (3, C))
-    ws.k.extended_sides(list(s.unbind(0)), inA, b.cell, proj, xcn, wn)   # sums [inA, inA w_n, w_n]
-    b.grid.fold(s)
-    un, p, gainA, gainB, nB = ws.k.extended_cell(cnt, s[0], s[1], s[2], float(c), probability == "bounded")
-    nA = s[0]
+    # n . r and w_n per particle; centre of mass along n and sum w_n per cell
+    ws.k.extended_project(proj, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e)
+    s1 = ws.zeros("ext_s1", (2, C))
+    ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [proj, wn])
+    b.grid.fold(s1)
+    xcn = s1[0].mul_(inv_n)                                          # n . x_xi
+    W = s1[1]
+    # halves A (n . (x - x_xi) > 0) and B; particles and normal momentum of A
+    ws.k.extended_sides(inA, b.cell, proj, xcn)
+    s2 = ws.zeros("ext_s2", (2, C))
+    ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
+    b.grid.fold(s2)
+    nA = s2[0]
     chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
     b.grid.mirror(chi_draw)
-    chi = chi_draw < p
-    # only particles of colliding cells change
-    idx = torch.nonzero(chi.index_select(0, b.cell)).squeeze(1)
-    if idx.numel() == 0:
-        return chi
-    cs = b.cell.index_select(0, idx)
-    a_s = inA.index_select(0, idx) > 0.5                             # particle in half A
-    half = cs * 2 + a_s.to(torch.int64)                               # (cell, half) bins
-    mb = torch.randn(idx.numel(), generator=gen, dtype=dtype, device=dev)
-    if kT != mass:
-        mb.mul_(math.sqrt(kT / mass))
-    nhalf = torch.stack((nB, nA), 1).reshape(-1)                      # index 2c: B, 2c+1: A
-    mb_sum = torch.zeros(2 * C, dtype=dtype, device=dev).index_add_(0, half, mb)
-    b.grid.fold(mb_sum.view(C, 2).T)
-    mb_mean = mb_sum / nhalf.clamp(min=1)
-    # eq. (7): A particles take (nB/nA) vB, B particles (nA/nB) vA; eq. (8): + dv_MB - <dv_MB>_half
-    gain = torch.stack((gainB, gainA), 1).reshape(-1)
-    wn_new = un.index_select(0, cs) + gain.index_select(0, half) + mb - mb_mean.index_select(0, half)
-    dw = wn_new - wn.index_select(0, idx)
-    dv = ncell.index_select(1, cs) * dw           # gathered from the small per-cell table
+    chi, gA, gB = ws.k.extended_cell(cnt, nA, s2[1], W, chi_draw, float(c), probability == "bounded")
+    # only the particles of colliding cells change (a small fraction of all at the papers' c)
+    flag = ws.get("ext_flag", (M,), dtype=torch.bool)
+    torch.index_select(chi > 0.5, 0, b.cell, out=flag)
+    idx = torch.nonzero(flag).squeeze(1)
+    m = idx.numel()
+    if m == 0:
+        return chi > 0.5
+    cs = torch.empty(m, dtype=torch.int64, device=dev)
+    ins, wns, mb = (torch.empty(m, dtype=dtype, device=dev) for _ in range(3))
+    rs = torch.empty(3, m, dtype=dtype, device=dev)
+    ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, inA, wn, r[0], r[1], r[2])
+    # eq. (8): Maxwell-Boltzmann normal draws for the colliding particles
+    if ws.counter_rng is not None:
+        ws.k.normal_row(mb, ws.counter_rng.next_key(), math.sqrt(kT / mass))
+    else:
+        torch.randn(m, generator=gen, out=mb)
+        if kT != mass:
+            mb.mul_(math.sqrt(kT / mass))
+    s3 = ws.zeros("ext_s3", (17 if angular_momentum else 2, C))
+    ws.k.extended_sums(list(s3.unbind(0)), cs, ins, wns, mb, rs[0], rs[1], rs[2], angular_momentum)
+    b.grid.fold(s3)
+    hA, hB = ws.k.extended_kicks(gA, gB, cnt, nA, s3[0], s3[1])
+    table = [e[0], e[1], e[2], hA, hB]
     if angular_momentum:
-        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c;
-        # centres of mass are needed only for the colliding cells
-        r_s = b.r.index_select(1, idx)
-        xc = b.grid.fold(torch.zeros(3, C, dtype=dtype, device=dev).index_add_(1, cs, r_s))
-        xc.mul_(inv_n)
-        rs = r_s - xc.index_select(1, cs)
-        mom = torch.empty(12, idx.numel(), dtype=dtype, device=dev)
-        _position_moments(rs, mom[0:9])
-        cross(rs, dv, out=mom[9:12])
-        sc = torch.zeros(9, C, dtype=dtype, device=dev).index_add_(1, cs, mom[3:12])
-        b.grid.fold(sc)
-        zero = torch.zeros(3, C, dtype=dtype, device=dev)
-        n_coll = torch.where(chi, cnt, torch.zeros_like(cnt))       # only colliding cells have sums
-        omega, _ = cell_angular_velocity(ws, n_coll, zero, sc[0:6], sc[6:9], zero)
-        dv.sub_(cross(omega.index_select(1, cs), rs))
-    v.index_add_(1, idx, dv)
-    return chi
+        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c
+        n_coll, nA_coll, W_coll = cnt * chi, nA * chi, W * chi      # only colliding cells have sums
+        tq = ws.k.extended_torque(hA, hB, nA_coll, n_coll, s3[2], s3[3], s3[4], s3[11], s3[12], s3[13],
+                                  s3[14], s3[15], s3[16], W_coll, s3[1], e[0], e[1], e[2])
+        omega, xc = cell_angular_velocity(ws, n_coll, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
+        table += omega + xc
+    ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
+    return chi > 0.5

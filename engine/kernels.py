@@ -19,7 +19,8 @@ import types
 
 import torch
 
-from .random_numbers import normal_rows  # noqa: F401  (a kernel: counter-based thermal draws)
+from .random_numbers import normal_row, normal_rows, uniform_rows  # noqa: F401  (kernels: counter-based draws)
+from .squirmer import rod_surface_slip
 
 
 def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
@@ -116,25 +117,116 @@ def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
-def extended_projections(proj, wn, xcn, r0, r1, r2, v0, v1, v2, cell, n):
-    """Extended rule: n . r and n . v per particle (n the cell's plane normal, a per-cell
-    3 row list), and the per-cell sums of n . r into xcn (centre of mass along n)."""
+def extended_project(proj, wn, cell, r0, r1, r2, v0, v1, v2, n):
+    """Extended rule (paper I eqs. (2)-(9)): per particle n . r and the normal velocity
+    w_n = n . v, n the cell's plane normal (a per-cell 3 row list, gathered by cell). Gathers and
+    scatter sums are kept in separate loops: fused into one loop they ran 1.5x slower than apart
+    (measured, L = 64, one core)."""
     n0, n1, n2 = (t.index_select(0, cell) for t in n)
-    p = n0 * r0 + n1 * r1 + n2 * r2
-    proj.copy_(p)
+    proj.copy_(n0 * r0 + n1 * r1 + n2 * r2)
     wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
-    xcn.index_add_(0, cell, p)
 
 
-def extended_sides(out, inA, cell, proj, xcn, wn):
-    """Halves relative to the plane through the centre of mass (xcn[cell] = n . x_xi):
-    inA = 1.0 where n . (x - x_xi) > 0 (half A), else 0.0; per-cell sums of
-    [inA, inA w_n, w_n] into out (3 row list). (A bool output made the compiled loop scalar
-    and 3x slower, hence the float flag.)"""
-    af = torch.where(proj > xcn.index_select(0, cell), 1.0, 0.0).to(wn.dtype)
-    inA.copy_(af)
-    for o, val in zip(out, (af, af * wn, wn)):
-        o.index_add_(0, cell, val)
+def extended_sides(inA, cell, proj, xcn):
+    """Halves relative to the plane through the centre of mass (xcn[cell] = n . x_xi): inA = 1.0
+    where n . (x - x_xi) > 0 (half A), else 0.0 (a float flag: a bool output made the compiled
+    loop scalar)."""
+    inA.copy_(torch.where(proj > xcn.index_select(0, cell), 1.0, 0.0).to(proj.dtype))
+
+
+def extended_side_sums(out, cell, inA, wn):
+    """Per-cell sums of [inA, inA w_n] (particles and normal momentum of half A)."""
+    out[0].index_add_(0, cell, inA)
+    out[1].index_add_(0, cell, inA * wn)
+
+
+def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
+    """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
+    un = n.u (W = sum w_n), relative mean normal velocities vA, vB of the halves, collision
+    probability p(du = vB - vA) (eq. (5): bounded 1 - exp(-c du nA nB), or linear), chi = u < p
+    for the uniform draw u (float 0/1), and the normal velocity a particle of half h takes
+    before its own draw: un + (nB/nA) vB in A, un + (nA/nB) vA in B (eq. (7))."""
+    nn = n.clamp(min=1.0)
+    nB = n - nA
+    un = W / nn
+    vA = torch.where(nA > 0, WA / nA.clamp(min=1.0) - un, torch.zeros_like(un))
+    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
+    rate = c * (vB - vA).clamp(min=0.0) * nA * nB
+    p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
+    chi = torch.where(u < p, 1.0, 0.0).to(un.dtype)
+    return chi, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
+
+
+def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, inA, wn, r0, r1, r2):
+    """The particles of colliding cells (indices idx): their cell, half flag, w_n and r."""
+    cs.copy_(cell.index_select(0, idx))
+    ins.copy_(inA.index_select(0, idx))
+    wns.copy_(wn.index_select(0, idx))
+    rs0.copy_(r0.index_select(0, idx))
+    rs1.copy_(r1.index_select(0, idx))
+    rs2.copy_(r2.index_select(0, idx))
+
+
+def extended_sums(out, cs, ins, wns, mb, rs0, rs1, rs2, angular: bool):
+    """Per-cell sums over the particles of colliding cells: [dv_MB over half A, dv_MB] (eq. (8))
+    and, for the angular-momentum correction, [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), r over
+    half A (3), r (dv_MB - w_n) (3)] (17 rows in all)."""
+    vals = (ins * mb, mb)
+    if angular:
+        q = mb - wns
+        vals = vals + (rs0, rs1, rs2, rs0 * rs0, rs1 * rs1, rs2 * rs2, rs0 * rs1, rs0 * rs2, rs1 * rs2,
+                       ins * rs0, ins * rs1, ins * rs2, rs0 * q, rs1 * q, rs2 * q)
+    for o, val in zip(out, vals):
+        o.index_add_(0, cs, val)
+
+
+def extended_kicks(gA, gB, n, nA, MA, M):
+    """New normal velocity of half h without the particle's own draw (eqs. (7)-(8)):
+    h = g_h - <dv_MB>_h."""
+    nB = n - nA
+    return gA - MA / nA.clamp(min=1.0), gB - (M - MA) / nB.clamp(min=1.0)
+
+
+def extended_torque(hA, hB, nA, n, sr0, sr1, sr2, sa0, sa1, sa2, rq0, rq1, rq2, W, M, e0, e1, e2):
+    """Angular momentum of the normal kicks of a colliding cell about the cell corner (second line
+    of eq. (2), paper I): dw_i = h_half + dv_MB,i - w_n,i, so S = sum r dw = hA sum_A r + hB sum_B r
+    + sum r (dv_MB - w_n) and D = sum dw (zero up to round-off); l = S x e, w = D e (e the plane
+    normal) for kernels.cell_rotation, which takes L about the centre of mass as l - x_xi x w."""
+    s0 = hA * sa0 + hB * (sr0 - sa0) + rq0
+    s1 = hA * sa1 + hB * (sr1 - sa1) + rq1
+    s2 = hA * sa2 + hB * (sr2 - sa2) + rq2
+    D = hA * nA + hB * (n - nA) + (M - W)
+    return (s1 * e2 - s2 * e1, s2 * e0 - s0 * e2, s0 * e1 - s1 * e0, D * e0, D * e1, D * e2)
+
+
+def extended_finish(v0, v1, v2, idx, cs, ins, wns, mb, rs0, rs1, rs2, g, angular: bool):
+    """Extended rule, the particles idx of colliding cells: v += e dw - omega x (r - x_xi) with
+    dw = h_half + dv_MB - w_n (eqs. (7)-(8) and the angular-momentum correction of eq. (2));
+    g = per-cell table [e (3), hA, hB] + [omega (3), x_xi (3)] with the correction."""
+    e0, e1, e2, hA, hB = (t.index_select(0, cs) for t in g[:5])
+    dw = torch.where(ins > 0.5, hA, hB) + mb - wns
+    d0, d1, d2 = e0 * dw, e1 * dw, e2 * dw
+    if angular:
+        o0, o1, o2, x0, x1, x2 = (t.index_select(0, cs) for t in g[5:11])
+        c0, c1, c2 = rs0 - x0, rs1 - x1, rs2 - x2
+        d0 = d0 - (o1 * c2 - o2 * c1)
+        d1 = d1 - (o2 * c0 - o0 * c2)
+        d2 = d2 - (o0 * c1 - o1 * c0)
+    v0.index_add_(0, idx, d0)
+    v1.index_add_(0, idx, d1)
+    v2.index_add_(0, idx, d2)
+
+
+def rod_skin(cl, flag, v0, v1, v2, par):
+    """Clearance bounds of the fluid particles from the rod surfaces (engine.simulation): after a
+    streaming step every bound shrinks by the particle's own path |v| dt (+ a dt^2 / 2 under a
+    body force) and by the rods' motion since it was set; flag = 1.0 where the bound falls below
+    the rods' predicted motion, i.e. where the particle may be or become inside a rod this step.
+    par = [dt, a dt^2 / 2 + rod motion since the last update, predicted rod motion] (a tensor, so
+    that new values do not recompile the kernel)."""
+    c = cl - torch.sqrt(v0 * v0 + v1 * v1 + v2 * v2) * par[0] - par[1]
+    cl.copy_(c)
+    flag.copy_(torch.where(c < par[2], 1.0, 0.0).to(cl.dtype))
 
 
 def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
@@ -164,6 +256,76 @@ def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0:
     sk = (k - half_n) * spacing
     r0, r1, r2 = d0 - sk * e0, d1 - sk * e1, d2 - sk * e2
     return torch.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius
+
+
+def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
+                    m0: float, m1: float, m2: float, r_max: float, n_r: int, n_a: int, slit: bool):
+    """Co-moving flow-field accumulator (engine.observables.FlowField): per fluid particle the
+    minimum-image separation d from the rod centre pos (3,), the radial velocity u_r = v.d/|d|
+    and the bin (r, angle) -- bulk: r = |d|, theta = angle(d, e) in [0, pi]; slit: in-plane
+    rho = |d_xy|, phi = signed angle from e_xy in [0, 2 pi) (e_xy normalised by the caller).
+    Sums u_r and counts into the flat (n_r n_a + 1) float64 tables; particles beyond r_max (or
+    at r = 0) go to the last, discarded bin. m_i = 1.0 where direction i is periodic."""
+    d0 = x0 - pos[0]
+    d1 = x1 - pos[1]
+    d2 = x2 - pos[2]
+    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
+    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
+    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    if slit:
+        r = torch.sqrt(d0 * d0 + d1 * d1)
+        inv = 1.0 / r.clamp(min=1e-12)
+        ur = (v0 * d0 + v1 * d1) * inv
+        ang = torch.atan2(e[0] * d1 - e[1] * d0, e[0] * d0 + e[1] * d1)
+        ang = torch.where(ang < 0.0, ang + 2.0 * 3.141592653589793, ang)
+        a_scale = n_a / (2.0 * 3.141592653589793)
+    else:
+        r = torch.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        inv = 1.0 / r.clamp(min=1e-12)
+        ur = (v0 * d0 + v1 * d1 + v2 * d2) * inv
+        ang = torch.arccos(((d0 * e[0] + d1 * e[1] + d2 * e[2]) * inv).clamp(-1.0, 1.0))
+        a_scale = n_a / 3.141592653589793
+    ir = torch.floor(r * (n_r / r_max)).clamp(0.0, n_r - 1.0)
+    ia = torch.floor(ang * a_scale).clamp(0.0, n_a - 1.0)
+    ok = (r < r_max) & (r > 0.0)
+    k = torch.where(ok, ir * n_a + ia, float(n_r * n_a)).to(torch.int64)
+    sums.index_add_(0, k, ur.to(sums.dtype))
+    counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))
+
+
+def rod_ghost_points(p0, p1, p2, clear, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
+                     L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float, n_max: float,
+                     radius: float):
+    """Candidate ghost points (eq. (3.16)): uniform points u in their shifted cells (corner rows
+    gathered by cell_of_pt, minus the grid shift s (3,)) in the lab frame, and their clearance from
+    their cell's rod (kernels.rod_clearance; negative inside, where the ghost is kept)."""
+    x0 = corner[0].index_select(0, cell_of_pt) + u0 - s[0]
+    x1 = corner[1].index_select(0, cell_of_pt) + u1 - s[1]
+    x2 = corner[2].index_select(0, cell_of_pt) + u2 - s[2]
+    p0.copy_(x0)
+    p1.copy_(x1)
+    p2.copy_(x2)
+    clear.copy_(rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius))
+
+
+def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
+    """Kept ghosts (eq. (3.16)): positions pts (G, 3) folded into the periodic box (box[i] = 0:
+    not periodic), velocities = rigid motion of the rod at the ghost + the slip of its radial
+    projection on the surface (engine.squirmer.rod_surface_slip) + thermal noise; written into
+    x, v (3, G)."""
+    r = pos.index_select(0, rod)
+    d = pts - r
+    for i in range(3):
+        if box[i]:
+            d[:, i] = d[:, i] - box[i] * torch.round(d[:, i] / box[i])
+    e = axes.index_select(0, rod)
+    w = omega.index_select(0, rod)
+    rigid = vel.index_select(0, rod) + torch.linalg.cross(w, d, dim=-1)
+    u = rigid + rod_surface_slip(d, torch.zeros_like(d), e, shape) + noise
+    for i in range(3):
+        xi = pts[:, i]
+        x[i].copy_(xi - box[i] * torch.floor(xi / box[i]) if box[i] else xi)
+        v[i].copy_(u[:, i])
 
 
 def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
@@ -197,32 +359,21 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
     return o0, o1, o2, good, x0, x1, x2
 
 
-def extended_cell(n, nA, WA, W, c: float, bounded: bool):
-    """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
-    un = n.u, collision probability p(du), and the normal-velocity gains of halves A and B,
-    (nB/nA) vB and (nA/nB) vA."""
-    nn = n.clamp(min=1.0)
-    nB = n - nA
-    un = W / nn
-    vA = torch.where(nA > 0, WA / nA.clamp(min=1.0) - un, torch.zeros_like(un))
-    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
-    rate = c * (vB - vA).clamp(min=0.0) * nA * nB
-    p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
-    gainA = nB / nA.clamp(min=1.0) * vB
-    gainB = nA / nB.clamp(min=1.0) * vA
-    return un, p, gainA, gainB, nB
-
-
-_NAMES = ("stream_wrap", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "unit_rows", "srd_rotate",
-          "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_projections", "extended_sides",
-          "rod_cell_count", "rod_clearance", "cell_rotation", "extended_cell")
+_NAMES = ("stream_wrap", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "normal_row",
+          "unit_rows", "srd_rotate", "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_project",
+          "extended_sides", "extended_side_sums", "extended_cell", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
+          "extended_finish", "rod_skin", "rod_cell_count",
+          "rod_clearance", "cell_rotation", "flow_field_bins", "uniform_rows", "rod_ghost_points",
+          "rod_ghost_state")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
 # inductor use atomic float adds: 474 ms against 24 ms serial for AT+a's 15 sums at L = 64 on
 # 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread.
-SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_projections", "extended_sides")
+SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
+          "extended_finish",
+          "flow_field_bins")
 
 
 @functools.lru_cache(maxsize=None)

@@ -297,40 +297,35 @@ class FlowField(Observer):
         self.sums = np.zeros((self.n_r, self.n_a))
         self.counts = np.zeros((self.n_r, self.n_a))
         self.n = 0
+        self._dev_sums = self._dev_counts = None
 
     def measure(self, sim, pre=None):
+        # one fused pass over the fluid (kernels.flow_field_bins), sums on the run's device
         st = sim.rods
         x, v = sim.x_fluid, sim.v_fluid
-        d = x - st.position[0].view(3, 1).to(x.dtype)
-        for i in range(3):
-            if sim.rod_periodic[i]:
-                d[i] -= self.box[i] * torch.round(d[i] / self.box[i])
-        e = st.axis[0].to(x.dtype)
-        if self.kind == "bulk":
-            r = d.norm(dim=0)
-            sel = torch.nonzero((r < self.r_max) & (r > 0)).squeeze(1)
-            r, dd, vv = r[sel], d[:, sel], v[:, sel]
-            cos = (dd * e.view(3, 1)).sum(0) / r
-            ang = torch.arccos(cos.clamp(-1, 1))
-            ur = (vv * dd).sum(0) / r
-            a_max = math.pi
-        else:
-            dxy = d[:2]
-            exy = e[:2] / e[:2].norm().clamp(min=1e-12)
-            r = dxy.norm(dim=0)
-            sel = torch.nonzero((r < self.r_max) & (r > 0)).squeeze(1)
-            r, dd, vv = r[sel], dxy[:, sel], v[:2, sel]
-            ang = torch.remainder(torch.atan2(exy[0] * dd[1] - exy[1] * dd[0], exy[0] * dd[0] + exy[1] * dd[1]),
-                                  2 * math.pi)
-            ur = (vv * dd).sum(0) / r
-            a_max = 2 * math.pi
-        ir = (r * (self.n_r / self.r_max)).long().clamp_(0, self.n_r - 1)
-        ia = (ang * (self.n_a / a_max)).long().clamp_(0, self.n_a - 1)
-        k = (ir * self.n_a + ia).cpu()
-        self.sums += torch.bincount(k, weights=ur.double().cpu(), minlength=self.n_r * self.n_a).view(self.n_r, self.n_a).numpy()
-        self.counts += torch.bincount(k, minlength=self.n_r * self.n_a).view(self.n_r, self.n_a).numpy()
+        if self._dev_sums is None or self._dev_sums.device != x.device:
+            nb = self.n_r * self.n_a + 1
+            self._dev_sums = torch.zeros(nb, dtype=torch.float64, device=x.device)
+            self._dev_counts = torch.zeros(nb, dtype=torch.float64, device=x.device)
+        pos = st.position[0].to(x.dtype).contiguous()
+        e = st.axis[0].to(x.dtype).clone()
+        if self.kind == "slit":
+            e[2] = 0.0
+            e = e / e.norm().clamp(min=1e-12)
+        m = [1.0 if p else 0.0 for p in sim.rod_periodic]
+        sim.ws.k.flow_field_bins(self._dev_sums, self._dev_counts, x[0], x[1], x[2], v[0], v[1], v[2], pos, e,
+                                 *self.box, *m, self.r_max, self.n_r, self.n_a, self.kind == "slit")
         self.n += 1
         return None
+
+    def _flush(self):
+        """Move the device sums into the float64 host tables (before reading or saving)."""
+        if self._dev_sums is not None:
+            k = self.n_r * self.n_a
+            self.sums += self._dev_sums[:k].view(self.n_r, self.n_a).cpu().numpy()
+            self.counts += self._dev_counts[:k].view(self.n_r, self.n_a).cpu().numpy()
+            self._dev_sums.zero_()
+            self._dev_counts.zero_()
 
     def record(self, step, value):
         self.steps.append(step)
@@ -338,6 +333,7 @@ class FlowField(Observer):
     def arrays(self):
         """radius (n_r,), angle (n_a,) bin centres, u (n_r, n_a) mean radial velocity (NaN where
         no fluid was seen, e.g. inside the rod), counts."""
+        self._flush()
         r = (np.arange(self.n_r) + 0.5) * self.r_max / self.n_r
         a_max = math.pi if self.kind == "bulk" else 2 * math.pi
         a = (np.arange(self.n_a) + 0.5) * a_max / self.n_a
@@ -349,6 +345,7 @@ class FlowField(Observer):
         return {}
 
     def state(self):
+        self._flush()
         return {"steps": list(self.steps), "n": self.n, "sums": self.sums.tolist(), "counts": self.counts.tolist()}
 
     def load_state(self, st):
@@ -356,6 +353,7 @@ class FlowField(Observer):
         self.n = st["n"]
         self.sums = np.asarray(st["sums"])
         self.counts = np.asarray(st["counts"])
+        self._dev_sums = self._dev_counts = None
 
 
 def make_observers(scene):

@@ -147,9 +147,9 @@ def compile_plan(scene) -> Plan:
         "at_a": {"thermal draws (3, N+G)": 3 * M * isz,
                  "cell sums incl. inertia tensors (15, C)": 15 * C * isz,
                  "cell mean, omega, centre (9, C)": 9 * C * isz},
-        "extended": {"plane projections, normal velocities, half flags (3, N+G)": 3 * M * isz,
-                     "cell sums (4, C)": 4 * C * isz,
-                     "colliding particles' draws and kicks (~0.3 x 8, N+G)": int(0.3 * 8 * M * isz)},
+        "extended": {"normal draws, plane projections, normal velocities, half flags (4, N+G)": 4 * M * isz,
+                     "cell sums (6, C)": 6 * C * isz,
+                     "cell normals, kicks (6, C)": 6 * C * isz},
     }[f.rule]
     if f.rule == "srd" and f.srd_thermostat:
         rule_buf["gathered u, axis, relative velocities (9, N+G)"] = 9 * M * isz
@@ -158,8 +158,10 @@ def compile_plan(scene) -> Plan:
     elif f.rule == "extended":
         what = RULE_WHAT["extended"] + f", {f.probability} probability" + \
             (", angular-momentum correction" if f.angular_momentum else "")
-        if f.angular_momentum:
-            rule_buf["inertia tensors of colliding cells (9, C)"] = 9 * C * isz
+        if f.angular_momentum:   # moments, torques, omega and centre for the correction
+            rule_buf = {k: v for k, v in rule_buf.items() if not k.startswith("cell ")}
+            rule_buf["cell sums incl. inertia tensors (20, C)"] = 20 * C * isz
+            rule_buf["cell normals, kicks, omega, centre (12, C)"] = 12 * C * isz
     else:
         what = RULE_WHAT[f.rule]
     ops.append(Operation(f"collide_{f.rule}", what, rule_buf))

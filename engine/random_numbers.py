@@ -61,6 +61,29 @@ def normal_rows(o0, o1, o2, key, scale: float):
     o2.copy_(torch.sqrt(-2.0 * torch.log(ub)) * torch.cos(pb) * scale)
 
 
+def normal_row(o, key, scale: float):
+    """Fill one 1-D tensor with scale * N(0, 1), number i from counter i under `key` (one
+    Box-Muller value per 64-bit draw: radius from the low, phase from the high 32 bits)."""
+    i = torch.arange(o.shape[0], dtype=torch.int64, device=o.device)
+    a = squares64(i, key)
+    s = 2.0 ** -32
+    ua = ((a & _M32) + 1).to(torch.float32) * s                 # (0, 1]
+    pa = ((a >> 32) & _M32).to(torch.float32) * (2.0 * math.pi * s)
+    o.copy_(torch.sqrt(-2.0 * torch.log(ua)) * torch.cos(pa) * scale)
+
+
+def uniform_rows(o0, o1, o2, key):
+    """Fill three 1-D tensors with U[0, 1) numbers, number i from counters 2i, 2i+1 under `key`
+    (32 bits each, in float32 for every dtype)."""
+    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
+    a = squares64(2 * i, key)
+    b = squares64(2 * i + 1, key)
+    s = 2.0 ** -32
+    o0.copy_((a & _M32).to(torch.float32) * s)
+    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
+    o2.copy_((b & _M32).to(torch.float32) * s)
+
+
 def _splitmix64(z: int) -> int:
     z = (z + 0x9E3779B97F4A7C15) & _M64
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64

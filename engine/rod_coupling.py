@@ -279,12 +279,14 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     return dP, dL, int(idx.numel()), (near, clear)
 
 
-def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None):
+def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
+                    counter_rng=None):
     """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
     uniform points in every shifted cell that the rod surface may cut, kept where the rod
     contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
-    slip at the nearest surface point + Maxwell-Boltzmann noise. Returns (x (3, G), v (3, G),
-    rod index (G,))."""
+    slip at the nearest surface point + Maxwell-Boltzmann noise. Uniform and normal draws come from
+    `counter_rng` when given (fused kernels), else from the torch generator. Returns (x (3, G),
+    v (3, G), rod index (G,))."""
     Rn = rods.position.shape[0]
     if Rn == 0:
         z = torch.zeros(3, 0, dtype=dtype, device=device)
@@ -316,33 +318,43 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     k = torch.poisson(lam, generator=gen).to(torch.int64)
     cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
     P = int(cell_of_pt.numel())
-    u = torch.rand(3, P, generator=gen, dtype=dtype, device=device)
-    pts = corner.to(dtype).T.contiguous().index_select(1, cell_of_pt).add_(u).sub_(s.view(3, 1))  # lab frame
-    rod = rod_of_cell.index_select(0, cell_of_pt)
-    # keep the points inside their cell's rod (fused distance test, as in inside_rods); a point
-    # inside two overlapping rods' boxes is generated once per box, so it counts for each rod
-    # that contains it
-    flags = [1.0 if p else 0.0 for p in periodic]
-    n = shape.n_spheres if shape.spacing else 1
     from .kernels import eager_kernels
     kern = kernels or eager_kernels()
-    clear = kern.rod_clearance(pts[0], pts[1], pts[2], rod, list(rods.position.T), list(e.T),
-                               float(box[0]), float(box[1]), float(box[2]), *flags,
-                               float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
+    crng = counter_rng
+    u = torch.empty(3, P, dtype=dtype, device=device)
+    if crng is not None:
+        kern.uniform_rows(u[0], u[1], u[2], crng.next_key())
+    else:
+        torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
+    # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);
+    # a point inside two overlapping rods' boxes is generated once per box, so it counts for
+    # each rod that contains it
+    rod = rod_of_cell.index_select(0, cell_of_pt)
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n = shape.n_spheres if shape.spacing else 1
+    pts = torch.empty(3, P, dtype=dtype, device=device)
+    clear = torch.empty(P, dtype=dtype, device=device)
+    ct = corner.to(dtype).T.contiguous()
+    kern.rod_ghost_points(pts[0], pts[1], pts[2], clear, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
+                          rod, list(rods.position.T), list(e.T), float(box[0]), float(box[1]), float(box[2]),
+                          *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
     keep = torch.nonzero(clear < 0).squeeze(1)
+    G = int(keep.numel())
     pts, rod = pts.index_select(1, keep).T, rod.index_select(0, keep)
-    for i in range(3):
-        if periodic[i]:
-            pts[:, i] = torch.remainder(pts[:, i], box[i])
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
-    r = rods.position.index_select(0, rod)
-    er = e.index_select(0, rod)
-    d = _min_image(pts - r, box, periodic)
-    rigid = rods.velocity.index_select(0, rod) + torch.linalg.cross(rods.angular_velocity.index_select(0, rod), d, dim=-1)
-    slip = rod_surface_slip(d, torch.zeros_like(d), er, shape)
-    vel = rigid + slip + torch.randn(pts.shape, generator=gen, dtype=dtype, device=device) * math.sqrt(kT / mass)
-    return pts.T.contiguous(), vel.T.contiguous(), rod
+    noise = torch.empty(3, G, dtype=dtype, device=device)
+    if crng is not None:
+        kern.normal_rows(noise[0], noise[1], noise[2], crng.next_key(), math.sqrt(kT / mass))
+    else:
+        torch.randn(3, G, generator=gen, dtype=dtype, device=device, out=noise)
+        noise.mul_(math.sqrt(kT / mass))
+    x_g = torch.empty(3, G, dtype=dtype, device=device)
+    v_g = torch.empty(3, G, dtype=dtype, device=device)
+    pbox = tuple(float(box[i]) if periodic[i] else 0.0 for i in range(3))
+    kern.rod_ghost_state(x_g, v_g, pts, rod, rods.position, e, rods.velocity, rods.angular_velocity,
+                         noise.T, pbox, shape)
+    return x_g, v_g, rod
 
 
 def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic):

@@ -135,6 +135,12 @@ class Simulation:
         self._rod_dL = torch.zeros_like(pos)
         self._rod_ghost = None
         self.rod_stats = {"bounced": 0, "repaired": 0}
+        # clearance bounds of the fluid from the rods (see _op_bounce_back_rods); None: test all
+        self._rod_cl, self._rod_pending, self._rod_md_motion, self._rod_skin = None, 0.0, 0.0, 0.0
+        self._rod_occ_margin = 0.5                   # RodOccupancy's default margin
+        self._rod_skin_on = math.sqrt(3.0 * f.kT / f.mass) * f.dt < 0.1 * self._rod_occ_margin
+        bf = self.scene.boundaries.body_force
+        self._accel_bound = 0.0 if bf.kind == "none" else float(max(abs(float(g)) for g in bf.g)) * math.sqrt(3.0)
         # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
         from . import theory
         from .validate import theory_viscosity
@@ -152,40 +158,77 @@ class Simulation:
         return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic,
                             kernels=self.ws.k)
 
-    def _rod_reach(self) -> float:
-        """Farthest any rod sphere centre moved since the occupancy was built: |dr| + s_max |de|
-        (membership of the union of spheres depends on the centres only)."""
+    def _rod_motion(self, pos_ref, axis_ref) -> float:
+        """Farthest any rod sphere centre moved from the reference positions and axes:
+        |dr| + s_max |de| (membership of the union of spheres depends on the centres only)."""
         if self.rods.position.shape[0] == 0:
             return 0.0
-        moved = self.rods.position - self._rod_occ_pos
+        moved = self.rods.position - pos_ref
         for i in range(3):
             if self.rod_periodic[i]:
                 moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
         s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
-        return float((moved.norm(dim=1) + s_max * (self.rods.axis - self._rod_occ_axis).norm(dim=1)).max())
+        return float((moved.norm(dim=1) + s_max * (self.rods.axis - axis_ref).norm(dim=1)).max())
+
+    def _rod_reach(self) -> float:
+        """Farthest any rod sphere centre moved since the occupancy was built."""
+        return self._rod_motion(self._rod_occ_pos, self._rod_occ_axis)
 
     def _op_bounce_back_rods(self):
         from .rod_coupling import bounce_back_rods
         # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
         # moved by more than half its margin since it was built: it then still covers every
-        # point within 0.25 a0 of every rod. The particles near rods and their clearance from
-        # the rod surfaces are reused by repair_overlaps after the MD.
+        # point within 0.25 a0 of every rod.
         if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.25:
             self._rod_occ = self._rod_occupancy()
             self._rod_occ_pos, self._rod_occ_axis = self.rods.position.clone(), self.rods.axis.clone()
-        self._rod_reach_before = self._rod_reach()
+        reach = self._rod_reach()
+        cap = self._rod_occ_margin - reach      # farther than this from every rod not listed in its cell
+        self._rod_bb_ref = (self.rods.position.clone(), self.rods.axis.clone())
+        # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
+        # distance from the rod surfaces; a step lowers it by the particle's path and the rods'
+        # motion (kernels.rod_skin). Only particles whose bound falls below the rods' predicted
+        # motion in this step's MD are tested (exact clearance, bounce-back); the others can be
+        # neither inside a rod now nor covered by one after the MD (checked in the repair).
+        # The skin pays where a particle's path per step is small against the margin (extended
+        # and AT+a time steps); at dt = 0.1 nearly every bound would run out every step.
+        N, dt = self.n_fluid, self.scene.fluid.dt
+        cl = getattr(self, "_rod_cl", None)
+        if not self._rod_skin_on or cl is None or cl.shape[0] != N:
+            near, self._rod_skin = None, cap            # all particles in cells of the occupancy
+        else:
+            D = 2.0 * self._rod_md_motion + 1e-3
+            par = torch.tensor([dt, self._rod_pending + self._accel_bound * dt * dt, D], dtype=self.dtype,
+                               device=self.device)
+            flag = self.ws.get("rod_flag", (N,))
+            v = self.v_fluid
+            self.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
+            low = torch.nonzero(flag).squeeze(1)
+            covered = self._rod_occ.near(self.x_fluid.index_select(1, low))
+            cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
+            near, self._rod_skin = low.index_select(0, covered), min(D, cap)
         dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
-                                                     self.scene.fluid.dt, self.rods, self.rod_shape,
-                                                     self.rod_box, self.rod_periodic, self._rod_occ)
+                                                     dt, self.rods, self.rod_shape,
+                                                     self.rod_box, self.rod_periodic, self._rod_occ, near=near)
+        tested, clear = self._rod_near
+        if not self._rod_skin_on:
+            self._rod_cl = None
+        else:
+            if near is None:
+                self._rod_cl = torch.full((N,), cap, dtype=self.dtype, device=self.device)
+            self._rod_cl.index_copy_(0, tested, torch.clamp(clear, max=cap))
+        self._rod_pending = 0.0
         self._rod_dP += dP
         self._rod_dL += dL
         self.rod_stats["bounced"] += n
+        self.rod_stats["tested"] = self.rod_stats.get("tested", 0) + int(tested.numel())
 
     def _op_rod_ghosts(self):
         from .rod_coupling import fill_rod_ghosts
         f = self.scene.fluid
         gx, gv, rod = fill_rod_ghosts(self._shift, f.n0, f.kT, f.mass, self.rods, self.rod_shape, self.rod_box,
-                                      self.rod_periodic, self.gen, self.dtype, self.device, kernels=self.ws.k)
+                                      self.rod_periodic, self.gen, self.dtype, self.device, kernels=self.ws.k,
+                                      counter_rng=self.ws.counter_rng)
         start = self.n_fluid + self.n_ghost
         self._ensure_capacity(start + gx.shape[1])
         self._x[:, start:start + gx.shape[1]] = gx
@@ -229,16 +272,15 @@ class Simulation:
 
     def _op_repair_overlaps(self):
         from .rod_coupling import repair_overlaps
-        total = self._rod_reach()                      # since the occupancy was built
-        if total < 0.4:
-            # only particles closer to a rod surface than the farthest any sphere centre moved
-            # since the bounce-back can now be covered (fluid positions have not changed since;
-            # the clearance was measured from the rods at the bounce-back)
-            reach = total + self._rod_reach_before    # bound on the motion since the bounce-back
+        moved = self._rod_motion(*self._rod_bb_ref)    # sphere-centre motion in the MD
+        if self._rod_reach() < 0.4 and moved <= self._rod_skin:
+            # only particles tested at the bounce-back and closer to a rod surface than the rods
+            # moved can now be covered (fluid positions have not changed since; the others are
+            # farther than the skin)
             near_idx, clear = self._rod_near
-            near, occ = near_idx[clear < reach + 1e-6], self._rod_occ
+            near, occ = near_idx[clear < moved + 1e-6], self._rod_occ
         else:               # search all particles again
-            self._rod_occ = None
+            self._rod_occ, self._rod_cl = None, None
             near, occ = None, self._rod_occupancy()
         dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
                                                self.rod_shape, self.rod_box, self.rod_periodic,
@@ -249,6 +291,10 @@ class Simulation:
         if self.rod_integrator.constraint is not None:
             self.rod_integrator.constraint.apply(self.rods)
         self.rod_stats["repaired"] += n
+        if self._rod_cl is not None:
+            self._rod_cl.index_fill_(0, near, 0.0)   # repaired (or relocated) particles: retest
+            self._rod_pending = moved
+        self._rod_md_motion = moved
 
     # ---------------------------------------------------------------- views
     @property
@@ -403,6 +449,8 @@ class Simulation:
         for t in (self.x_fluid, self.v_fluid):
             for i in range(3):        # row by row: the fluid rows are views of a larger buffer
                 t[i].copy_(t[i].index_select(0, perm))
+        if getattr(self, "_rod_cl", None) is not None:
+            self._rod_cl = self._rod_cl.index_select(0, perm)
 
     # ---------------------------------------------------------------- driving
     def step(self):
@@ -547,6 +595,7 @@ class Simulation:
                 setattr(self.rods, k, t.to(self.device, self.dtype))
             self.rods.force = None       # recomputed at the next MD substep
             self._rod_occ = None         # the rods' cell list is rebuilt at the next step
+            self._rod_cl = None          # and every particle near a rod is tested
 
     def save_checkpoint(self, path):
         """Atomic: write a temporary file, then rename over the old checkpoint."""

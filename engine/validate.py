@@ -254,7 +254,7 @@ MULTIPOLES = {  # name: (mode n, expected exponent) -- physics.md sec. 4
 
 def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
                         aspect_ratio=4.0, chi=-1.0, kind="bulk", dz=None, B1=0.1, seed=1, device="cpu",
-                        dtype="float32", callback=None, callback_every=0, **_):
+                        dtype="float32", compile=False, callback=None, callback_every=0, **_):
     """Flow-field multipoles of one rod (paper 1 L4074-L4300; paper II L8125): the axisymmetric
     (bulk) or height-averaged (slit) radial velocity around the rod in its co-moving frame,
     projected on P_n(cos theta) or cos(n phi) (analysis.BulkMultipoles / SlitMultipoles) and
@@ -299,5 +299,83 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
     return _finish(out, sim, t0, eq + steps)
 
 
+DIPOLE_CHIS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+
+
+def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                    aspect_ratio=2.5, chis=DIPOLE_CHIS, B1=0.1, seed=1, device="cpu", dtype="float32",
+                    compile=False, blocks=8, **_):
+    """Force-dipole coefficient A2 of a bulk rod against the pusher/puller parameter chi (paper 4
+    fig. 1b, thesis L9545-L9566): per chi one run of `steps` in a W^3 box (W = `cells`,
+    default 40) with the rod's co-moving flow field; u_r,2(r) = 5/2 int u_r P2 sin(theta) dtheta is
+    fitted by A2 r^-2 + B2 r^-4 for r between l_S/2 + R and 0.45 W, as in the paper. The error of A2
+    is the spread over `blocks` time blocks of each run (flow fields of consecutive blocks are
+    independent once a block is longer than the flow's relaxation time).
+    A2 must be linear in chi (the slip, and so the Stokes flow, is linear in the envelope): the
+    fit A2 = a + b chi must leave a reduced chi^2 of order 1 and a quadratic term consistent with
+    0; A2 changes sign with chi. `measured` is the reduced chi^2 of the linear fit, theory 1.
+    The swim speed <v.e>/v0 per chi is reported too (nearly independent of chi, paper 4)."""
+    from analysis.multipoles import BulkMultipoles
+    from .rod_geometry import RodShape
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, B1=B1)
+    W = int(cells or 40)
+    steps = steps or _steps_for_time(400.0, f["dt"])
+    eq = _steps_for_time(20.0, f["dt"])
+    block = max(1, steps // int(blocks))
+    r_min, r_max = 0.5 * shape.length + shape.radius, 0.45 * W
+    t0 = time.perf_counter()
+    rows, wall, psteps = [], 0.0, 0.0
+    for chi in chis:
+        rods = {"enabled": True, "count": 1, "aspect_ratio": aspect_ratio, "chi": float(chi), "B1": B1,
+                "axis": [1.0, 0.0, 0.0], "trajectory_every": 1}
+        sc = _scene(f, (W, W, W), steps, eq, seed, device, dtype, compile=compile, rods=rods,
+                    observables={"every": 2, "flow_field": {"kind": "bulk", "r_max": 0.5 * W, "bins_r": 40}})
+        sim = Simulation(sc)
+        sim.run(eq)                                          # observers sample after equilibration
+        ff = next(o for o in sim.observers if o.name == "flow_field")
+        a2 = []
+        for _b in range(int(blocks)):
+            ff.arrays()                                      # moves the device sums into ff.sums
+            s0, c0 = ff.sums.copy(), ff.counts.copy()
+            sim.run(block)
+            a = ff.arrays()
+            with np.errstate(invalid="ignore", divide="ignore"):
+                u = np.where(ff.counts > c0, (ff.sums - s0) / np.maximum(ff.counts - c0, 1), np.nan)
+            proj = BulkMultipoles(n_max=2).compute(a["radius"], a["angle"], np.nan_to_num(u))
+            a2.append(proj.fit(2, r_min=r_min, r_max=r_max).coefficients[0])
+        traj = np.asarray(sim.observers[0].values)             # (T, 4, 1, 3)
+        v_along = (traj[:, 2, 0, :] * traj[:, 1, 0, :]).sum(-1)
+        vm, ve = block_error(v_along / (2.0 / 3.0 * B1))
+        a2 = np.asarray(a2)
+        rows.append({"chi": float(chi), "A2": float(a2.mean()), "A2_error": float(a2.std(ddof=1) / math.sqrt(len(a2))),
+                     "A2_blocks": a2.tolist(), "v_over_v0": vm, "v_error": ve})
+        wall += sim.wall_s
+        psteps += float(sim.n_fluid) * (eq + block * int(blocks))
+    x = np.array([r["chi"] for r in rows])
+    y = np.array([r["A2"] for r in rows])
+    sy = np.array([r["A2_error"] for r in rows])
+    w = 1.0 / sy ** 2
+    lin = np.polyfit(x, y, 1, w=np.sqrt(w), cov="unscaled")
+    chi2 = float((w * (y - np.polyval(lin[0], x)) ** 2).sum() / max(len(x) - 2, 1))
+    quad = np.polyfit(x, y, 2, w=np.sqrt(w), cov="unscaled") if len(x) > 3 else None
+    out = {"case": "dipole", "rule": rule, **f, "cells": [W, W, W], "steps": block * int(blocks), "equilibration": eq,
+           "blocks": int(blocks), "aspect_ratio": aspect_ratio, "B1": B1, "seed": seed, "device": device,
+           "dtype": dtype, "fit_r_range": [r_min, r_max], "quantity": "reduced chi^2 of A2 = a + b chi",
+           "measured": chi2, "stat_error": math.sqrt(2.0 / max(len(x) - 2, 1)), "theory": 1.0,
+           "slope": float(lin[0][0]), "slope_error": float(math.sqrt(lin[1][0, 0])),
+           "intercept": float(lin[0][1]), "intercept_error": float(math.sqrt(lin[1][1, 1])),
+           "rows": rows}
+    if quad is not None:
+        out["quadratic"] = float(quad[0][0])
+        out["quadratic_error"] = float(math.sqrt(quad[1][0, 0]))
+    out["wall_s"] = time.perf_counter() - t0
+    out["particle_steps"] = psteps
+    out["particle_steps_per_s"] = psteps / wall if wall else float("nan")
+    out["rel_error"] = chi2 - 1.0
+    out["rel_stat_error"] = out["stat_error"]
+    return out
+
+
 CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille,
-         "swim": validate_swim, "multipoles": validate_multipoles}
+         "swim": validate_swim, "multipoles": validate_multipoles, "dipole": validate_dipole}

@@ -9,6 +9,7 @@ from engine import Simulation
 @pytest.mark.parametrize("rule,boundaries,rng", [
     ("srd", {}, "torch"), ("at", {"walls": True}, "torch"), ("at_a", {"lees_edwards": {"shear_rate": 0.05}}, "torch"),
     ("extended", {}, "torch"), ("at", {"walls": True}, "counter"), ("at_a", {}, "counter"),
+    ("extended", {"walls": True}, "counter"), ("extended-no-L", {}, "counter"),
 ])
 def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     """With the torch generator the compiled and eager runs draw the same numbers; the
@@ -16,9 +17,11 @@ def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     may differ in the last float32 bit, hence the looser bound there."""
     runs = []
     for compiled in (False, True):
-        sc = make_scene(rule, cells=(5, 6, 7), n0=6, boundaries=boundaries, run={"compile": compiled, "rng": rng})
-        if rule == "extended":
+        sc = make_scene(rule.split("-")[0], cells=(5, 6, 7), n0=6, boundaries=boundaries,
+                        run={"compile": compiled, "rng": rng})
+        if rule.startswith("extended"):
             sc.fluid.c = 0.3
+            sc.fluid.angular_momentum = rule == "extended"
         sim = Simulation(sc)
         sim.run(4)
         runs.append(sim)
@@ -26,3 +29,24 @@ def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     tol = 1e-10 if rng == "torch" else 1e-5
     assert torch.allclose(a.x_fluid, b.x_fluid, rtol=0, atol=tol)
     assert torch.allclose(a.v_fluid, b.v_fluid, rtol=0, atol=tol)
+
+
+def test_compiled_rods_equal_eager():
+    """A slit with swimming rods (bounce-back skin, fused ghosts, extended rule, counter-based
+    draws): compiled and eager steps give the same trajectory to float round-off."""
+    from engine import Scene
+    runs = []
+    for compiled in (False, True):
+        sc = Scene.from_dict({"box": {"cells": [24, 24, 10]}, "boundaries": {"walls": True},
+                              "fluid": {"rule": "extended", "n0": 6, "dt": 0.005, "c": 0.3},
+                              "rods": {"enabled": True, "count": 3, "aspect_ratio": 1.75, "B1": 0.1, "chi": 0.5,
+                                       "confinement": "constraint"},
+                              "run": {"dtype": "float64", "seed": 4, "compile": compiled, "rng": "counter"}})
+        sim = Simulation(sc)
+        sim.run(5)
+        runs.append(sim)
+    a, b = runs
+    assert a.rod_stats["bounced"] == b.rod_stats["bounced"] > 0
+    assert torch.allclose(a.x_fluid, b.x_fluid, rtol=0, atol=1e-5)
+    assert torch.allclose(a.v_fluid, b.v_fluid, rtol=0, atol=1e-5)
+    assert torch.allclose(a.rods.position, b.rods.position, rtol=0, atol=1e-8)

@@ -220,3 +220,76 @@ def test_repair_clears_the_lens_between_overlapping_rods():
                                            sim.rod_periodic, occ)
     assert n >= 50 and _inside(sim) == 0
     assert torch.allclose(sim.v_fluid.sum(1) + st.momentum.sum(0) + dP.sum(0), p0, atol=1e-9)
+
+
+@pytest.mark.parametrize("rule,dt", [("at_a", 0.02), ("extended", 0.005)])
+def test_clearance_skin_gives_the_same_trajectory_as_a_full_search(rule, dt):
+    """The bounce-back and the repair test only the particles whose clearance bound from the rods
+    fell below the rods' motion (a Verlet skin, engine.simulation). Searching every particle near a
+    rod at every step instead must give the same trajectory, bit for bit: several rods in a slit,
+    colliding (WCA), fast swimmers, a sort every 5 steps. No particle ends a step inside a rod."""
+    runs = []
+    for full in (False, True):
+        sc = Scene.from_dict({"box": {"cells": [30, 30, 12]}, "boundaries": {"walls": True},
+                              "fluid": {"rule": rule, "n0": 6, "dt": dt},
+                              "rods": {"enabled": True, "count": 6, "aspect_ratio": 2.5, "B1": 0.3, "chi": -0.5,
+                                       "phi": 0.35, "confinement": "constraint", "substeps": 20},
+                              "run": {"dtype": "float64", "seed": 11, "sort_every": 5}})
+        sim = Simulation(sc)
+        tested = []
+        for _ in range(25):
+            sim.step()
+            assert _inside(sim) == 0
+            tested.append(sim.rod_stats.get("tested", 0))
+            if full:
+                sim._rod_cl = None
+        runs.append((sim, tested))
+    (a, ta), (b, tb) = runs
+    assert torch.equal(a.x_fluid, b.x_fluid) and torch.equal(a.v_fluid, b.v_fluid)
+    assert torch.equal(a.rods.position, b.rods.position) and torch.equal(a.rods.momentum, b.rods.momentum)
+    assert a.rod_stats["bounced"] == b.rod_stats["bounced"] > 0
+    # the skin tests far fewer particles than the full search
+    assert ta[-1] - ta[4] < 0.5 * (tb[-1] - tb[4])
+
+
+@pytest.mark.parametrize("rng", ["torch", "counter"])
+def test_rod_ghosts_fill_cut_cells_with_rigid_motion_plus_noise(rng):
+    """Ghosts (eq. 3.16) of a rod moving with V and omega, no slip (B1 = 0): every ghost lies inside
+    the rod; their number agrees between the torch and the counter-based generator (Poisson
+    error); their velocities minus the rigid motion V + omega x d are Maxwell-Boltzmann at kT."""
+    import math
+    from engine.random_numbers import CounterRNG
+    from engine.rod_coupling import fill_rod_ghosts
+    from engine.kernels import make_kernels
+    sc = Scene.from_dict({"box": {"cells": [30, 20, 20]}, "fluid": {"rule": "at", "n0": 10},
+                          "rods": {"enabled": True, "count": 1, "aspect_ratio": 2.5, "B1": 0.0,
+                                   "axis": [0.8, 0.6, 0.0]}, "run": {"dtype": "float64", "seed": 2}})
+    sim = Simulation(sc)
+    st = sim.rods
+    st.momentum = st.mass * torch.tensor([[0.3, -0.1, 0.2]], dtype=torch.float64)
+    st.angular_momentum = torch.tensor([[0.0, 0.05, 0.02]], dtype=torch.float64) * 1e4
+    assert 0.01 < float(st.angular_velocity.norm()) < 0.2
+    kT = 1.7
+    counts, dev = {}, []
+    for which in ("torch", rng):
+        gen = torch.Generator().manual_seed(4)
+        crng = CounterRNG(9, "cpu") if which == "counter" else None
+        n = []
+        for rep in range(20):
+            shift = torch.rand(3, generator=gen, dtype=torch.float64) - 0.5
+            x, v, rod = fill_rod_ghosts(shift, 10, kT, 1.0, st, sim.rod_shape, sim.rod_box, sim.rod_periodic, gen,
+                                        torch.float64, "cpu", kernels=make_kernels(False), counter_rng=crng)
+            assert (inside_rods(x.T, st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic,
+                                sim._rod_occupancy()) >= 0).all()
+            d = x.T - st.position
+            rigid = st.velocity + torch.linalg.cross(st.angular_velocity.expand_as(d), d, dim=-1)
+            if which == rng:
+                dev.append(v.T - rigid)
+            n.append(x.shape[1])
+        counts[which] = sum(n)
+    G = counts["torch"]
+    assert G > 20 * 500
+    assert abs(counts[rng] - G) < 4 * math.sqrt(2 * G)
+    w = torch.cat(dev)
+    assert float(w.mean(0).abs().max()) < 4 * math.sqrt(kT / w.shape[0])
+    assert abs(float(w.var(0).mean()) / kT - 1) < 4 * math.sqrt(2 / (3 * w.shape[0]))
