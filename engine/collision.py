@@ -257,8 +257,8 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.mirror(chi_draw)
     chi, gA, gB = ws.k.extended_cell(cnt, nA, s2[1], W, chi_draw, float(c), probability == "bounded")
     # only the particles of colliding cells change (a small fraction of all at the papers' c)
-    flag = ws.get("ext_flag", (M,), dtype=torch.bool)
-    torch.index_select(chi > 0.5, 0, b.cell, out=flag)
+    flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
+    ws.k.extended_flag(flag, b.cell, chi)
     idx = torch.nonzero(flag).squeeze(1)
     m = idx.numel()
     if m == 0:

@@ -30,6 +30,17 @@ def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: flo
         x.copy_(xn - torch.floor(xn * (1.0 / L)) * L)
 
 
+def wrap_xy(x0, x1, L0: float, L1: float):
+    """Fold x and y into [0, L] in one pass (slit: z is bounded by the walls)."""
+    x0.copy_(x0 - torch.floor(x0 * (1.0 / L0)) * L0)
+    x1.copy_(x1 - torch.floor(x1 * (1.0 / L1)) * L1)
+
+
+def wall_flag(flag, z, Lz: float):
+    """flag (uint8) = 1 where z left [0, Lz] (crossed a wall in the last free flight)."""
+    flag.copy_(torch.where((z < 0.0) | (z > Lz), 1, 0).to(torch.uint8))
+
+
 def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, m0: float, m1: float, m2: float,
               nx: int, nxy: int):
     """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
@@ -157,6 +168,11 @@ def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
     return chi, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
 
 
+def extended_flag(flag, cell, chi):
+    """flag (uint8) = 1 for the particles of colliding cells (chi, float 0/1 per cell)."""
+    flag.copy_(torch.where(chi.index_select(0, cell) > 0.5, 1, 0).to(torch.uint8))
+
+
 def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, inA, wn, r0, r1, r2):
     """The particles of colliding cells (indices idx): their cell, half flag, w_n and r."""
     cs.copy_(cell.index_select(0, idx))
@@ -220,13 +236,15 @@ def extended_finish(v0, v1, v2, idx, cs, ins, wns, mb, rs0, rs1, rs2, g, angular
 def rod_skin(cl, flag, v0, v1, v2, par):
     """Clearance bounds of the fluid particles from the rod surfaces (engine.simulation): after a
     streaming step every bound shrinks by the particle's own path |v| dt (+ a dt^2 / 2 under a
-    body force) and by the rods' motion since it was set; flag = 1.0 where the bound falls below
-    the rods' predicted motion, i.e. where the particle may be or become inside a rod this step.
+    body force) and by the rods' motion since it was set; flag (uint8) = 1 where the bound falls
+    below the rods' predicted motion, i.e. where the particle may be or become inside a rod this
+    step (uint8: a bool output made the compiled loop 9x slower, and torch.nonzero of a float flag
+    is 3.5x slower than of uint8; measured, 1.3e6 particles).
     par = [dt, a dt^2 / 2 + rod motion since the last update, predicted rod motion] (a tensor, so
     that new values do not recompile the kernel)."""
     c = cl - torch.sqrt(v0 * v0 + v1 * v1 + v2 * v2) * par[0] - par[1]
     cl.copy_(c)
-    flag.copy_(torch.where(c < par[2], 1.0, 0.0).to(cl.dtype))
+    flag.copy_(torch.where(c < par[2], 1, 0).to(torch.uint8))
 
 
 def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
@@ -235,7 +253,7 @@ def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
     c0 = torch.floor(x0).clamp(0.0, L0 - 1.0).to(torch.int64)
     c1 = torch.floor(x1).clamp(0.0, L1 - 1.0).to(torch.int64)
     c2 = torch.floor(x2).clamp(0.0, L2 - 1.0).to(torch.int64)
-    return count.index_select(0, c0 + L0 * (c1 + L1 * c2)) > 0
+    return torch.where(count.index_select(0, c0 + L0 * (c1 + L1 * c2)) > 0, 1, 0).to(torch.uint8)
 
 
 def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0: float, m1: float,
@@ -359,9 +377,9 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
     return o0, o1, o2, good, x0, x1, x2
 
 
-_NAMES = ("stream_wrap", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "normal_row",
+_NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "normal_row",
           "unit_rows", "srd_rotate", "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_project",
-          "extended_sides", "extended_side_sums", "extended_cell", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
+          "extended_sides", "extended_side_sums", "extended_cell", "extended_flag", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
           "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "uniform_rows", "rod_ghost_points",
           "rod_ghost_state")

@@ -27,7 +27,7 @@ from .workspace import Workspace
 from .observables import make_observers
 from .plan import compile_plan
 from .streaming import (body_force_acceleration, bounce_back_walls, lees_edwards_wrap, stream,
-                        stream_accelerated, wrap_box, wrap_periodic)
+                        stream_accelerated, wrap_box)
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
@@ -200,11 +200,12 @@ class Simulation:
             D = 2.0 * self._rod_md_motion + 1e-3
             par = torch.tensor([dt, self._rod_pending + self._accel_bound * dt * dt, D], dtype=self.dtype,
                                device=self.device)
-            flag = self.ws.get("rod_flag", (N,))
+            flag = self.ws.get("rod_flag", (N,), dtype=torch.uint8)
             v = self.v_fluid
             self.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
             low = torch.nonzero(flag).squeeze(1)
-            covered = self._rod_occ.near(self.x_fluid.index_select(1, low))
+            x = self.x_fluid
+            covered = self._rod_occ.near(torch.stack([x[i].index_select(0, low) for i in range(3)]))
             cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
             near, self._rod_skin = low.index_select(0, covered), min(D, cap)
         dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
@@ -360,8 +361,7 @@ class Simulation:
     def _op_wrap_periodic(self):
         x = self.x_fluid
         if self._walls:
-            for d in (0, 1):
-                wrap_periodic(x, self.cells[d], d)
+            self.ws.k.wrap_xy(x[0], x[1], float(self.cells[0]), float(self.cells[1]))
             return
         wrap_box(x, self._L, self._inv_L, self.ws.get("wrap_tmp", x.shape))
 
@@ -373,7 +373,7 @@ class Simulation:
 
     def _op_bounce_back_walls(self):
         accel = getattr(self, "_accel_x", None)
-        bounce_back_walls(self.x_fluid, self.v_fluid, float(self.cells[2]), self.scene.fluid.dt, accel)
+        bounce_back_walls(self.x_fluid, self.v_fluid, float(self.cells[2]), self.scene.fluid.dt, accel, ws=self.ws)
 
     def _op_grid_shift(self):
         self._shift = torch.rand(3, generator=self.gen, dtype=self.dtype, device=self.device)

@@ -68,22 +68,30 @@ def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):
     return dp
 
 
-def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None):
+def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     """No-slip bounce-back at walls z = 0 and z = Lz at the exact crossing point (thesis L3225,
     v' = -v at the wall). Particles that left [0, Lz] during the last free flight are taken back to
     the crossing point, their velocity reversed there, and streamed for the remaining time.
     `accel_x` is the body-force acceleration along x (a scalar or a per-particle tensor), which
-    does not change the crossing time because it has no z component.
+    does not change the crossing time because it has no z component. `ws`: the run's workspace,
+    for the fused search of the crossing particles.
     Returns the indices of the bounced particles (their momentum change goes to the walls)."""
     z = x[2]
-    out = torch.nonzero((z < 0) | (z > Lz)).squeeze(1)
+    if ws is not None:                      # fused flag (engine.kernels.wall_flag)
+        flag = ws.get("wall_flag", (z.shape[0],), dtype=torch.uint8)
+        ws.k.wall_flag(flag, z, float(Lz))
+        out = torch.nonzero(flag).squeeze(1)
+    else:
+        out = torch.nonzero((z < 0) | (z > Lz)).squeeze(1)
     if out.numel() == 0:
         return out
     zs = z.index_select(0, out)
-    vs = v.index_select(1, out)
+    # row by row: index_select along dim 1 of a strided view of the particle buffer first copies
+    # the whole buffer (5 ms for 300 columns of 1.3e6, measured)
+    vs = torch.stack([v[i].index_select(0, out) for i in range(3)])
     over = torch.where(zs < 0, zs, zs - Lz)            # distance beyond the wall (signed like v_z)
     t_o = (over / vs[2]).clamp(min=0.0, max=dt)          # time since the crossing
-    xs = x.index_select(1, out)
+    xs = torch.stack([x[i].index_select(0, out) for i in range(3)])
     xc = xs - vs * t_o
     vc = vs.clone()
     if accel_x is not None:
