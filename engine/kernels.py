@@ -346,6 +346,23 @@ def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
         v[i].copy_(u[:, i])
 
 
+def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: float, L0: float, L1: float,
+                      L2: float, m0: float, m1: float, m2: float):
+    """Momentum and angular momentum the rod ghosts gained in the collision (eq. (3.16): handed to
+    their rods): per-rod sums of m (v_after - v_before) and of arm x that, arm the minimum image of
+    x - r_rod (m_i = 1.0 where direction i is periodic), into out (6 row list: P, L)."""
+    d0 = x0 - pos[0].index_select(0, rod)
+    d1 = x1 - pos[1].index_select(0, rod)
+    d2 = x2 - pos[2].index_select(0, rod)
+    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
+    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
+    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    p0, p1, p2 = mass * (a0 - b0), mass * (a1 - b1), mass * (a2 - b2)
+    vals = (p0, p1, p2, d1 * p2 - d2 * p1, d2 * p0 - d0 * p2, d0 * p1 - d1 * p0)
+    for o, val in zip(out, vals):
+        o.index_add_(0, rod, val)
+
+
 def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
     """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
 
@@ -382,7 +399,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_sides", "extended_side_sums", "extended_cell", "extended_flag", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
           "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "uniform_rows", "rod_ghost_points",
-          "rod_ghost_state")
+          "rod_ghost_state", "rod_ghost_impulse")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
@@ -390,7 +407,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread.
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
-          "extended_finish",
+          "extended_finish", "rod_ghost_impulse",
           "flow_field_bins")
 
 

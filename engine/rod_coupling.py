@@ -357,15 +357,18 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     return x_g, v_g, rod
 
 
-def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic):
+def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic, kernels=None):
     """Momentum and angular momentum the rod ghosts gained in the collision (eq. 3.16: they are
-    handed to the rods). Returns (dP, dL) (R, 3)."""
+    handed to the rods), one fused pass (kernels.rod_ghost_impulse). Returns (dP, dL) (R, 3)."""
+    from .kernels import eager_kernels
+    kern = kernels or eager_kernels()
     Rn = rods.position.shape[0]
-    dp = mass * (v_after - v_before).T                                   # (G, 3)
-    arm = _min_image(x_g.T - rods.position.index_select(0, rod), box, periodic)
-    dP = torch.zeros(Rn, 3, dtype=dp.dtype, device=dp.device).index_add_(0, rod, dp)
-    dL = torch.zeros_like(dP).index_add_(0, rod, torch.linalg.cross(arm, dp, dim=-1))
-    return dP, dL
+    out = torch.zeros(6, Rn, dtype=v_after.dtype, device=v_after.device)
+    flags = [1.0 if p else 0.0 for p in periodic]
+    kern.rod_ghost_impulse(list(out.unbind(0)), x_g[0], x_g[1], x_g[2], v_before[0], v_before[1], v_before[2],
+                           v_after[0], v_after[1], v_after[2], rod, list(rods.position.T.to(x_g.dtype)),
+                           float(mass), float(box[0]), float(box[1]), float(box[2]), *flags)
+    return out[0:3].T.contiguous(), out[3:6].T.contiguous()
 
 
 def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4, near=None,

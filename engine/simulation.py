@@ -254,7 +254,7 @@ class Simulation:
         if gx.shape[1]:
             v_after = self._v[:, start:start + gx.shape[1]]
             dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, self.scene.fluid.mass, self.rods,
-                                            self.rod_box, self.rod_periodic)
+                                            self.rod_box, self.rod_periodic, kernels=self.ws.k)
             self._rod_dP += dP
             self._rod_dL += dL
         self._rod_ghost = None

@@ -158,11 +158,21 @@ def _cell_list_pairs(x: torch.Tensor, rod_id: torch.Tensor, box, periodic, rc: f
     return torch.cat(ii), torch.cat(jj)
 
 
-def _all_pairs(x, rod_id):
+_PAIRS = {}
+
+
+def _all_pairs(x, rod_id, nrod):
+    """All pairs i < j of spheres of different rods (cached per number of rods and spheres: the
+    MD substeps call this with the same rods many times)."""
     S = x.shape[0]
-    i, j = torch.triu_indices(S, S, offset=1, device=x.device)
-    keep = rod_id[i] != rod_id[j]
-    return i[keep], j[keep]
+    key = (S, int(nrod), str(x.device))
+    if key not in _PAIRS:
+        if len(_PAIRS) > 16:
+            _PAIRS.clear()
+        i, j = torch.triu_indices(S, S, offset=1, device=x.device)
+        keep = rod_id[i] != rod_id[j]
+        _PAIRS[key] = (i[keep], j[keep])
+    return _PAIRS[key]
 
 
 def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
@@ -185,7 +195,7 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
     if neighbour == "cells":
         i, j = _cell_list_pairs(x, rod_id, box, periodic, rc)
     elif neighbour == "brute":
-        i, j = _all_pairs(x, rod_id)
+        i, j = _all_pairs(x, rod_id, nrod)
     else:
         raise ValueError("neighbour must be 'cells' or 'brute'")
     dx = _min_image(x[i] - x[j], box, periodic)
