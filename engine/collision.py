@@ -257,12 +257,15 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     b.grid.mirror(chi_draw)
     chi, gA, gB = ws.k.extended_cell(cnt, nA, s2[1], W, chi_draw, float(c), probability == "bounded")
     # only the particles of colliding cells change (a small fraction of all at the papers' c)
+    # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
+    # compiled float-to-flag loop and a float nonzero; measured)
+    collides = chi > 0.5
     flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
-    ws.k.extended_flag(flag, b.cell, chi)
+    torch.index_select(collides.to(torch.uint8), 0, b.cell, out=flag)
     idx = torch.nonzero(flag).squeeze(1)
     m = idx.numel()
     if m == 0:
-        return chi > 0.5
+        return collides
     cs = torch.empty(m, dtype=torch.int64, device=dev)
     ins, wns, mb = (torch.empty(m, dtype=dtype, device=dev) for _ in range(3))
     rs = torch.empty(3, m, dtype=dtype, device=dev)
@@ -287,4 +290,4 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         omega, xc = cell_angular_velocity(ws, n_coll, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
         table += omega + xc
     ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
-    return chi > 0.5
+    return collides

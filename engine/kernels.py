@@ -168,11 +168,6 @@ def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
     return chi, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
 
 
-def extended_flag(flag, cell, chi):
-    """flag (uint8) = 1 for the particles of colliding cells (chi, float 0/1 per cell)."""
-    flag.copy_(torch.where(chi.index_select(0, cell) > 0.5, 1, 0).to(torch.uint8))
-
-
 def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, inA, wn, r0, r1, r2):
     """The particles of colliding cells (indices idx): their cell, half flag, w_n and r."""
     cs.copy_(cell.index_select(0, idx))
@@ -396,7 +391,7 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "normal_row",
           "unit_rows", "srd_rotate", "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_project",
-          "extended_sides", "extended_side_sums", "extended_cell", "extended_flag", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
+          "extended_sides", "extended_side_sums", "extended_cell", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
           "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "uniform_rows", "rod_ghost_points",
           "rod_ghost_state", "rod_ghost_impulse")
