@@ -237,21 +237,20 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
     e = list(ncell.unbind(0))
     inA = ws.get("ext_inA", (M,))
-    proj = ws.get("ext_proj", (M,))
     wn = ws.get("ext_wn", (M,))
     r = b.r
-    # n . r and w_n per particle; centre of mass along n and sum w_n per cell
-    ws.k.extended_project(proj, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e)
-    s1 = ws.zeros("ext_s1", (2, C))
-    ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [proj, wn])
+    # centre of mass per cell: sum r (a scatter without gathers), then n . x_xi
+    s1 = ws.zeros("ext_s1", (3, C))
+    ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
     b.grid.fold(s1)
-    xcn = s1[0].mul_(inv_n)                                          # n . x_xi
-    W = s1[1]
-    # halves A (n . (x - x_xi) > 0) and B; particles and normal momentum of A
-    ws.k.extended_sides(inA, b.cell, proj, xcn)
-    s2 = ws.zeros("ext_s2", (2, C))
+    xcn = (ncell * s1).sum(0).mul_(inv_n)                            # n . x_xi
+    # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0 (one gather pass); then
+    # the sums of w_n, and of the particles and the normal momentum of half A
+    ws.k.extended_sides(inA, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e, xcn)
+    s2 = ws.zeros("ext_s2", (3, C))
     ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
     b.grid.fold(s2)
+    W = s2[2]
     nA = s2[0]
     chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
     b.grid.mirror(chi_draw)

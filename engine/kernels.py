@@ -128,27 +128,24 @@ def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
-def extended_project(proj, wn, cell, r0, r1, r2, v0, v1, v2, n):
-    """Extended rule (paper I eqs. (2)-(9)): per particle n . r and the normal velocity
-    w_n = n . v, n the cell's plane normal (a per-cell 3 row list, gathered by cell). Gathers and
-    scatter sums are kept in separate loops: fused into one loop they ran 1.5x slower than apart
-    (measured, L = 64, one core)."""
+def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
+    """Extended rule (paper I eqs. (2)-(9)): per particle the normal velocity w_n = n . v and the
+    half relative to the plane through the cell's centre of mass, inA = 1.0 where
+    n . r > n . x_xi (half A), else 0.0 (a float flag: a bool output made the compiled loop
+    scalar). n (plane normal, 3 row list) and xcn = n . x_xi are per-cell tables gathered by
+    cell. Gathers and scatter sums are separate loops: fused they ran 1.5x slower (measured)."""
     n0, n1, n2 = (t.index_select(0, cell) for t in n)
-    proj.copy_(n0 * r0 + n1 * r1 + n2 * r2)
+    p = n0 * r0 + n1 * r1 + n2 * r2
+    inA.copy_(torch.where(p > xcn.index_select(0, cell), 1.0, 0.0).to(p.dtype))
     wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
 
 
-def extended_sides(inA, cell, proj, xcn):
-    """Halves relative to the plane through the centre of mass (xcn[cell] = n . x_xi): inA = 1.0
-    where n . (x - x_xi) > 0 (half A), else 0.0 (a float flag: a bool output made the compiled
-    loop scalar)."""
-    inA.copy_(torch.where(proj > xcn.index_select(0, cell), 1.0, 0.0).to(proj.dtype))
-
-
 def extended_side_sums(out, cell, inA, wn):
-    """Per-cell sums of [inA, inA w_n] (particles and normal momentum of half A)."""
+    """Per-cell sums of [inA, inA w_n, w_n] (particles and normal momentum of half A, and of the
+    cell)."""
     out[0].index_add_(0, cell, inA)
     out[1].index_add_(0, cell, inA * wn)
+    out[2].index_add_(0, cell, wn)
 
 
 def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
@@ -389,12 +386,12 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
     return o0, o1, o2, good, x0, x1, x2
 
 
-_NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows", "normal_rows", "normal_row",
-          "unit_rows", "srd_rotate", "at_sums", "at_finish", "at_a_sums", "at_a_finish", "extended_project",
-          "extended_sides", "extended_side_sums", "extended_cell", "extended_gather", "extended_sums", "extended_kicks", "extended_torque",
-          "extended_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "cell_rotation", "flow_field_bins", "uniform_rows", "rod_ghost_points",
-          "rod_ghost_state", "rod_ghost_impulse")
+_NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",
+          "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
+          "at_a_sums", "at_a_finish", "extended_sides", "extended_side_sums", "extended_cell", "extended_gather",
+          "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
+          "rod_clearance", "cell_rotation", "flow_field_bins", "rod_ghost_points", "rod_ghost_state",
+          "rod_ghost_impulse")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
