@@ -290,6 +290,14 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
         pl = proj.power_law(n, r_min=r_min, r_max=0.45 * W)
         exps[name] = {"mode": n, "exponent": pl.exponent, "error": pl.exponent_error, "expected": expected,
                       "r_squared": pl.r_squared, "r_range": [pl.x_min, pl.x_max]}
+    if kind == "bulk":
+        # what a point force / source dipole shows in the same periodic box, binned and fitted the
+        # same way (analysis.periodic_stokes): the size of the periodic-image effect on the fit
+        from analysis.periodic_stokes import PeriodicDipoleFlow
+        for name in ("source_dipole", "force_dipole"):
+            ref = PeriodicDipoleFlow(name, W).compute()
+            p, pe = ref.exponent(r_min, 0.45 * W, bins_r=48, field_r_max=0.5 * W)
+            exps[name]["periodic_point_dipole"] = {"exponent": p, "error": pe}
     lead = "force_dipole" if kind == "bulk" else "source_dipole"
     out = {"case": "multipoles", "kind": kind, "rule": rule, **f, "cells": [W, W, Lz], "steps": steps,
            "equilibration": eq, "aspect_ratio": aspect_ratio, "chi": chi, "B1": B1, "seed": seed,

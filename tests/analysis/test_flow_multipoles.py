@@ -43,3 +43,27 @@ def test_bad_flow_grids():
         BulkMultipoles().compute(np.arange(3) + 1.0, np.linspace(0, np.pi, 5), np.zeros((5, 3)))
     with pytest.raises(ValueError, match="one period"):
         SlitMultipoles().compute(np.arange(3) + 1.0, np.linspace(0, np.pi, 20), np.zeros((3, 20)))
+
+
+def test_periodic_dipole_reference_flow():
+    """analysis.periodic_stokes: spectral Stokes flow of a force dipole and potential flow of a
+    source dipole in a periodic cube (L = 64). Where the images are still weak (r = 5-10) the
+    source dipole decays as r^-3 and the force dipole has its unbounded amplitude F a/(4 pi eta r^2)
+    (to 12 %: the Gaussian poles' near field and the first images); farther out the images cut the force dipole's mode well
+    below r^-2, which is why fits in small boxes come out steeper."""
+    import numpy as np
+    from analysis.multipoles import BulkMultipoles
+    from analysis.periodic_stokes import PeriodicDipoleFlow
+    src = PeriodicDipoleFlow("source_dipole", 64).compute()
+    p, pe = src.exponent(5, 10, bins_r=48)
+    assert abs(p + 3.0) < 0.05
+    fd = PeriodicDipoleFlow("force_dipole", 64).compute()
+    r, a, u = fd.radial_field(32, 48, 36)
+    m2 = BulkMultipoles(n_max=3).compute(r, a, np.nan_to_num(u)).modes[2] * r ** 2 / fd.unit_amplitude()
+    near = (r > 6) & (r < 10)
+    assert np.all(np.abs(m2[near] - 1) < 0.12)
+    far = (r > 20) & (r < 28)
+    assert np.all(m2[far] < 0.85)
+    # the divergence-free field has no radial mode 0 (no net source)
+    m0 = BulkMultipoles(n_max=3).compute(r, a, np.nan_to_num(u)).modes[0]
+    assert np.abs(m0[near]).max() < 0.02 * np.abs(m2[near] * fd.unit_amplitude() / r[near] ** 2).max()
