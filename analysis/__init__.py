@@ -13,6 +13,7 @@ from .io import RodTrajectory, TrajectoryError, read_rod_trajectory, write_rod_t
 from .local_area_fraction import LocalAreaFraction, periodic_voronoi_areas
 from .multipoles import BulkMultipoles, SlitMultipoles
 from .order import OrderParameters
+from .periodic_stokes import PeriodicDipoleFlow
 from .spectrum import PowerLawFit, PowerSpectrum, fit_power_law, hankel_power_spectrum
 from .states import STATES, StateDecision, StateFeatures, StateThresholds, classify_state
 from .summary import RunAnalysis, summary_table, write_summary_table
@@ -22,7 +23,7 @@ __all__ = [
     "write_rod_trajectory", "RodClusters", "LocalAreaFraction", "periodic_voronoi_areas",
     "VelocityPairCorrelation", "OrientationalPairCorrelation", "OrientationalAutocorrelation",
     "PowerSpectrum", "PowerLawFit", "fit_power_law", "hankel_power_spectrum", "OrderParameters",
-    "CoarseGrainedVelocityField", "spectral_vorticity", "BulkMultipoles", "SlitMultipoles",
+    "CoarseGrainedVelocityField", "spectral_vorticity", "BulkMultipoles", "SlitMultipoles", "PeriodicDipoleFlow",
     "STATES", "StateThresholds", "StateFeatures", "StateDecision", "classify_state",
     "RunAnalysis", "summary_table", "write_summary_table",
 ]
