@@ -67,3 +67,15 @@ def test_periodic_dipole_reference_flow():
     # the divergence-free field has no radial mode 0 (no net source)
     m0 = BulkMultipoles(n_max=3).compute(r, a, np.nan_to_num(u)).modes[0]
     assert np.abs(m0[near]).max() < 0.02 * np.abs(m2[near] * fd.unit_amplitude() / r[near] ** 2).max()
+
+
+def test_periodic_hele_shaw_dipole_reference_flow():
+    """Height-averaged Hele-Shaw flow (Darcy, periodic square L = 128): a source dipole decays as
+    rho^-2 (mode 1) and a force dipole as rho^-3 (mode 2) where the images are weak (rho = 5-10),
+    the exponents of paper 1 eq. (9); farther out the images flatten the source dipole."""
+    from analysis.periodic_stokes import PeriodicDipoleFlow
+    src = PeriodicDipoleFlow("source_dipole", 128, geometry="slit").compute()
+    assert abs(src.exponent(5, 10, bins_r=48)[0] + 2.0) < 0.05
+    assert src.exponent(20, 57, bins_r=48)[0] > -1.9
+    fd = PeriodicDipoleFlow("force_dipole", 128, geometry="slit").compute()
+    assert abs(fd.exponent(5, 10, bins_r=48)[0] + 3.0) < 0.08
