@@ -303,6 +303,32 @@ def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1:
     counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))
 
 
+def ghost_cut_cells(flag, lo, span, pos, ax, s, sy: int, sz: int, S: int, half: float, r_in: float,
+                    r_out: float):
+    """Candidate ghost cells of the rods (eq. (3.16)): slot i of flag (R S slots) is cell
+    (ox, oy, oz) of rod i // S's box of shifted cells, S = sx sy sz (o = unravel(i mod S), the
+    cell lo[rod] + o); flag (uint8) = 1 where the cell lies inside the rod's box (o < span) and
+    its centre (lab frame, minus the grid shift s) is between r_in and r_out from the rod's axis
+    segment (centre +- half e): cells the surface may cut. lo, span, pos, ax: rows (3 lists) per
+    rod."""
+    i = torch.arange(flag.shape[0], dtype=torch.int64, device=flag.device)
+    rod = i // S
+    j = i - rod * S
+    ox = j // (sy * sz)
+    oy = (j // sz) % sy
+    oz = j % sz
+    valid = (ox < span[0].index_select(0, rod)) & (oy < span[1].index_select(0, rod)) & \
+        (oz < span[2].index_select(0, rod))
+    d0 = (lo[0].index_select(0, rod) + ox).to(s.dtype) + 0.5 - s[0] - pos[0].index_select(0, rod)
+    d1 = (lo[1].index_select(0, rod) + oy).to(s.dtype) + 0.5 - s[1] - pos[1].index_select(0, rod)
+    d2 = (lo[2].index_select(0, rod) + oz).to(s.dtype) + 0.5 - s[2] - pos[2].index_select(0, rod)
+    e0, e1, e2 = ax[0].index_select(0, rod), ax[1].index_select(0, rod), ax[2].index_select(0, rod)
+    t = (d0 * e0 + d1 * e1 + d2 * e2).clamp(-half, half)
+    q0, q1, q2 = d0 - t * e0, d1 - t * e1, d2 - t * e2
+    dist = torch.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+    flag.copy_(torch.where(valid & (dist < r_out) & (dist > r_in), 1, 0).to(torch.uint8))
+
+
 def rod_ghost_points(p0, p1, p2, clear, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
                      L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float, n_max: float,
                      radius: float):
@@ -390,7 +416,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
           "at_a_sums", "at_a_finish", "extended_sides", "extended_side_sums", "extended_cell", "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "cell_rotation", "flow_field_bins", "rod_ghost_points", "rod_ghost_state",
+          "rod_clearance", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
           "rod_ghost_impulse")
 
 

@@ -299,27 +299,26 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     hi = torch.floor(ends.max(0).values + shape.radius + s).to(torch.int64)
     span = hi - lo + 1
     sx, sy, sz = (int(span[:, i].max()) for i in range(3))
-    g = torch.meshgrid(torch.arange(sx, device=device), torch.arange(sy, device=device),
-                       torch.arange(sz, device=device), indexing="ij")
-    off = torch.stack([t.reshape(-1) for t in g], 1)
-    keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)
-    corner = (lo.unsqueeze(1) + off.unsqueeze(0))[keep]                          # (Q, 3) shifted cells
-    rod_of_cell = torch.arange(Rn, device=device).unsqueeze(1).expand_as(keep)[keep]
-    # only cells that can intersect the rod: centre within R + sqrt(3)/2 of the axis segment
+    S = sx * sy * sz
+    from .kernels import eager_kernels
+    kern = kernels or eager_kernels()
+    # only cells that can intersect the rod: centre within R + sqrt(3)/2 of the axis segment.
     # Cells entirely inside the rod hold no fluid: their ghosts would only collide among
     # themselves and add spurious torque noise, so they are skipped. The union of spheres is
     # at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis.
-    centre = corner.to(dtype) + 0.5 - s
-    dist = capsule_distance(centre, rod_of_cell, rods.position, e, half)
     waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))
-    cut = (dist < shape.radius + 0.8661) & (dist > waist - 0.8661)
-    corner, rod_of_cell = corner[cut], rod_of_cell[cut]
+    flag = torch.empty(Rn * S, dtype=torch.uint8, device=device)
+    kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
+                         s.view(3), sy, sz, S, float(half), waist - 0.8661, shape.radius + 0.8661)
+    sel = torch.nonzero(flag).squeeze(1)
+    rod_of_cell = sel // S
+    j = sel - rod_of_cell * S
+    off = torch.stack((j // (sy * sz), (j // sz) % sy, j % sz), 1)
+    corner = lo.index_select(0, rod_of_cell) + off                                # (Q, 3) shifted cells
     lam = torch.full((corner.shape[0],), float(n0), dtype=torch.float32, device=device)
     k = torch.poisson(lam, generator=gen).to(torch.int64)
     cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
     P = int(cell_of_pt.numel())
-    from .kernels import eager_kernels
-    kern = kernels or eager_kernels()
     crng = counter_rng
     u = torch.empty(3, P, dtype=dtype, device=device)
     if crng is not None:
