@@ -1,6 +1,7 @@
 """Cost of squirmer rods: a Hele-Shaw slit with rods at area fraction phi against the same slit
 without rods (`mpcd bench --slit 18 --rods-phi 0.4`), per step, with the per-operation
-breakdown, and the memory bandwidth measured in the same run.
+breakdown, and the memory bandwidth measured in the same run. Each configuration runs `--repeats`
+times, alternating with and without rods; the ratio is that of the median step times.
 
     python benchmarks/bench_rods.py [--cells 60] [--n0 10,20] [--threads 1,2]
 
@@ -41,20 +42,29 @@ def main():
     ap.add_argument("--phi", type=float, default=0.4)
     ap.add_argument("--rule", default="extended")
     ap.add_argument("--aspect-ratio", type=float, default=2.5)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="alternating runs with and without rods; the ratio is that of the median step times "
+                         "(single runs on this VM scatter by +-15 %%)")
     a = ap.parse_args()
-    rows, lines = [], ["| n0 | threads | rods | step ms without rods | step ms with rods | ratio | rod operations ms | "
+    rows, lines = [], ["| n0 | threads | rods | step ms without rods (median) | step ms with rods (median) | ratio | rod operations ms | "
                        "copy GB/s |", "|---|---|---|---|---|---|---|---|"]
     machine = f"{platform.node()} {platform.machine()} {os.cpu_count()} cores"
     for th in (int(t) for t in a.threads.split(",")):
         bw = bandwidth(th)
         for n0 in (float(x) for x in a.n0.split(",")):
-            base = run(a.cells, n0, 0.0, th, a.steps, a.rule, a.aspect_ratio)
-            rods = run(a.cells, n0, a.phi, th, a.steps, a.rule, a.aspect_ratio)
-            t0 = sum(base["breakdown_ms"].values())
-            t1 = sum(rods["breakdown_ms"].values())
+            bases, rodss = [], []
+            for _ in range(a.repeats):
+                bases.append(run(a.cells, n0, 0.0, th, a.steps, a.rule, a.aspect_ratio))
+                rodss.append(run(a.cells, n0, a.phi, th, a.steps, a.rule, a.aspect_ratio))
+            t0s = sorted(sum(b["breakdown_ms"].values()) for b in bases)
+            t1s = sorted(sum(r["breakdown_ms"].values()) for r in rodss)
+            t0, t1 = t0s[len(t0s) // 2], t1s[len(t1s) // 2]
+            base = min(bases, key=lambda b: abs(sum(b["breakdown_ms"].values()) - t0))
+            rods = min(rodss, key=lambda r: abs(sum(r["breakdown_ms"].values()) - t1))
             rod_ms = {k: round(v, 2) for k, v in rods["breakdown_ms"].items() if k in ROD_OPS}
             row = {"cells": [a.cells, a.cells, 18], "n0": n0, "threads": th, "phi": a.phi, "n_rods": rods["n_rods"],
                    "rule": a.rule, "step_ms_without": t0, "step_ms_with": t1, "ratio": t1 / t0,
+                   "step_ms_without_all": t0s, "step_ms_with_all": t1s,
                    "rod_ops_ms": rod_ms, "breakdown_without": base["breakdown_ms"],
                    "breakdown_with": rods["breakdown_ms"], "copy_bandwidth_GBs": bw, "machine": machine,
                    "commands": [base["command"], rods["command"]]}
