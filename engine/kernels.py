@@ -248,18 +248,20 @@ def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
     return torch.where(count.index_select(0, c0 + L0 * (c1 + L1 * c2)) > 0, 1, 0).to(torch.uint8)
 
 
+def _min_image_rows(d0, d1, d2, L0: float, L1: float, L2: float, m0: float, m1: float, m2: float):
+    """Minimum image of separation rows (m_i = 1.0 where direction i is periodic, else 0.0)."""
+    return (d0 - m0 * L0 * torch.round(d0 * (1.0 / L0)), d1 - m1 * L1 * torch.round(d1 * (1.0 / L1)),
+            d2 - m2 * L2 * torch.round(d2 * (1.0 / L2)))
+
+
 def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0: float, m1: float,
                   m2: float, spacing: float, half_n: float, n_max: float, radius: float):
     """Distance of points from the surface of rods `rod` (per point): |x - c_k| - R with c_k the
     sphere centre nearest along the axis (negative inside the union of spheres). pos, ax: rows
     (3 lists) of the rods' centres and axes; m_i = 1.0 where direction i is periodic (minimum
     image), else 0.0; half_n = (N_sq - 1)/2, n_max = N_sq - 1 (spacing 0: one sphere)."""
-    d0 = p0 - pos[0].index_select(0, rod)
-    d1 = p1 - pos[1].index_select(0, rod)
-    d2 = p2 - pos[2].index_select(0, rod)
-    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
-    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
-    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    d0, d1, d2 = _min_image_rows(p0 - pos[0].index_select(0, rod), p1 - pos[1].index_select(0, rod),
+                                 p2 - pos[2].index_select(0, rod), L0, L1, L2, m0, m1, m2)
     e0, e1, e2 = ax[0].index_select(0, rod), ax[1].index_select(0, rod), ax[2].index_select(0, rod)
     s = d0 * e0 + d1 * e1 + d2 * e2
     k = torch.round(s * (1.0 / max(spacing, 1e-30)) + half_n).clamp(0.0, n_max)
@@ -276,12 +278,7 @@ def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1:
     rho = |d_xy|, phi = signed angle from e_xy in [0, 2 pi) (e_xy normalised by the caller).
     Sums u_r and counts into the flat (n_r n_a + 1) float64 tables; particles beyond r_max (or
     at r = 0) go to the last, discarded bin. m_i = 1.0 where direction i is periodic."""
-    d0 = x0 - pos[0]
-    d1 = x1 - pos[1]
-    d2 = x2 - pos[2]
-    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
-    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
-    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    d0, d1, d2 = _min_image_rows(x0 - pos[0], x1 - pos[1], x2 - pos[2], L0, L1, L2, m0, m1, m2)
     if slit:
         r = torch.sqrt(d0 * d0 + d1 * d1)
         inv = 1.0 / r.clamp(min=1e-12)
@@ -369,12 +366,8 @@ def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: f
     """Momentum and angular momentum the rod ghosts gained in the collision (eq. (3.16): handed to
     their rods): per-rod sums of m (v_after - v_before) and of arm x that, arm the minimum image of
     x - r_rod (m_i = 1.0 where direction i is periodic), into out (6 row list: P, L)."""
-    d0 = x0 - pos[0].index_select(0, rod)
-    d1 = x1 - pos[1].index_select(0, rod)
-    d2 = x2 - pos[2].index_select(0, rod)
-    d0 = d0 - m0 * L0 * torch.round(d0 * (1.0 / L0))
-    d1 = d1 - m1 * L1 * torch.round(d1 * (1.0 / L1))
-    d2 = d2 - m2 * L2 * torch.round(d2 * (1.0 / L2))
+    d0, d1, d2 = _min_image_rows(x0 - pos[0].index_select(0, rod), x1 - pos[1].index_select(0, rod),
+                                 x2 - pos[2].index_select(0, rod), L0, L1, L2, m0, m1, m2)
     p0, p1, p2 = mass * (a0 - b0), mass * (a1 - b1), mass * (a2 - b2)
     vals = (p0, p1, p2, d1 * p2 - d2 * p1, d2 * p0 - d0 * p2, d0 * p1 - d1 * p0)
     for o, val in zip(out, vals):

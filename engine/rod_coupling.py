@@ -27,6 +27,7 @@ import torch
 from .errors import SimulationError
 from .rod_geometry import RodShape, nearest_sphere_index, norm3
 from .squirmer import rod_surface_slip
+from .streaming import gather_columns
 
 
 def _min_image(d, box, periodic):
@@ -39,9 +40,8 @@ def _min_image(d, box, periodic):
 
 
 def _columns(x, idx):
-    """x[:, idx].T as (P, 3), gathered row by row (index_select along dim 1 of a strided view
-    of the particle buffer first copies the whole buffer)."""
-    return torch.stack([x[i].index_select(0, idx) for i in range(3)], 1)
+    """x[:, idx].T as (P, 3) (streaming.gather_columns, row by row)."""
+    return gather_columns(x, idx).T
 
 
 class RodOccupancy:
@@ -50,11 +50,13 @@ class RodOccupancy:
     `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
     (index -1 = none) as a (P, K) tensor."""
 
-    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = 0.5, kernels=None):
+    MARGIN = 0.5      # default margin: cells listed for a rod cover every point within it
+
+    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = MARGIN, kernels=None):
         from .kernels import eager_kernels
         self.k = kernels or eager_kernels()          # engine.kernels: fused near/inside tests
         dev = positions.device
-        self.box, self.periodic = [float(b) for b in box], periodic
+        self.box, self.periodic, self.margin = [float(b) for b in box], periodic, float(margin)
         self.dims = [int(round(b)) for b in box]
         Lx, Ly, Lz = self.dims
         half = 0.5 * shape.length - shape.radius            # end-sphere centres at +-half

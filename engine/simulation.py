@@ -26,7 +26,7 @@ from .grid import Grid, bin_particles, fill_wall_ghosts, unbin_lees_edwards
 from .workspace import Workspace
 from .observables import make_observers
 from .plan import compile_plan
-from .streaming import (body_force_acceleration, bounce_back_walls, lees_edwards_wrap, stream,
+from .streaming import (body_force_acceleration, bounce_back_walls, gather_columns, lees_edwards_wrap, stream,
                         stream_accelerated, wrap_box)
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -137,8 +137,8 @@ class Simulation:
         self.rod_stats = {"bounced": 0, "repaired": 0}
         # clearance bounds of the fluid from the rods (see _op_bounce_back_rods); None: test all
         self._rod_cl, self._rod_pending, self._rod_md_motion, self._rod_skin = None, 0.0, 0.0, 0.0
-        self._rod_occ_margin = 0.5                   # RodOccupancy's default margin
-        self._rod_skin_on = math.sqrt(3.0 * f.kT / f.mass) * f.dt < 0.1 * self._rod_occ_margin
+        from .rod_coupling import RodOccupancy
+        self._rod_skin_on = math.sqrt(3.0 * f.kT / f.mass) * f.dt < 0.1 * RodOccupancy.MARGIN
         bf = self.scene.boundaries.body_force
         self._accel_bound = 0.0 if bf.kind == "none" else float(max(abs(float(g)) for g in bf.g)) * math.sqrt(3.0)
         # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
@@ -179,11 +179,11 @@ class Simulation:
         # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
         # moved by more than half its margin since it was built: it then still covers every
         # point within 0.25 a0 of every rod.
-        if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.25:
+        if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.5 * self._rod_occ.margin:
             self._rod_occ = self._rod_occupancy()
             self._rod_occ_pos, self._rod_occ_axis = self.rods.position.clone(), self.rods.axis.clone()
         reach = self._rod_reach()
-        cap = self._rod_occ_margin - reach      # farther than this from every rod not listed in its cell
+        cap = self._rod_occ.margin - reach      # farther than this from every rod not listed in its cell
         self._rod_bb_ref = (self.rods.position.clone(), self.rods.axis.clone())
         # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
         # distance from the rod surfaces; a step lowers it by the particle's path and the rods'
@@ -205,7 +205,7 @@ class Simulation:
             self.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
             low = torch.nonzero(flag).squeeze(1)
             x = self.x_fluid
-            covered = self._rod_occ.near(torch.stack([x[i].index_select(0, low) for i in range(3)]))
+            covered = self._rod_occ.near(gather_columns(x, low))
             cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
             near, self._rod_skin = low.index_select(0, covered), min(D, cap)
         dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,

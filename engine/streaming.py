@@ -68,6 +68,13 @@ def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):
     return dp
 
 
+def gather_columns(x, idx):
+    """x[:, idx] as a (3, P) tensor, gathered row by row: index_select along dim 1 of a strided
+    view of the particle buffer first copies the whole buffer (5 ms for 300 columns of 1.3e6,
+    measured)."""
+    return torch.stack([x[i].index_select(0, idx) for i in range(3)])
+
+
 def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     """No-slip bounce-back at walls z = 0 and z = Lz at the exact crossing point (thesis L3225,
     v' = -v at the wall). Particles that left [0, Lz] during the last free flight are taken back to
@@ -86,12 +93,10 @@ def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     if out.numel() == 0:
         return out
     zs = z.index_select(0, out)
-    # row by row: index_select along dim 1 of a strided view of the particle buffer first copies
-    # the whole buffer (5 ms for 300 columns of 1.3e6, measured)
-    vs = torch.stack([v[i].index_select(0, out) for i in range(3)])
+    vs = gather_columns(v, out)
     over = torch.where(zs < 0, zs, zs - Lz)            # distance beyond the wall (signed like v_z)
     t_o = (over / vs[2]).clamp(min=0.0, max=dt)          # time since the crossing
-    xs = torch.stack([x[i].index_select(0, out) for i in range(3)])
+    xs = gather_columns(x, out)
     xc = xs - vs * t_o
     vc = vs.clone()
     if accel_x is not None:
