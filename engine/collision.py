@@ -229,32 +229,37 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     Returns chi (n_cells,) bool, the cells that collided."""
     C, M = b.n_cells, v.shape[1]
     dtype, dev = v.dtype, v.device
-    dirs = EXTENDED_DIRECTIONS.to(dtype=dtype, device=dev)
-    k = torch.randint(0, 13, (C,), generator=gen, device=dev)
-    b.grid.mirror(k)
+    d = list(EXTENDED_DIRECTIONS.to(dtype=dtype, device=dev).unbind(0))   # the 13 normals, 3 rows
+    # per cell two uniforms: the direction number kf = floor(13 u) (as a float) and the draw of chi
+    u = ws.get("ext_u", (3, C))
+    if ws.counter_rng is not None:
+        ws.k.uniform_rows(u[0], u[1], u[2], ws.counter_rng.next_key())
+    else:
+        torch.rand(2, C, generator=gen, dtype=dtype, device=dev, out=u[0:2])
+    kf = u[0].mul_(13.0).floor_().clamp_(max=12.0)
+    b.grid.mirror(u[0:2])
+    e3 = ws.get("ext_e", (3, C))
+    ws.k.extended_normals(e3[0], e3[1], e3[2], kf, d[0], d[1], d[2])
+    e = list(e3.unbind(0))
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
-    ncell = dirs.index_select(1, k)                                  # plane normal per cell (3, C)
-    e = list(ncell.unbind(0))
-    inA = ws.get("ext_inA", (M,))
-    wn = ws.get("ext_wn", (M,))
     r = b.r
-    # centre of mass per cell: sum r (a scatter without gathers), then n . x_xi
+    # centre of mass per cell: sum r (a scatter without gathers: per-particle gathers of the
+    # normal cost more than the two extra rows, measured), then n . x_xi
     s1 = ws.zeros("ext_s1", (3, C))
     ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
     b.grid.fold(s1)
-    xcn = (ncell * s1).sum(0).mul_(inv_n)                            # n . x_xi
-    # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0 (one gather pass); then
-    # the sums of w_n, and of the particles and the normal momentum of half A
+    xcn = (e3 * s1).sum(0).mul_(inv_n)
+    # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0; then the sums of the
+    # particles and the normal momentum of half A, and of w_n
+    inA = ws.get("ext_inA", (M,))
+    wn = ws.get("ext_wn", (M,))
     ws.k.extended_sides(inA, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e, xcn)
     s2 = ws.zeros("ext_s2", (3, C))
     ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
     b.grid.fold(s2)
-    W = s2[2]
-    nA = s2[0]
-    chi_draw = torch.rand(C, generator=gen, dtype=dtype, device=dev)
-    b.grid.mirror(chi_draw)
-    chi, gA, gB = ws.k.extended_cell(cnt, nA, s2[1], W, chi_draw, float(c), probability == "bounded")
+    nA, WA, W = s2.unbind(0)
+    chi, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], float(c), probability == "bounded")
     # only the particles of colliding cells change (a small fraction of all at the papers' c)
     # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
     # compiled float-to-flag loop and a float nonzero; measured)
@@ -265,10 +270,17 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     m = idx.numel()
     if m == 0:
         return collides
+    # the colliding cells get slots 0..K-1 (a periodic image shares its cell's slot), so that
+    # the per-cell work below runs over K ~ <chi> C cells and needs no fold
+    cells = torch.nonzero(collides & b.grid.physical_mask(dev)).squeeze(1)
+    K = cells.numel()
+    slot = ws.get("ext_slot", (C,), dtype=torch.int64)
+    slot.index_copy_(0, cells, torch.arange(K, device=dev))
+    b.grid.mirror(slot)
     cs = torch.empty(m, dtype=torch.int64, device=dev)
     ins, wns, mb = (torch.empty(m, dtype=dtype, device=dev) for _ in range(3))
     rs = torch.empty(3, m, dtype=dtype, device=dev)
-    ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, inA, wn, r[0], r[1], r[2])
+    ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, slot, inA, wn, r[0], r[1], r[2])
     # eq. (8): Maxwell-Boltzmann normal draws for the colliding particles
     if ws.counter_rng is not None:
         ws.k.normal_row(mb, ws.counter_rng.next_key(), math.sqrt(kT / mass))
@@ -276,17 +288,17 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         torch.randn(m, generator=gen, out=mb)
         if kT != mass:
             mb.mul_(math.sqrt(kT / mass))
-    s3 = ws.zeros("ext_s3", (17 if angular_momentum else 2, C))
+    s3 = torch.zeros(17 if angular_momentum else 2, K, dtype=dtype, device=dev)
     ws.k.extended_sums(list(s3.unbind(0)), cs, ins, wns, mb, rs[0], rs[1], rs[2], angular_momentum)
-    b.grid.fold(s3)
-    hA, hB = ws.k.extended_kicks(gA, gB, cnt, nA, s3[0], s3[1])
-    table = [e[0], e[1], e[2], hA, hB]
+    nK, nAK = cnt.index_select(0, cells), nA.index_select(0, cells)
+    hA, hB = ws.k.extended_kicks(gA.index_select(0, cells), gB.index_select(0, cells), nK, nAK, s3[0], s3[1])
+    eK = [t.index_select(0, cells) for t in e]
+    table = eK + [hA, hB]
     if angular_momentum:
         # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c
-        n_coll, nA_coll, W_coll = cnt * chi, nA * chi, W * chi      # only colliding cells have sums
-        tq = ws.k.extended_torque(hA, hB, nA_coll, n_coll, s3[2], s3[3], s3[4], s3[11], s3[12], s3[13],
-                                  s3[14], s3[15], s3[16], W_coll, s3[1], e[0], e[1], e[2])
-        omega, xc = cell_angular_velocity(ws, n_coll, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
+        tq = ws.k.extended_torque(hA, hB, nAK, nK, s3[2], s3[3], s3[4], s3[11], s3[12], s3[13],
+                                  s3[14], s3[15], s3[16], W.index_select(0, cells), s3[1], eK[0], eK[1], eK[2])
+        omega, xc = cell_angular_velocity(ws, nK, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
         table += omega + xc
     ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
     return collides

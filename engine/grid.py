@@ -80,11 +80,16 @@ class Grid:
         return self._imax
 
     def physical_mask(self, device) -> torch.Tensor:
-        """Bool (n_cells,) true on one index per physical cell (for cell statistics)."""
+        """Bool (n_cells,) true on one index per physical cell (for cell statistics); built once
+        per device."""
+        key = str(device)
+        if getattr(self, "_phys_key", None) == key:
+            return self._phys
         m = torch.zeros(self.shape[::-1], dtype=torch.bool, device=device)
         Lx, Ly, Lz = self.cells
         m[: (Lz if not self.walls else Lz + 1), :Ly, :Lx] = True
-        return m.reshape(-1)
+        self._phys, self._phys_key = m.reshape(-1), key
+        return self._phys
 
 
 @dataclass

@@ -128,12 +128,20 @@ def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
+def extended_normals(e0, e1, e2, kf, d0, d1, d2):
+    """Per cell the plane normal e = d[kf] from its direction number kf (0..12, as a float)."""
+    k = kf.to(torch.int64)
+    e0.copy_(d0.index_select(0, k))
+    e1.copy_(d1.index_select(0, k))
+    e2.copy_(d2.index_select(0, k))
+
+
 def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
-    """Extended rule (paper I eqs. (2)-(9)): per particle the normal velocity w_n = n . v and the
-    half relative to the plane through the cell's centre of mass, inA = 1.0 where
-    n . r > n . x_xi (half A), else 0.0 (a float flag: a bool output made the compiled loop
-    scalar). n (plane normal, 3 row list) and xcn = n . x_xi are per-cell tables gathered by
-    cell. Gathers and scatter sums are separate loops: fused they ran 1.5x slower (measured)."""
+    """Per particle the normal velocity w_n = n . v and the half relative to the plane through
+    the cell's centre of mass: inA = 1.0 where n . r > n . x_xi (half A), else 0.0 (a float flag:
+    a bool output made the compiled loop scalar). n (plane normal, 3 row list) and xcn = n . x_xi
+    are per-cell tables gathered by cell (three float rows: a lookup of the direction number in
+    the 13 normals inside the loop was 2.5x slower, measured)."""
     n0, n1, n2 = (t.index_select(0, cell) for t in n)
     p = n0 * r0 + n1 * r1 + n2 * r2
     inA.copy_(torch.where(p > xcn.index_select(0, cell), 1.0, 0.0).to(p.dtype))
@@ -142,7 +150,8 @@ def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
 
 def extended_side_sums(out, cell, inA, wn):
     """Per-cell sums of [inA, inA w_n, w_n] (particles and normal momentum of half A, and of the
-    cell)."""
+    cell). Kept apart from extended_sides: a compiled loop with gathers and scatter sums ran
+    1.5x slower than the two loops (measured)."""
     out[0].index_add_(0, cell, inA)
     out[1].index_add_(0, cell, inA * wn)
     out[2].index_add_(0, cell, wn)
@@ -165,9 +174,10 @@ def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
     return chi, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
 
 
-def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, inA, wn, r0, r1, r2):
-    """The particles of colliding cells (indices idx): their cell, half flag, w_n and r."""
-    cs.copy_(cell.index_select(0, idx))
+def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r1, r2):
+    """The particles of colliding cells (indices idx): their cell's slot in the list of colliding
+    cells, half flag, w_n and r."""
+    cs.copy_(slot.index_select(0, cell.index_select(0, idx)))
     ins.copy_(inA.index_select(0, idx))
     wns.copy_(wn.index_select(0, idx))
     rs0.copy_(r0.index_select(0, idx))
@@ -407,7 +417,7 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",
           "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
-          "at_a_sums", "at_a_finish", "extended_sides", "extended_side_sums", "extended_cell", "extended_gather",
+          "at_a_sums", "at_a_finish", "extended_normals", "extended_sides", "extended_side_sums", "extended_cell", "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
           "rod_ghost_impulse")
