@@ -244,11 +244,12 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
     r = b.r
-    # centre of mass per cell: sum r (a scatter without gathers: per-particle gathers of the
-    # normal cost more than the two extra rows, measured), then n . x_xi
-    s1 = ws.zeros("ext_s1", (3, C))
-    ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
-    b.grid.fold(s1)
+    # centre of mass per cell: sum r (from the binning loop where it was asked for), then n . x_xi
+    s1 = b.sr
+    if s1 is None:
+        s1 = ws.zeros("ext_s1", (3, C))
+        ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
+        b.grid.fold(s1)
     xcn = (e3 * s1).sum(0).mul_(inv_n)
     # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0; then the sums of the
     # particles and the normal momentum of half A, and of w_n

@@ -101,6 +101,7 @@ class Binning:
     grid: Grid
     le_index: torch.Tensor | None = None   # particles binned as Lees-Edwards images
     le_dvx: float = 0.0
+    sr: torch.Tensor | None = None         # (3, n_cells) sums of r, folded, where requested
 
     def cell_sum(self, values: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
         """Per-cell sums of (K, M) values, folded over the periodic images: (K, n_cells)."""
@@ -119,10 +120,13 @@ class Binning:
 
 
 def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
-                  le_offset: float = 0.0, le_dvx: float = 0.0, v: torch.Tensor | None = None) -> Binning:
+                  le_offset: float = 0.0, le_dvx: float = 0.0, v: torch.Tensor | None = None,
+                  position_sums: bool = False) -> Binning:
     """Bin collision particles at x (3, M) (fluid in the box, ghosts in the walls) into the
     shifted grid. With Lees-Edwards shear (le_dvx != 0) the image particles' v_x is shifted in
-    place by -le_dvx; `unbin_lees_edwards` undoes it after the collision."""
+    place by -le_dvx; `unbin_lees_edwards` undoes it after the collision. `position_sums`: also
+    the per-cell sums of r in the binning loop (Binning.sr; None under Lees-Edwards shear, whose
+    image particles are re-binned afterwards)."""
     M = x.shape[1]
     Lx, Ly, Lz = grid.cells
     nx, ny, nz = grid.shape
@@ -132,15 +136,16 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     s3 = shift.view(3, 1)
     cmax = grid.index_max(x.dtype, x.device)
     m = [float(n - 1) for n in grid.shape]
+    shear = le_dvx != 0.0 or le_offset != 0.0
+    sr = ws.zeros("bin_sr", (3, grid.n_cells)) if position_sums and not shear else None
     try:
-        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell,
-                       m[0], m[1], m[2], nx, nx * ny)
-        ws.k.count_cells(counts, cell)
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell, counts,
+                       [] if sr is None else list(sr.unbind(0)), m[0], m[1], m[2], nx, nx * ny)
     except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
         raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
                               "(likely cause: NaN velocities from dt too large or an extreme force)") from None
     le_index = None
-    if le_dvx != 0.0 or le_offset != 0.0:
+    if shear:
         # particles whose shifted y lies in the top layer(s) are the images below the box
         le_index = torch.nonzero(x[1] + shift[1] >= Ly).squeeze(1)
         if le_index.numel():
@@ -157,8 +162,10 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
             if v is not None and le_dvx != 0.0:
                 v[0, le_index] -= le_dvx
     grid.fold(counts)
+    if sr is not None:
+        grid.fold(sr)
     return Binning(cell=cell, r=r, n_cells=grid.n_cells, counts=counts, grid=grid,
-                   le_index=le_index, le_dvx=le_dvx)
+                   le_index=le_index, le_dvx=le_dvx, sr=sr)
 
 
 def unbin_lees_edwards(v: torch.Tensor, b: Binning):

@@ -135,7 +135,8 @@ def compile_plan(scene) -> Plan:
     ops.append(Operation("bin_cells", "cell index and position inside the cell" +
                          (", Lees-Edwards images" if le else ""),
                          {"cell index (N+G) int64": 8 * M, "position in cell (3, N+G)": 3 * M * isz,
-                          "cell counts (C)": C * isz}))
+                          "cell counts (C)": C * isz,
+                          **({"sums of r (3, C)": 3 * C * isz} if f.rule == "extended" and not le else {})}))
     observers = make_observers(scene) if (obs.any() or scene.rods.enabled) else []
     if any(o.needs_pre_collision for o in observers):
         ops.append(Operation("record_pre_collision", "velocities before the collision for the "
@@ -147,9 +148,9 @@ def compile_plan(scene) -> Plan:
         "at_a": {"thermal draws (3, N+G)": 3 * M * isz,
                  "cell sums incl. inertia tensors (15, C)": 15 * C * isz,
                  "cell mean, omega, centre (9, C)": 9 * C * isz},
-        "extended": {"normal draws, plane projections, normal velocities, half flags (4, N+G)": 4 * M * isz,
-                     "cell sums (6, C)": 6 * C * isz,
-                     "cell normals, kicks (6, C)": 6 * C * isz},
+        # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
+        "extended": {"half flags, normal velocities (2, N+G)": 2 * M * isz, "colliding flags (N+G) uint8": M,
+                     "cell draws, normals, half sums (9, C)": 9 * C * isz, "cell slots (C) int64": 8 * C},
     }[f.rule]
     if f.rule == "srd" and f.srd_thermostat:
         rule_buf["gathered u, axis, relative velocities (9, N+G)"] = 9 * M * isz
@@ -159,9 +160,8 @@ def compile_plan(scene) -> Plan:
         what = RULE_WHAT["extended"] + f", {f.probability} probability" + \
             (", angular-momentum correction" if f.angular_momentum else "")
         if f.angular_momentum:   # moments, torques, omega and centre for the correction
-            rule_buf = {k: v for k, v in rule_buf.items() if not k.startswith("cell ")}
-            rule_buf["cell sums incl. inertia tensors (20, C)"] = 20 * C * isz
-            rule_buf["cell normals, kicks, omega, centre (12, C)"] = 12 * C * isz
+            # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
+            rule_buf["colliding-cell sums incl. inertia tensors (28, <chi> C)"] = 28 * C * isz // 10
     else:
         what = RULE_WHAT[f.rule]
     ops.append(Operation(f"collide_{f.rule}", what, rule_buf))

@@ -414,7 +414,8 @@ class Simulation:
     def _bin(self):
         self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
                                   le_offset=self.le_offset if self._le_rate else 0.0,
-                                  le_dvx=self._le_rate * self.cells[1], v=self.v_all)
+                                  le_dvx=self._le_rate * self.cells[1], v=self.v_all,
+                                  position_sums=self.scene.fluid.rule == "extended")
 
     def _sampling(self, every=None) -> bool:
         s = self.step_count + 1
