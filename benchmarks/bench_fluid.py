@@ -1,7 +1,9 @@
 """Fluid throughput on this machine: `mpcd bench` for every rule, 1 and 2 threads, with the
-memory bandwidth (tensor copy) measured in the same run.
+memory bandwidth (tensor copy) measured in the same run. With --repeats K every configuration
+runs K times, the rules taking turns (round robin), and the table gives the median and the
+range: single runs on a shared VM scatter by 15-30 %.
 
-    python benchmarks/bench_fluid.py [--cells 64] [--n0 10] [--steps 40] [--dtypes float32,float64]
+    python benchmarks/bench_fluid.py [--cells 64] [--n0 10] [--steps 40] [--dtypes float32,float64] [--repeats 3]
 
 Writes benchmarks/results/fluid_<device>.jsonl and .md. Run it on an otherwise idle machine.
 """
@@ -11,6 +13,7 @@ import argparse
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 
@@ -35,35 +38,47 @@ def main():
     ap.add_argument("--dtypes", default="float32,float64")
     ap.add_argument("--tag", default="")
     ap.add_argument("--modes", default="eager,compiled")
+    ap.add_argument("--repeats", type=int, default=1, help="runs per configuration, rules in turn; median")
     a = ap.parse_args()
     rows = []
     for dtype in a.dtypes.split(","):
         for threads in (int(t) for t in a.threads.split(",")):
             bw = bandwidth(threads) if a.device == "cpu" else None
-            for rule, mode in ((r, m) for r in a.rules.split(",") for m in a.modes.split(",")):
-                cmd = [sys.executable, "-m", "engine.cli", "bench", "--rule", rule, "--cells", str(a.cells),
-                       "--n0", str(a.n0), "--steps", str(a.steps), "--device", a.device, "--dtype", dtype,
-                       "--threads", str(threads), "--json"] + (["--compile"] if mode == "compiled" else [])
-                r = json.loads(subprocess.check_output(cmd, text=True, cwd=os.path.dirname(HERE)))
-                r["copy_bandwidth_GBs"] = bw
-                r["machine"] = f"{platform.node()} {platform.machine()} {os.cpu_count()} cores"
-                r["command"] = "mpcd " + " ".join(cmd[3:])
+            configs = [(r, m) for r in a.rules.split(",") for m in a.modes.split(",")]
+            runs = {c: [] for c in configs}
+            for rep in range(a.repeats):
+                for rule, mode in configs:
+                    cmd = [sys.executable, "-m", "engine.cli", "bench", "--rule", rule, "--cells", str(a.cells),
+                           "--n0", str(a.n0), "--steps", str(a.steps), "--device", a.device, "--dtype", dtype,
+                           "--threads", str(threads), "--json"] + (["--compile"] if mode == "compiled" else [])
+                    r = json.loads(subprocess.check_output(cmd, text=True, cwd=os.path.dirname(HERE)))
+                    r["command"] = "mpcd " + " ".join(cmd[3:])
+                    runs[(rule, mode)].append(r)
+                    print(f"{dtype} threads={threads} {rule:9s} {mode:8s} run {rep + 1}: "
+                          f"{r['particle_steps_per_s']:.3g} particle-steps/s", flush=True)
+            for c in configs:
+                rates = [x["particle_steps_per_s"] for x in runs[c]]
+                r = dict(runs[c][0])
+                r.update(particle_steps_per_s=statistics.median(rates), runs_particle_steps_per_s=rates,
+                         copy_bandwidth_GBs=bw, repeats=a.repeats,
+                         machine=f"{platform.node()} {platform.machine()} {os.cpu_count()} cores")
                 rows.append(r)
-                print(f"{dtype} threads={threads} {rule:9s} {mode:8s} {r['particle_steps_per_s']:.3g} particle-steps/s "
-                      f"(copy bandwidth {bw} GB/s)", flush=True)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     base = os.path.join(HERE, "results", f"fluid_{a.device.split(':')[0]}{a.tag}")
     with open(base + ".jsonl", "w") as fh:
         for r in rows:
             fh.write(json.dumps(r) + "\n")
-    lines = ["| rule | dt | dtype | threads | mode | particle-steps/s | copy GB/s |", "|---|---|---|---|---|---|---|"]
+    lines = ["| rule | dt | dtype | threads | mode | particle-steps/s (median) | range | copy GB/s |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         bw = f"{r['copy_bandwidth_GBs']:.1f}" if r["copy_bandwidth_GBs"] else "-"
         mode = "compiled" if r.get("compile") else "eager"
+        rr = r["runs_particle_steps_per_s"]
         lines.append(f"| {r['rule']} | {r['dt']} | {r['dtype']} | {r['threads']} | {mode} | "
-                     f"{r['particle_steps_per_s']:.3g} | {bw} |")
+                     f"{r['particle_steps_per_s']:.3g} | {min(rr):.3g}-{max(rr):.3g} | {bw} |")
     with open(base + ".md", "w") as fh:
-        fh.write(f"L = {a.cells}, n0 = {a.n0:g}, {a.device}, {rows[0]['machine']}\n\n" + "\n".join(lines) + "\n")
+        fh.write(f"L = {a.cells}, n0 = {a.n0:g}, {a.device}, {rows[0]['machine']}, median of {a.repeats} "
+                 f"run(s) of {a.steps} steps, rules in turn\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

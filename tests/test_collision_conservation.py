@@ -161,3 +161,22 @@ def test_walls_keep_particles_inside(make_scene):
         sim.step()
         z = sim.x_fluid[2]
         assert float(z.min()) >= 0.0 and float(z.max()) <= 4.0
+
+
+@pytest.mark.parametrize("walls", [False, True])
+@pytest.mark.parametrize("compiled", [False, True])
+def test_binning_counts_and_position_sums(make_scene, walls, compiled):
+    """The binning loop's per-cell counts and sums of r (used by the extended rule for the centre
+    of mass its plane goes through) equal direct index_add_ sums over the binned particles,
+    folded over the periodic images."""
+    sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": compiled})
+    sim = Simulation(sc)
+    sim.run(2)
+    _prepare(sim)
+    b = sim.bins
+    assert b.sr is not None
+    M = b.cell.shape[0]
+    counts = b.cell_sum(torch.ones(1, M, dtype=b.r.dtype))[0]
+    assert torch.equal(b.counts, counts)
+    assert int(counts[b.grid.physical_mask(counts.device)].sum()) == M
+    assert torch.allclose(b.sr, b.cell_sum(b.r.clone()), rtol=0, atol=1e-12)
