@@ -346,7 +346,8 @@ def rod_ghost_points(p0, p1, p2, clear, cell_of_pt, corner, u0, u1, u2, s, rod, 
                      radius: float):
     """Candidate ghost points (eq. (3.16)): uniform points u in their shifted cells (corner rows
     gathered by cell_of_pt, minus the grid shift s (3,)) in the lab frame, and their clearance from
-    their cell's rod (kernels.rod_clearance; negative inside, where the ghost is kept)."""
+    their cell's rod (kernels.rod_clearance; negative inside, where the ghost is kept). pos, ax:
+    rod centre and axis rows indexed by `rod` (the caller passes per-cell rows and cell_of_pt)."""
     x0 = corner[0].index_select(0, cell_of_pt) + u0 - s[0]
     x1 = corner[1].index_select(0, cell_of_pt) + u1 - s[1]
     x2 = corner[2].index_select(0, cell_of_pt) + u2 - s[2]

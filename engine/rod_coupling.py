@@ -329,19 +329,21 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
         torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
     # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);
     # a point inside two overlapping rods' boxes is generated once per box, so it counts for
-    # each rod that contains it
-    rod = rod_of_cell.index_select(0, cell_of_pt)
+    # each rod that contains it. The kernel gathers its rod's centre and axis through per-cell
+    # tables (Q rows), so no per-candidate rod index is built (an eager gather over all P)
+    pos_q = rods.position.index_select(0, rod_of_cell).T
+    ax_q = e.index_select(0, rod_of_cell).T
     flags = [1.0 if p else 0.0 for p in periodic]
     n = shape.n_spheres if shape.spacing else 1
     pts = torch.empty(3, P, dtype=dtype, device=device)
     clear = torch.empty(P, dtype=dtype, device=device)
     ct = corner.to(dtype).T.contiguous()
     kern.rod_ghost_points(pts[0], pts[1], pts[2], clear, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
-                          rod, list(rods.position.T), list(e.T), float(box[0]), float(box[1]), float(box[2]),
+                          cell_of_pt, list(pos_q), list(ax_q), float(box[0]), float(box[1]), float(box[2]),
                           *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
     keep = torch.nonzero(clear < 0).squeeze(1)
     G = int(keep.numel())
-    pts, rod = pts.index_select(1, keep).T, rod.index_select(0, keep)
+    pts, rod = pts.index_select(1, keep).T, rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     noise = torch.empty(3, G, dtype=dtype, device=device)
