@@ -198,10 +198,12 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
         i, j = _all_pairs(x, rod_id, nrod)
     else:
         raise ValueError("neighbour must be 'cells' or 'brute'")
-    dx = _min_image(x[i] - x[j], box, periodic)
-    r2 = (dx * dx).sum(-1)
-    inside = r2 < rc * rc
-    i, j, dx, r2 = i[inside], j[inside], dx[inside], r2[inside]
+    # index_select, column sums and one nonzero: the small-tensor forms of x[i], (dx * dx).sum(-1)
+    # and four boolean masks ran 2.5x, 4.6x and ~4x slower (15300 pairs, one thread, measured)
+    dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
+    r2 = dx[:, 0] * dx[:, 0] + dx[:, 1] * dx[:, 1] + dx[:, 2] * dx[:, 2]
+    near = torch.nonzero(r2 < rc * rc).squeeze(1)
+    i, j, dx, r2 = i.index_select(0, near), j.index_select(0, near), dx.index_select(0, near), r2.index_select(0, near)
     v, f = wca_energy_force(r2, eps, sigma)
     fij = f.unsqueeze(-1) * dx                                            # force on i from j
     fs = torch.zeros_like(x)
