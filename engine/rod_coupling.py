@@ -25,7 +25,7 @@ import math
 import torch
 
 from .errors import SimulationError
-from .rod_geometry import RodShape, nearest_sphere_index, norm3
+from .rod_geometry import RodShape, dot3, nearest_sphere_index, norm3
 from .squirmer import rod_surface_slip
 from .streaming import gather_columns
 
@@ -139,7 +139,7 @@ def capsule_distance(points, rod, positions, axes, half):
     points are taken as they are (callers pass unwrapped cell centres near the rod)."""
     d = points - positions.index_select(0, rod)
     e = axes.index_select(0, rod)
-    s = (d * e).sum(-1).clamp(-half, half)
+    s = dot3(d, e).clamp(-half, half)
     return norm3(d - s.unsqueeze(-1) * e)
 
 
@@ -149,7 +149,7 @@ def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodi
     r = positions.index_select(0, rod)
     e = axes.index_select(0, rod)
     d = _min_image(points - r, box, periodic)                 # point relative to rod centre
-    s = (d * e).sum(-1)
+    s = dot3(d, e)
     k = nearest_sphere_index(s, shape)
     sk = (k.to(points.dtype) - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
     rel = d - sk.unsqueeze(-1) * e                              # point relative to sphere centre
@@ -204,9 +204,9 @@ def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, 
     e = axes.index_select(0, rod)
     d0 = _min_image(x_old - r, box, periodic)                              # (P, 3)
     rel = d0.unsqueeze(1) - offs.view(1, n, 1) * e.unsqueeze(1)            # (P, n, 3)
-    b = (rel * v.unsqueeze(1)).sum(-1)
-    a = (v * v).sum(-1).clamp(min=1e-30).unsqueeze(1)
-    c = (rel * rel).sum(-1) - shape.radius ** 2
+    b = dot3(rel, v.unsqueeze(1))
+    a = dot3(v, v).clamp(min=1e-30).unsqueeze(1)
+    c = dot3(rel, rel) - shape.radius ** 2
     disc = b * b - a * c
     t = (-b - torch.sqrt(disc.clamp(min=0))) / a                            # first root
     ok = (disc >= 0) & (t <= dt) & ((t >= 0) | (c <= 0))

@@ -208,7 +208,13 @@ class RodShape:
 def norm3(x: torch.Tensor) -> torch.Tensor:
     """|x| over the last dimension of size 3, written out: torch's reduction over a length-3
     inner dimension was measured 10x slower (3.5 ms for 36k points)."""
-    return torch.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1] + x[..., 2] * x[..., 2])
+    return torch.sqrt(dot3(x, x))
+
+
+def dot3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """a . b over the last dimension of size 3, written out (see norm3; (a * b).sum(-1) was 4.6x
+    slower for 15300 pairs, measured)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def nearest_sphere_index(s: torch.Tensor, shape: RodShape) -> torch.Tensor:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import torch
 
 from .errors import InputError
-from .rod_geometry import RodShape
+from .rod_geometry import RodShape, dot3
 
 __all__ = ["StericResult", "RodWCA", "rod_wca", "rod_wca_bruteforce", "wca_energy_force",
            "sphere_centres"]
@@ -201,7 +201,7 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
     # index_select, column sums and one nonzero: the small-tensor forms of x[i], (dx * dx).sum(-1)
     # and four boolean masks ran 2.5x, 4.6x and ~4x slower (15300 pairs, one thread, measured)
     dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
-    r2 = dx[:, 0] * dx[:, 0] + dx[:, 1] * dx[:, 1] + dx[:, 2] * dx[:, 2]
+    r2 = dot3(dx, dx)
     near = torch.nonzero(r2 < rc * rc).squeeze(1)
     i, j, dx, r2 = i.index_select(0, near), j.index_select(0, near), dx.index_select(0, near), r2.index_select(0, near)
     v, f = wca_energy_force(r2, eps, sigma)
