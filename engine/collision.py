@@ -8,6 +8,7 @@ Rule names as on the command line: srd, at, at_a, extended.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -217,6 +218,12 @@ def _extended_directions():
 EXTENDED_DIRECTIONS = _extended_directions()
 
 
+@functools.lru_cache(maxsize=8)
+def _directions_rows(dtype, device):
+    """EXTENDED_DIRECTIONS as 3 rows on the run's device and dtype, made once (not per step)."""
+    return tuple(EXTENDED_DIRECTIONS.to(dtype=dtype, device=device).unbind(0))
+
+
 def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
                      angular_momentum: bool = True, kT: float = 1.0, mass: float = 1.0):
     """Extended MPCD with a non-ideal equation of state, eq. (2)-(9) of paper I (thesis L6090-L6185).
@@ -229,7 +236,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     Returns chi (n_cells,) bool, the cells that collided."""
     C, M = b.n_cells, v.shape[1]
     dtype, dev = v.dtype, v.device
-    d = list(EXTENDED_DIRECTIONS.to(dtype=dtype, device=dev).unbind(0))   # the 13 normals, 3 rows
+    d = _directions_rows(dtype, dev)                                 # the 13 normals, 3 rows
     # per cell two uniforms: the direction number kf = floor(13 u) (as a float) and the draw of chi
     u = ws.get("ext_u", (3, C))
     if ws.counter_rng is not None:

@@ -423,7 +423,8 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "scatter_rows", "gather_rows",
           "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
-          "at_a_sums", "at_a_finish", "extended_normals", "extended_sides", "extended_side_sums", "extended_cell", "extended_gather",
+          "at_a_sums", "at_a_finish", "extended_normals", "extended_sides", "extended_side_sums", "extended_cell",
+          "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
           "rod_ghost_impulse")

@@ -161,7 +161,8 @@ def compile_plan(scene) -> Plan:
             (", angular-momentum correction" if f.angular_momentum else "")
         if f.angular_momentum:   # moments, torques, omega and centre for the correction
             # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
-            rule_buf["colliding-cell sums incl. inertia tensors (28, <chi> C)"] = 28 * C * isz // 10
+            # (<chi> = 0.05 measured at the papers' c = 0.01; sized for up to C/10)
+            rule_buf["colliding-cell sums incl. inertia tensors (28, C/10)"] = 28 * C * isz // 10
     else:
         what = RULE_WHAT[f.rule]
     ops.append(Operation(f"collide_{f.rule}", what, rule_buf))

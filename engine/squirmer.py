@@ -61,7 +61,7 @@ def rod_surface_slip(points: torch.Tensor, rod_centre: torch.Tensor, e: torch.Te
     ``box``: periodic lengths for the minimum image of x − r (see :func:`minimum_image`).
     """
     x = minimum_image(points - rod_centre, box)          # x* from the rod centre
-    s = dot3(x, e)                                  # x*·ê
+    s = dot3(x, e)                                       # x*·ê
     k = nearest_sphere_index(s, shape)
     n = shape.n_spheres
     sk = (k.to(points.dtype) - 0.5 * (n - 1)) * shape.spacing

@@ -203,7 +203,8 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
     dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
     r2 = dot3(dx, dx)
     near = torch.nonzero(r2 < rc * rc).squeeze(1)
-    i, j, dx, r2 = i.index_select(0, near), j.index_select(0, near), dx.index_select(0, near), r2.index_select(0, near)
+    i, j = i.index_select(0, near), j.index_select(0, near)
+    dx, r2 = dx.index_select(0, near), r2.index_select(0, near)
     v, f = wca_energy_force(r2, eps, sigma)
     fij = f.unsqueeze(-1) * dx                                            # force on i from j
     fs = torch.zeros_like(x)
