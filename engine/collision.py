@@ -251,7 +251,7 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     cnt = b.counts.to(dtype)
     inv_n = _inv_counts(b, dtype)
     r = b.r
-    # centre of mass per cell: sum r (from the binning loop where it was asked for), then n . x_xi
+    # centre of mass per cell: sum r (from the counting loop of the binning where it was asked for), then n . x_xi
     s1 = b.sr
     if s1 is None:
         s1 = ws.zeros("ext_s1", (3, C))

@@ -125,7 +125,7 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     """Bin collision particles at x (3, M) (fluid in the box, ghosts in the walls) into the
     shifted grid. With Lees-Edwards shear (le_dvx != 0) the image particles' v_x is shifted in
     place by -le_dvx; `unbin_lees_edwards` undoes it after the collision. `position_sums`: also
-    the per-cell sums of r in the binning loop (Binning.sr; None under Lees-Edwards shear, whose
+    the per-cell sums of r in the counting loop (Binning.sr; None under Lees-Edwards shear, whose
     image particles are re-binned afterwards)."""
     M = x.shape[1]
     Lx, Ly, Lz = grid.cells
@@ -139,8 +139,9 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     shear = le_dvx != 0.0 or le_offset != 0.0
     sr = ws.zeros("bin_sr", (3, grid.n_cells)) if position_sums and not shear else None
     try:
-        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell, counts,
-                       [] if sr is None else list(sr.unbind(0)), m[0], m[1], m[2], nx, nx * ny)
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell,
+                       m[0], m[1], m[2], nx, nx * ny)
+        ws.k.count_cells(counts, [] if sr is None else list(sr.unbind(0)), cell, r[0], r[1], r[2])
     except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
         raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
                               "(likely cause: NaN velocities from dt too large or an extreme force)") from None

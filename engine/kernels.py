@@ -41,28 +41,29 @@ def wall_flag(flag, z, Lz: float):
     flag.copy_(torch.where((z < 0.0) | (z > Lz), 1, 0).to(torch.uint8))
 
 
-def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, counts, sr, m0: float, m1: float, m2: float,
+def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, m0: float, m1: float, m2: float,
               nx: int, nxy: int):
     """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
-    rounding at the edges), r = x + s - c (position inside the cell), the linear extended-grid
-    index cell = c0 + nx c1 + nxy c2 (int64), and in the same loop the particles per cell index
-    (counts, zeroed by the caller; a NaN position gives an out-of-range index, which the scatter
-    refuses) and, where the rule needs them (sr: 3 rows, else an empty list), the sums of r.
-    One serial loop: 9.3 ms against 4.5 + 6.6 ms for a parallel binning loop and a serial count
-    (L = 64, n0 = 10, 2 threads, measured)."""
+    rounding at the edges), r = x + s - c (position inside the cell) and the linear
+    extended-grid index cell = c0 + nx c1 + nxy c2 (int64)."""
     xs0, xs1, xs2 = x0 + s0, x1 + s1, x2 + s2
     c0 = torch.floor(xs0).clamp(0.0, m0)
     c1 = torch.floor(xs1).clamp(0.0, m1)
     c2 = torch.floor(xs2).clamp(0.0, m2)
-    a0, a1, a2 = xs0 - c0, xs1 - c1, xs2 - c2
-    r0.copy_(a0)
-    r1.copy_(a1)
-    r2.copy_(a2)
-    c = c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64)
-    cell.copy_(c)
-    counts.index_add_(0, c, torch.ones_like(a0))
-    for o, val in zip(sr, (a0, a1, a2)):
-        o.index_add_(0, c, val)
+    r0.copy_(xs0 - c0)
+    r1.copy_(xs1 - c1)
+    r2.copy_(xs2 - c2)
+    cell.copy_(c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64))
+
+
+def count_cells(counts, sr, cell, r0, r1, r2):
+    """Particles per cell index (counts zeroed by the caller; a NaN position gives an
+    out-of-range index, which index_add_ refuses) and, where the rule needs them (sr: 3 rows,
+    else an empty list), the sums of r in the same serial loop. Kept apart from the parallel
+    bin_cells loop: one loop for both was slower (benchmarks/micro_kernels.py)."""
+    counts.index_add_(0, cell, torch.ones_like(r0))
+    for o, val in zip(sr, (r0, r1, r2)):
+        o.index_add_(0, cell, val)
 
 
 def scatter_rows(out, cell, rows):
@@ -421,7 +422,7 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
     return o0, o1, o2, good, x0, x1, x2
 
 
-_NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "scatter_rows", "gather_rows",
+_NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",
           "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
           "at_a_sums", "at_a_finish", "extended_normals", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
@@ -434,7 +435,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "scatter_rows", "g
 # inductor use atomic float adds: 474 ms against 24 ms serial for AT+a's 15 sums at L = 64 on
 # 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread.
-SERIAL = ("bin_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
+SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
           "rod_ghost_impulse",
           "flow_field_bins")
 

@@ -166,7 +166,7 @@ def test_walls_keep_particles_inside(make_scene):
 @pytest.mark.parametrize("walls", [False, True])
 @pytest.mark.parametrize("compiled", [False, True])
 def test_binning_counts_and_position_sums(make_scene, walls, compiled):
-    """The binning loop's per-cell counts and sums of r (used by the extended rule for the centre
+    """The binning's per-cell counts and sums of r (used by the extended rule for the centre
     of mass its plane goes through) equal direct index_add_ sums over the binned particles,
     folded over the periodic images."""
     sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": compiled})
