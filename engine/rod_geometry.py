@@ -212,8 +212,8 @@ def norm3(x: torch.Tensor) -> torch.Tensor:
 
 
 def dot3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """a . b over the last dimension of size 3, written out (see norm3; (a * b).sum(-1) was 4.6x
-    slower for 15300 pairs, measured)."""
+    """a . b over the last dimension of size 3, written out (see norm3; (a * b).sum(-1) was about
+    5x slower for 15300 pairs, benchmarks/micro_kernels.py)."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 

@@ -198,8 +198,8 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
         i, j = _all_pairs(x, rod_id, nrod)
     else:
         raise ValueError("neighbour must be 'cells' or 'brute'")
-    # index_select, column sums and one nonzero: the small-tensor forms of x[i], (dx * dx).sum(-1)
-    # and four boolean masks ran 2.5x, 4.6x and ~4x slower (15300 pairs, one thread, measured)
+    # index_select, dot3 and one nonzero: x[i] and (dx * dx).sum(-1) were about 3x and 5x slower
+    # for 15300 pairs on one thread (benchmarks/micro_kernels.py), four boolean masks four nonzeros
     dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
     r2 = dot3(dx, dx)
     near = torch.nonzero(r2 < rc * rc).squeeze(1)
