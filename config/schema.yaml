@@ -118,7 +118,7 @@ $defs:
           dtype: {enum: [float32, float64]}
           checkpoint_every: {type: integer, minimum: 0}
           write_every: {type: integer, minimum: 0}
-          sort_every: {type: integer, minimum: 0}
+          sort_every: {oneOf: [{const: auto}, {type: integer, minimum: 0}]}
           compile: {type: boolean}
           rng: {enum: [auto, torch, counter]}
           check_every: {type: integer, minimum: 0}

@@ -186,7 +186,7 @@ def build_parser():
     b.add_argument("--n0", type=float, default=10.0)
     b.add_argument("--steps", type=_positive_int("--steps"), default=20)
     b.add_argument("--warmup", type=int, default=20,
-                   help="untimed steps first (>= run.sort_every = 20: the timed steps see sorted particles)")
+                   help="untimed steps first (the particles are sorted by cell at the first step)")
     b.add_argument("--device", default="cpu")
     b.add_argument("--dtype", default="float32", choices=["float32", "float64"])
     b.add_argument("--threads", type=int)

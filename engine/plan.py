@@ -182,8 +182,8 @@ def compile_plan(scene) -> Plan:
         ops.append(Operation(f"measure_{o.name}", (o.__doc__ or "").strip().split("\n")[0],
                              o.buffer_bytes(M, C, isz), when=f"every {obs.every} steps after "
                              f"{scene.run.equilibration} equilibration steps"))
-    if scene.run.sort_every:
+    if scene.sort_interval():
         ops.append(Operation("sort_by_cell", "reorder particles by cell for memory locality",
                              {"sorted keys and permutation (2, N) int64": 16 * N, "sort scratch (3, N)": 3 * N * isz},
-                             when=f"every {scene.run.sort_every} steps"))
+                             when=f"first step, then every {scene.sort_interval()} steps"))
     return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=C, dtype=scene.run.dtype)

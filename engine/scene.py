@@ -7,6 +7,7 @@ naming the field and the allowed values (`engine.errors.InputError`).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -230,6 +231,7 @@ class Observables:
 
 
 RNG_KINDS = ("auto", "torch", "counter")
+SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
 
 
 @dataclass
@@ -241,8 +243,9 @@ class Run:
     dtype: str = "float32"
     checkpoint_every: int = 0     # steps; 0 = only at the end
     write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
-    sort_every: int = 20          # reorder particles by cell every N steps (0 = never): the per-cell
-                                  # gathers and sums of a sorted fluid are ~10x faster (cache locality)
+    sort_every: int | str = field(default="auto", metadata={"auto_or_int": True})  # reorder particles by cell every N steps (0 = never; auto: see
+                                  # Scene.sort_interval): the per-cell gathers and sums of a sorted
+                                  # fluid are ~10x faster (cache locality)
     compile: bool = False         # fuse the per-particle kernels with torch.compile (engine.kernels)
     rng: str = "auto"             # thermal draws: torch (torch.Generator), counter (engine.random_numbers,
                                   # fused), auto = counter when compiled, else torch
@@ -258,7 +261,10 @@ class Run:
     def validate(self):
         if not _finite(self.max_temperature_ratio) or self.max_temperature_ratio <= 1:
             raise InputError("run.max_temperature_ratio", "a number > 1", self.max_temperature_ratio)
-        for name in ("steps", "equilibration", "checkpoint_every", "write_every", "sort_every", "check_every"):
+        if self.sort_every != "auto" and (isinstance(self.sort_every, bool) or not isinstance(self.sort_every, int)
+                                          or self.sort_every < 0):
+            raise InputError("run.sort_every", "auto or an integer >= 0", self.sort_every)
+        for name in ("steps", "equilibration", "checkpoint_every", "write_every", "check_every"):
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 0:
                 raise InputError(f"run.{name}", "an integer >= 0", val)
@@ -294,6 +300,18 @@ class Scene:
         if self.observables.collision_rate and self.fluid.rule != "extended":
             raise InputError("observables.collision_rate", "used only with fluid.rule = extended", self.fluid.rule)
         return self
+
+    def sort_interval(self) -> int:
+        """Steps between two reorderings of the particles by cell (0 = never). run.sort_every = auto:
+        every SORT_TRAVEL / (dt sqrt(kT/m)) steps, the time in which a particle at the thermal speed
+        crosses SORT_TRAVEL cells: the cache locality of a sorted fluid decays with the distance
+        the particles travel, not with the number of steps (20 steps at dt = 0.1, 400 at the
+        extended rule's dt = 0.005). One reordering costs about two steps at L = 64 (the sort of
+        the cell indices and six row gathers; torch profiler)."""
+        if self.run.sort_every != "auto":
+            return self.run.sort_every
+        f = self.fluid
+        return max(1, round(SORT_TRAVEL / (f.dt * math.sqrt(f.kT / f.mass))))
 
     # ---- construction ----
     @classmethod
@@ -375,6 +393,12 @@ def _coerce(f, val, name):
         if isinstance(val, bool) or not isinstance(val, (int, float)):
             raise InputError(name, "a number", val)
         return float(val)
+    if f.metadata.get("auto_or_int"):
+        if val == "auto":
+            return val
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not float(val).is_integer() or val < 0:
+            raise InputError(name, "auto or an integer >= 0", val)
+        return int(val)
     if isinstance(default, str):
         if not isinstance(val, str):
             raise InputError(name, "a string", val)

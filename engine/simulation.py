@@ -70,6 +70,7 @@ class Simulation:
                     self._ops.append(self._op_observe)
             else:
                 self._ops.append(getattr(self, "_op_" + op.name))
+        self._sort_interval = scene.sort_interval()
         self._walls = scene.boundaries.walls.enabled
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
@@ -453,7 +454,8 @@ class Simulation:
             unbin_lees_edwards(self._pre, self.bins)
 
     def _op_sort_by_cell(self):
-        if (self.step_count + 1) % self.scene.run.sort_every:
+        # from the first step on (the initial placement is random), then every sort_interval steps
+        if self.step_count % self._sort_interval:
             return
         perm = torch.sort(self.bins.cell[:self.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
         for t in (self.x_fluid, self.v_fluid):

@@ -35,14 +35,18 @@ def test_temperature_observable(make_scene, rule):
     if rule == "extended":
         sc.fluid.dt = 0.02
         sc.fluid.angular_momentum = False   # see test_extended_angular_momentum_cooling
-        # the extended rule's temperature relaxes over ~100 steps at this dt: a long series,
-        # so that 16 blocks are longer than the correlation time
-        steps = 2100
-        sc.run.steps, sc.run.equilibration = 2000, 100
+        # the extended rule's temperature has an integrated autocorrelation time of ~90 steps at
+        # this dt (measured: the 2000-step means of 20 seeds scatter by 0.005, twice the 16-block
+        # error): 4000 steps in 4 blocks of 1000, each ~11 correlation times long
+        steps = 4100
+        sc.run.steps, sc.run.equilibration = 4000, 100
     sc.validate()
     sim = Simulation(sc)
     sim.run(steps)
     s = sim.summary()
+    if rule == "extended":
+        t = next(o for o in sim.observers if o.name == "temperature")
+        s["kT_cell"], s["kT_cell_err"] = block_error(t.series()[:, 0], min_blocks=4)
     assert abs(s["kT_cell"] - 0.8) < 4 * s["kT_cell_err"] + 2e-3
 
 

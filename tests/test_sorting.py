@@ -49,3 +49,37 @@ def test_at_a_sorted_run_statistically_identical(make_scene):
     for t in temps:
         assert abs(float(t.mean()) - 1.2) < 4 * err
     assert abs(float(temps[0].mean() - temps[1].mean())) < 4 * math.sqrt(2) * err
+
+
+def test_sort_interval_follows_the_thermal_travel(make_scene):
+    """run.sort_every = auto: a reordering whenever a thermal particle crossed two cells,
+    2 / (dt sqrt(kT/m)) steps; an integer is taken as given; anything else is refused."""
+    import pytest
+    from engine.errors import InputError
+    from engine.scene import Scene
+    assert make_scene("srd", dt=0.1).sort_interval() == 20
+    assert make_scene("extended", dt=0.005).sort_interval() == 400
+    sc = make_scene("at", dt=0.1)
+    sc.fluid.kT = 4.0
+    assert sc.sort_interval() == 10
+    assert make_scene("srd", run={"sort_every": 7}).sort_interval() == 7
+    assert make_scene("srd", run={"sort_every": 0}).sort_interval() == 0
+    for bad in ("often", -1, 2.5, True):
+        with pytest.raises(InputError, match="run.sort_every"):
+            Scene.from_dict({"run": {"sort_every": bad}})
+
+
+def test_first_step_sorts_by_cell(make_scene):
+    """The initial placement is random; the first step already leaves the fluid sorted by the
+    cells of that step's shifted grid (at the extended rule's default interval of 400 steps)."""
+    from engine.grid import bin_particles
+    sc = make_scene("extended", cells=(6, 6, 6), n0=5, dt=0.005)
+    sim = Simulation(sc)
+    assert sim._sort_interval == 400
+    x0 = sim.x_fluid.clone()
+    sim.run(1)
+    # the positions after the step (streaming comes first), binned with the step's shift
+    b = bin_particles(sim.x_fluid.clone(), sim._shift, sim.grid, sim.ws)
+    c = b.cell
+    assert bool((c[1:] >= c[:-1]).all())
+    assert not bool((bin_particles(x0, sim._shift, sim.grid, sim.ws).cell.diff() >= 0).all())
