@@ -237,27 +237,25 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     C, M = b.n_cells, v.shape[1]
     dtype, dev = v.dtype, v.device
     d = _directions_rows(dtype, dev)                                 # the 13 normals, 3 rows
-    # per cell two uniforms: the direction number kf = floor(13 u) (as a float) and the draw of chi
-    u = ws.get("ext_u", (3, C))
+    # per cell two uniforms: the plane normal (direction number floor(13 u0)) and the draw of chi
+    u = ws.get("ext_u", (2, C))
     if ws.counter_rng is not None:
-        ws.k.uniform_rows(u[0], u[1], u[2], ws.counter_rng.next_key())
+        ws.k.uniform_pair(u[0], u[1], ws.counter_rng.next_key())
     else:
-        torch.rand(2, C, generator=gen, dtype=dtype, device=dev, out=u[0:2])
-    kf = u[0].mul_(13.0).floor_().clamp_(max=12.0)
-    b.grid.mirror(u[0:2])
-    e3 = ws.get("ext_e", (3, C))
-    ws.k.extended_normals(e3[0], e3[1], e3[2], kf, d[0], d[1], d[2])
-    e = list(e3.unbind(0))
+        torch.rand(2, C, generator=gen, dtype=dtype, device=dev, out=u)
+    b.grid.mirror(u)
     cnt = b.counts.to(dtype)
-    inv_n = _inv_counts(b, dtype)
     r = b.r
-    # centre of mass per cell: sum r (from the counting loop of the binning where it was asked for), then n . x_xi
+    # the plane through the centre of mass: sum r (from the counting loop of the binning where it
+    # was asked for), then the normal e and xcn = e . x_xi in one per-cell pass
     s1 = b.sr
     if s1 is None:
         s1 = ws.zeros("ext_s1", (3, C))
         ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
         b.grid.fold(s1)
-    xcn = (e3 * s1).sum(0).mul_(inv_n)
+    e4 = ws.get("ext_e", (4, C))
+    ws.k.extended_planes(e4[0], e4[1], e4[2], e4[3], u[0], d[0], d[1], d[2], s1[0], s1[1], s1[2], cnt)
+    e, xcn = list(e4[:3].unbind(0)), e4[3]
     # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0; then the sums of the
     # particles and the normal momentum of half A, and of w_n
     inA = ws.get("ext_inA", (M,))
@@ -267,20 +265,21 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
     b.grid.fold(s2)
     nA, WA, W = s2.unbind(0)
-    chi, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], float(c), probability == "bounded")
+    chi, chi_phys, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], b.grid.physical_mask(dev).view(torch.uint8),
+                                               float(c), probability == "bounded")
+    collides = chi.view(torch.bool)
     # only the particles of colliding cells change (a small fraction of all at the papers' c)
     # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
     # compiled float-to-flag loop and a float nonzero; measured)
-    collides = chi > 0.5
     flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
-    torch.index_select(collides.to(torch.uint8), 0, b.cell, out=flag)
+    torch.index_select(chi, 0, b.cell, out=flag)
     idx = torch.nonzero(flag).squeeze(1)
     m = idx.numel()
     if m == 0:
         return collides
     # the colliding cells get slots 0..K-1 (a periodic image shares its cell's slot), so that
     # the per-cell work below runs over K ~ <chi> C cells and needs no fold
-    cells = torch.nonzero(collides & b.grid.physical_mask(dev)).squeeze(1)
+    cells = torch.nonzero(chi_phys).squeeze(1)
     K = cells.numel()
     slot = ws.get("ext_slot", (C,), dtype=torch.int64)
     slot.index_copy_(0, cells, torch.arange(K, device=dev))

@@ -19,7 +19,7 @@ import types
 
 import torch
 
-from .random_numbers import normal_row, normal_rows, uniform_rows  # noqa: F401  (kernels: counter-based draws)
+from .random_numbers import normal_row, normal_rows, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws)
 from .squirmer import rod_surface_slip
 
 
@@ -132,12 +132,16 @@ def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
-def extended_normals(e0, e1, e2, kf, d0, d1, d2):
-    """Per cell the plane normal e = d[kf] from its direction number kf (0..12, as a float)."""
-    k = kf.to(torch.int64)
-    e0.copy_(d0.index_select(0, k))
-    e1.copy_(d1.index_select(0, k))
-    e2.copy_(d2.index_select(0, k))
+def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
+    """Per cell the collision plane of the extended rule: the normal e = d[kf] out of the 13
+    directions d, kf = floor(13 u) for the cell's uniform draw u, and xcn = e . x_xi, the plane's
+    offset through the centre of mass x_xi = (sum r) / n (s: sums of r, n: particles per cell)."""
+    k = (u * 13.0).floor().clamp(max=12.0).to(torch.int64)
+    a0, a1, a2 = d0.index_select(0, k), d1.index_select(0, k), d2.index_select(0, k)
+    e0.copy_(a0)
+    e1.copy_(a1)
+    e2.copy_(a2)
+    xcn.copy_((a0 * s0 + a1 * s1 + a2 * s2) / n.clamp(min=1.0))
 
 
 def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
@@ -161,12 +165,14 @@ def extended_side_sums(out, cell, inA, wn):
     out[2].index_add_(0, cell, wn)
 
 
-def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
+def extended_cell(n, nA, WA, W, u, phys, c: float, bounded: bool):
     """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
     un = n.u (W = sum w_n), relative mean normal velocities vA, vB of the halves, collision
     probability p(du = vB - vA) (eq. (5): bounded 1 - exp(-c du nA nB), or linear), chi = u < p
-    for the uniform draw u (float 0/1), and the normal velocity a particle of half h takes
-    before its own draw: un + (nB/nA) vB in A, un + (nA/nB) vA in B (eq. (7))."""
+    for the uniform draw u, and the normal velocity a particle of half h takes before its own
+    draw: un + (nB/nA) vB in A, un + (nA/nB) vA in B (eq. (7)). chi as uint8, and chi of the
+    physical cells only (phys: uint8 mask), which get the slots of the colliding cells (a uint8
+    output keeps the loop vectorised; a bool output made compiled loops scalar)."""
     nn = n.clamp(min=1.0)
     nB = n - nA
     un = W / nn
@@ -174,8 +180,8 @@ def extended_cell(n, nA, WA, W, u, c: float, bounded: bool):
     vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
     rate = c * (vB - vA).clamp(min=0.0) * nA * nB
     p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
-    chi = torch.where(u < p, 1.0, 0.0).to(un.dtype)
-    return chi, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
+    chi = torch.where(u < p, 1, 0).to(torch.uint8)
+    return chi, chi * phys, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
 
 
 def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r1, r2):
@@ -423,8 +429,8 @@ def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, 
 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",
-          "normal_rows", "normal_row", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
-          "at_a_sums", "at_a_finish", "extended_normals", "extended_sides", "extended_side_sums", "extended_cell",
+          "normal_rows", "normal_row", "uniform_pair", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
+          "at_a_sums", "at_a_finish", "extended_planes", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",

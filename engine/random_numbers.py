@@ -72,6 +72,16 @@ def normal_row(o, key, scale: float):
     o.copy_(torch.sqrt(-2.0 * torch.log(ua)) * torch.cos(pa) * scale)
 
 
+def uniform_pair(o0, o1, key):
+    """Fill two 1-D tensors with U[0, 1) numbers from one 64-bit draw per index i (counter i
+    under `key`): the low 32 bits into o0, the high 32 bits into o1 (float32 for every dtype)."""
+    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
+    a = squares64(i, key)
+    s = 2.0 ** -32
+    o0.copy_((a & _M32).to(torch.float32) * s)
+    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
+
+
 def uniform_rows(o0, o1, o2, key):
     """Fill three 1-D tensors with U[0, 1) numbers, number i from counters 2i, 2i+1 under `key`
     (32 bits each, in float32 for every dtype)."""

@@ -9,7 +9,7 @@ import torch
 from scipy import stats
 
 from engine import Simulation
-from engine.random_numbers import CounterRNG, normal_rows, squares64
+from engine.random_numbers import CounterRNG, normal_rows, squares64, uniform_pair
 
 
 def _draw(seed=5, n=400_000, calls=1, dtype=torch.float64):
@@ -54,6 +54,26 @@ def test_squares_bits_uniform():
     x = squares64(torch.arange(n, dtype=torch.int64), CounterRNG(3, "cpu").next_key())
     bits = torch.stack([(x >> k) & 1 for k in range(64)]).double().mean(1)
     assert float((bits - 0.5).abs().max()) < 5 * 0.5 / math.sqrt(n)
+
+
+def test_uniform_pair_uniform_and_independent():
+    """The extended rule's two per-cell uniforms (low and high half of one 64-bit draw): each
+    U[0, 1) by Kolmogorov-Smirnov, the pair, neighbouring cells and calls uncorrelated, and the
+    13 plane normals floor(13 u) equally likely (chi-square)."""
+    n = 200_000
+    rng = CounterRNG(7, "cpu")
+    u = torch.empty(4, n, dtype=torch.float64)
+    uniform_pair(u[0], u[1], rng.next_key())
+    uniform_pair(u[2], u[3], rng.next_key())
+    a = u.numpy()
+    assert a.min() >= 0.0 and a.max() < 1.0
+    for row in a:
+        assert stats.kstest(row, "uniform").pvalue > 1e-3
+    bound = 5 / math.sqrt(n)
+    for x, y in ((a[0], a[1]), (a[0], a[2]), (a[1], a[3]), (a[0, :-1], a[0, 1:])):
+        assert abs(np.corrcoef(x, y)[0, 1]) < bound
+    k = np.bincount(np.floor(13 * a[0]).astype(int), minlength=13)
+    assert len(k) == 13 and stats.chisquare(k).pvalue > 1e-3
 
 
 @pytest.mark.parametrize("rule", ["at", "at_a"])
