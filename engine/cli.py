@@ -36,7 +36,19 @@ def cmd_plan(args):
     return 0
 
 
+def _scene_key(d: dict) -> dict:
+    """A scene dict without the fields a resumed run may change (run length, device)."""
+    d = json.loads(json.dumps(d, default=str))
+    d.get("run", {}).pop("steps", None)
+    d.get("run", {}).pop("device", None)
+    return d
+
+
 def cmd_run(args):
+    import signal
+
+    import torch
+
     from .io import RunDirectory
     from .scene import Scene
     from .simulation import Simulation
@@ -49,16 +61,35 @@ def cmd_run(args):
     _threads(args.threads)
     sim = Simulation(scene)
     rd = RunDirectory(args.out)
-    if args.resume:
-        if not os.path.exists(rd.checkpoint_path):
+    # --resume: continue from OUT's checkpoint (it must exist); --resume auto: continue when OUT
+    # holds a checkpoint of this scene (a workflow retry after a time limit or a kill), else start
+    state = None
+    if args.resume != "no":
+        if os.path.exists(rd.checkpoint_path):
+            state = torch.load(rd.checkpoint_path, map_location="cpu", weights_only=False)
+            if args.resume == "auto" and _scene_key(state["scene"]) != _scene_key(scene.to_dict()):
+                print(f"mpcd: {rd.checkpoint_path} is of another scene: starting afresh", file=sys.stderr)
+                state = None
+        elif args.resume == "yes":
             raise InputError("--resume", f"a run directory with a checkpoint ({rd.checkpoint_path} is missing)")
-        sim.load_checkpoint(rd.checkpoint_path)
-    rd.start(sim, resume=args.resume)
+    if state is not None:
+        sim.load_state_dict(state)
+        del state
+    rd.start(sim, resume=sim.step_count > 0)
     total = scene.run.equilibration + scene.run.steps
     every = scene.run.checkpoint_every or 0
     write_every = scene.run.write_every or every
+    # SIGTERM (a batch system's time limit) and SIGINT stop the run after the current step, with
+    # a checkpoint of that step: a signal in the middle of a step must not save half a step
+    stopped = []
+
+    def _stop(signum, frame):
+        stopped.append(signum)
+        sim.stop_requested = True
+
+    handlers = {s: signal.signal(s, _stop) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
-        while sim.step_count < total:
+        while sim.step_count < total and not stopped:
             chunk = total - sim.step_count
             for k in (every, write_every):
                 if k:
@@ -68,12 +99,23 @@ def cmd_run(args):
                 rd.checkpoint(sim)
             elif write_every and sim.step_count % write_every == 0:
                 rd.flush(sim)
-    except (SimulationError, KeyboardInterrupt) as exc:
-        rd.checkpoint(sim)
-        rd.finish(sim, status="failed", message=str(exc) or type(exc).__name__)
+    except SimulationError as exc:
+        # the state is unphysical (or from the middle of a step): checkpoint.pt stays the last good
+        # state; the failing one goes to failed_state.pt for inspection
+        sim.save_checkpoint(rd.failed_state_path)
+        rd.finish(sim, status="failed", message=str(exc))
         print(f"mpcd: run stopped: {exc}", file=sys.stderr)
         return 1
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
     rd.checkpoint(sim)
+    if stopped and sim.step_count < total:
+        name = signal.Signals(stopped[0]).name
+        msg = f"stopped by {name} at step {sim.step_count} of {total}; `mpcd run --resume` continues"
+        rd.finish(sim, status="failed", message=msg)
+        print(f"mpcd: {msg}", file=sys.stderr)
+        return 128 + stopped[0]
     rd.finish(sim, status="complete")
     if not args.quiet:
         print(json.dumps({"out": args.out, "steps": sim.step_count, "wall_s": sim.wall_s,
@@ -146,7 +188,9 @@ def build_parser():
     r.add_argument("--out", required=True)
     r.add_argument("--device")
     r.add_argument("--steps", type=int)
-    r.add_argument("--resume", action="store_true")
+    r.add_argument("--resume", nargs="?", const="yes", default="no", choices=["yes", "auto", "no"],
+                   help="continue from the checkpoint in --out (auto: when there is one of this scene, "
+                        "else start; for workflow retries)")
     r.add_argument("--threads", type=int)
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_run)

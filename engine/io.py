@@ -6,7 +6,8 @@ A run directory holds
   never leaves a run that claims to be complete;
 - trajectory.h5: /h5md (attrs version, creator, complete), /parameters (scene as attributes),
   /observables/<name>/{step, time, value} appended at every flush;
-- checkpoint.pt: the simulation state (atomic), for `mpcd run --resume`.
+- checkpoint.pt: the simulation state (atomic), for `mpcd run --resume`;
+- failed_state.pt: the state of a run stopped as unphysical (for inspection; never resumed).
 """
 from __future__ import annotations
 
@@ -60,6 +61,7 @@ class RunDirectory:
         self.meta_path = os.path.join(self.path, "run.json")
         self.h5_path = os.path.join(self.path, "trajectory.h5")
         self.checkpoint_path = os.path.join(self.path, "checkpoint.pt")
+        self.failed_state_path = os.path.join(self.path, "failed_state.pt")
         self.meta = {}
 
     # ------------------------------------------------------------ lifecycle

@@ -71,6 +71,7 @@ class Simulation:
             else:
                 self._ops.append(getattr(self, "_op_" + op.name))
         self._sort_interval = scene.sort_interval()
+        self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
         self._walls = scene.boundaries.walls.enabled
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
@@ -539,6 +540,8 @@ class Simulation:
         last = t0
         check = self.scene.run.check_every
         for i in range(steps):
+            if self.stop_requested:
+                break
             self.step()
             if check and self.step_count % check == 0:
                 self.check_health()

@@ -452,7 +452,8 @@ def failure_detection(tmp_dir=None):
     likely cause): NaN fluid velocity, temperature run-away (SRD without thermostat under a
     strong body force), rods overlapping (integrator substeps cut below the stiff-WCA need
     in a head-on collision), fluid inside a rod, NaN rod momentum; and through `mpcd run`, that a
-    failed run writes a final checkpoint and marks run.json failed with the message."""
+    failed run writes its failing state (failed_state.pt; checkpoint.pt stays the last good
+    one) and marks run.json failed with the message."""
     rows = []
 
     def nan_fluid():
@@ -530,15 +531,15 @@ def failed_run_writes_checkpoint(tmp_dir=None):
         yaml.safe_dump(scene, fh)
     out = os.path.join(d, "run")
     rc = main(["run", path, "--out", out, "--quiet"])
-    ck = os.path.join(out, "checkpoint.pt")
+    ck = os.path.join(out, "failed_state.pt")
     meta = json.load(open(os.path.join(out, "run.json")))
     step = torch.load(ck, weights_only=False)["step"] if os.path.exists(ck) else None
-    ok = rc == 1 and step is not None and meta.get("status") == "failed" and f"step {step}" in meta.get("message", "")
+    ok = rc == 1 and step is not None and not os.path.exists(os.path.join(out, "checkpoint.pt")) and meta.get("status") == "failed" and f"step {step}" in meta.get("message", "")
     if own:
         import shutil
         shutil.rmtree(d, ignore_errors=True)
     return _row("failure_detection", "caught" if ok else "missed", meta.get("message", ""),
-                provoked="`mpcd run` temperature run-away: final checkpoint + run.json failed", exit_code=rc,
+                provoked="`mpcd run` temperature run-away: failed_state.pt + run.json failed", exit_code=rc,
                 checkpoint_step=step, status=meta.get("status"))
 
 

@@ -138,6 +138,51 @@ def test_run_directory_checkpoint_resume(tmp_path):
         assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
 
 
+def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_path, monkeypatch):
+    """A batch system's SIGTERM arriving in the middle of a step: the step is finished, checkpointed,
+    the run is marked failed (exit 128 + 15); `--resume auto` (the workflow's retry) continues
+    and ends bit-identical to an uninterrupted run, observables included. Without a checkpoint,
+    or with one of another scene, --resume auto starts afresh."""
+    import signal
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5, "dt": 0.1},
+             "observables": {"every": 3, "temperature": True},
+             "run": {"steps": 60, "checkpoint_every": 25, "seed": 5, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "full"), "--resume", "auto", "--quiet"]) == 0
+    orig = Simulation._op_grid_shift
+
+    def term_at_37(self):
+        if self.step_count == 37:
+            os.kill(os.getpid(), signal.SIGTERM)
+        orig(self)
+    monkeypatch.setattr(Simulation, "_op_grid_shift", term_at_37)
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--quiet"]) == 128 + signal.SIGTERM
+    monkeypatch.setattr(Simulation, "_op_grid_shift", orig)
+    meta = json.loads((tmp_path / "part" / "run.json").read_text())
+    assert meta["status"] == "failed" and "SIGTERM" in meta["message"] and meta["step"] == 38
+    assert torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)["step"] == 38
+    # Snakemake removes a failed job's outputs before the retry
+    os.remove(tmp_path / "part" / "trajectory.h5")
+    os.remove(tmp_path / "part" / "run.json")
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
+    a = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=False)
+    b = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    assert a["step"] == b["step"] == 60
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+    with h5py.File(tmp_path / "full" / "trajectory.h5") as fa, h5py.File(tmp_path / "part" / "trajectory.h5") as fb:
+        assert fb["h5md"].attrs["complete"]
+        assert list(fb["observables/temperature/step"][:]) == list(range(3, 61, 3))
+        assert np.array_equal(fa["observables/temperature/value"][:], fb["observables/temperature/value"][:])
+    # a checkpoint of another scene (other seed) is not resumed
+    scene["run"]["seed"] = 6
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
+    c = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    assert c["step"] == 60 and not torch.equal(c["v"], a["v"])
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
 def test_failed_run_is_not_marked_complete(tmp_path, monkeypatch):
     from engine.errors import SimulationError
     scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5},

@@ -110,7 +110,7 @@ def test_dt_edges_large_dt_is_gas_like_but_stable():
 
 def test_every_failure_mode_is_caught_with_step_and_cause(tmp_path):
     """NaN fluid, temperature run-away, rods overlapping, fluid inside a rod, NaN rod state, and
-    `mpcd run` writing a final checkpoint and a failed run.json."""
+    `mpcd run` writing its failing state (failed_state.pt, no checkpoint of it) and a failed run.json."""
     rows = S.failure_detection(tmp_path)
     assert len(rows) == 6
     for r in rows:

@@ -1,4 +1,7 @@
 # One simulation job per grid point x seed: scene YAML from the grid point, then `mpcd run`.
+# A job killed by its time limit (SIGTERM) checkpoints the step it was in and fails; Snakemake's
+# retry (profiles: retries, runtime x attempt) then continues from that checkpoint (--resume auto;
+# checkpoint.pt is not an output, so Snakemake keeps it when it removes the failed job's outputs).
 
 
 rule scene:
@@ -33,4 +36,4 @@ rule simulate:
         mpcd=MPCD,
     shell:
         "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {output.trajectory})"
-        " --threads {threads} --quiet > {log} 2>&1"
+        " --threads {threads} --resume auto --quiet > {log} 2>&1"
