@@ -118,7 +118,8 @@ def test_every_failure_mode_is_caught_with_step_and_cause(tmp_path):
         assert r["detail"].startswith("step ")
     ck = rows[-1]
     assert ck["exit_code"] == 1 and ck["status"] == "failed" and ck["checkpoint_step"] > 0
-    assert (tmp_path / "run" / "checkpoint.pt").exists()
+    assert (tmp_path / "run" / "failed_state.pt").exists()
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()       # checkpoint_every = 0: no good state
 
 
 def test_judge_marks_a_broken_run():
