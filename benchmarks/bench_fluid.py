@@ -31,7 +31,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cells", type=int, default=64)
     ap.add_argument("--n0", type=float, default=10)
-    ap.add_argument("--steps", type=int, default=40)   # two sorts (every 20 steps) in the timed steps
+    ap.add_argument("--steps", type=int, default=40)   # two sorts at dt = 0.1 (every 20 steps); at_a and
+    # extended (dt = 0.02, 0.005) sort every 100 and 400 steps, outside the window (~2 and 0.5 % of a step)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--rules", default="srd,at,at_a,extended")
