@@ -42,12 +42,13 @@ def main():
     ap.add_argument("--phi", type=float, default=0.4)
     ap.add_argument("--rule", default="extended")
     ap.add_argument("--aspect-ratio", type=float, default=2.5)
+    ap.add_argument("--tag", default="", help="suffix of the result files (rods_cpu<tag>.md/.jsonl)")
     ap.add_argument("--repeats", type=int, default=3,
                     help="alternating runs with and without rods; the ratio is that of the median step times "
                          "(single runs on this VM scatter by +-15 %%)")
     a = ap.parse_args()
-    rows, lines = [], ["| n0 | threads | rods | step ms without rods (median) | step ms with rods (median) | ratio | rod operations ms | "
-                       "copy GB/s |", "|---|---|---|---|---|---|---|---|"]
+    rows, lines = [], ["| n0 | threads | rods | step ms without rods (median) | step ms with rods (median) | ratio | "
+                       "ratio per pair (median, range) | rod operations ms | copy GB/s |", "|---|---|---|---|---|---|---|---|---|"]
     machine = f"{platform.node()} {platform.machine()} {os.cpu_count()} cores"
     for th in (int(t) for t in a.threads.split(",")):
         bw = bandwidth(th)
@@ -56,6 +57,9 @@ def main():
             for _ in range(a.repeats):
                 bases.append(run(a.cells, n0, 0.0, th, a.steps, a.rule, a.aspect_ratio))
                 rodss.append(run(a.cells, n0, a.phi, th, a.steps, a.rule, a.aspect_ratio))
+            # each pair ran back to back: its ratio sees the same machine state (the VM drifts)
+            pair = sorted(sum(r["breakdown_ms"].values()) / sum(b["breakdown_ms"].values())
+                          for b, r in zip(bases, rodss))
             t0s = sorted(sum(b["breakdown_ms"].values()) for b in bases)
             t1s = sorted(sum(r["breakdown_ms"].values()) for r in rodss)
             t0, t1 = t0s[len(t0s) // 2], t1s[len(t1s) // 2]
@@ -65,20 +69,23 @@ def main():
             row = {"cells": [a.cells, a.cells, 18], "n0": n0, "threads": th, "phi": a.phi, "n_rods": rods["n_rods"],
                    "rule": a.rule, "step_ms_without": t0, "step_ms_with": t1, "ratio": t1 / t0,
                    "step_ms_without_all": t0s, "step_ms_with_all": t1s,
+                   "pair_ratios": pair, "pair_ratio_median": pair[len(pair) // 2],
                    "rod_ops_ms": rod_ms, "breakdown_without": base["breakdown_ms"],
                    "breakdown_with": rods["breakdown_ms"], "copy_bandwidth_GBs": bw, "machine": machine,
                    "commands": [base["command"], rods["command"]]}
             rows.append(row)
             lines.append(f"| {n0:g} | {th} | {rods['n_rods']} | {t0:.1f} | {t1:.1f} | {t1 / t0:.2f} | "
+                         f"{pair[len(pair) // 2]:.2f} ({pair[0]:.2f}-{pair[-1]:.2f}) | "
                          + ", ".join(f"{k} {v:.1f}" for k, v in rod_ms.items()) + f" | {bw:.1f} |")
             print(lines[-1], flush=True)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
-    base = os.path.join(HERE, "results", "rods_cpu")
+    base = os.path.join(HERE, "results", "rods_cpu" + a.tag)
     with open(base + ".jsonl", "w") as fh:
         for r in rows:
             fh.write(json.dumps(r) + "\n")
     with open(base + ".md", "w") as fh:
-        fh.write(f"Slit {a.cells} x {a.cells} x 18, {a.rule}, rods alpha = {a.aspect_ratio:g} at phi = {a.phi:g}, "
+        fh.write(f"Slit {a.cells} x {a.cells} x 18 (`python benchmarks/bench_rods.py --cells {a.cells} --n0 {a.n0} "
+                 f"--threads {a.threads} --repeats {a.repeats}`), {a.rule}, rods alpha = {a.aspect_ratio:g} at phi = {a.phi:g}, "
                  f"compiled, {machine}\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
 

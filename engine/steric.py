@@ -175,7 +175,20 @@ def _all_pairs(x, rod_id, nrod):
     return _PAIRS[key]
 
 
-def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
+def _spheres(positions, axes, shape):
+    """The interacting spheres of the rods in the accumulation dtype: centres x (S, 3), levers
+    r_{i,c} = s_i ê (S, 3) and the rod of each sphere (S,)."""
+    nrod, dev = positions.shape[0], positions.device
+    off = shape.interaction_offsets(dtype=_ACC, device=dev)
+    nsph = off.shape[0]
+    lever = (off.view(1, -1, 1) * axes.to(_ACC).unsqueeze(1)).reshape(-1, 3)      # r_{i,c} = s_i ê
+    x = (positions.to(_ACC).unsqueeze(1)).expand(nrod, nsph, 3).reshape(-1, 3) + lever
+    return x, lever, torch.arange(nrod, device=dev).repeat_interleave(nsph)
+
+
+def _wca(positions, axes, shape, epsilon, box, walls, neighbour, spheres=None):
+    """neighbour: "cells", "brute", or candidate pairs (i, j) that contain every pair closer
+    than 2R (a Verlet list, RodWCA); spheres: _spheres(positions, axes, shape) if at hand."""
     _check_box(box, shape, walls)
     out_dtype, dev = positions.dtype, positions.device
     nrod = positions.shape[0]
@@ -184,20 +197,16 @@ def _wca(positions, axes, shape, epsilon, box, walls, neighbour):
     sigma = rc / 2.0 ** (1.0 / 6.0)      # σ = 2R/2^{1/6}, thesis L3305
     eps = float(epsilon)
     periodic = _periodic_flags(box, walls)
-    off = shape.interaction_offsets(dtype=_ACC, device=dev)
-    nsph = off.shape[0]
-    pos = positions.to(_ACC)
-    ax = axes.to(_ACC)
-    lever = (off.view(1, -1, 1) * ax.unsqueeze(1)).reshape(-1, 3)      # r_{i,c} = s_i ê
-    x = (pos.unsqueeze(1)).expand(nrod, nsph, 3).reshape(-1, 3) + lever
-    rod_id = torch.arange(nrod, device=dev).repeat_interleave(nsph)
+    x, lever, rod_id = spheres if spheres is not None else _spheres(positions, axes, shape)
 
-    if neighbour == "cells":
+    if isinstance(neighbour, tuple):
+        i, j = neighbour
+    elif neighbour == "cells":
         i, j = _cell_list_pairs(x, rod_id, box, periodic, rc)
     elif neighbour == "brute":
         i, j = _all_pairs(x, rod_id, nrod)
     else:
-        raise ValueError("neighbour must be 'cells' or 'brute'")
+        raise ValueError("neighbour must be 'cells', 'brute' or a pair list (i, j)")
     # index_select, dot3 and one nonzero: x[i] and (dx * dx).sum(-1) were about 3x and 5x slower
     # for 15300 pairs on one thread (benchmarks/micro_kernels.py), four boolean masks four nonzeros
     dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
@@ -258,8 +267,15 @@ BRUTE_FORCE_SPHERES = 384
 
 class RodWCA:
     """WCA steric interaction as a force callback for the rigid-body integrator:
-    ``RodWCA(shape, epsilon, box, walls)(positions, axes) -> StericResult``. Cell-list search
-    (linear in the number of rods), or all pairs for small systems (BRUTE_FORCE_SPHERES)."""
+    ``RodWCA(shape, epsilon, box, walls)(positions, axes) -> StericResult``. All pairs for small
+    systems (BRUTE_FORCE_SPHERES); above, a Verlet list: the cell-list candidates within
+    2R + skin (skin = SKIN R) are kept and reused, and rebuilt once some sphere has moved more
+    than skin / 2 since the last build, so that every pair closer than 2R is among them (the
+    forces equal the cell-list and all-pairs ones; tests/rods/test_steric.py). The rods move a
+    small fraction of R per MD substep, so the list lasts many steps; rebuilding it at every
+    force evaluation was most of the MD time at 112 rods (828 small index ops per step)."""
+
+    SKIN = 0.5
 
     def __init__(self, shape: RodShape, epsilon, box, walls=False):
         if not math.isfinite(float(epsilon)) or float(epsilon) < 0:
@@ -267,9 +283,29 @@ class RodWCA:
         _check_box(box, shape, walls)
         self.shape, self.epsilon, self.box, self.walls = shape, float(epsilon), tuple(float(b) for b in box), bool(walls)
         self.last = None
+        self.skin = self.SKIN * shape.radius
+        self._pairs = self._x_ref = None
+        self.builds = 0          # Verlet-list builds so far
 
     def __call__(self, positions, axes) -> StericResult:
         n_spheres = positions.shape[0] * (1 if self.shape.spacing == 0.0 else self.shape.n_spheres)
-        search = "brute" if n_spheres <= BRUTE_FORCE_SPHERES else "cells"
-        self.last = _wca(positions, axes, self.shape, self.epsilon, self.box, self.walls, search)
+        if n_spheres <= BRUTE_FORCE_SPHERES:
+            self.last = _wca(positions, axes, self.shape, self.epsilon, self.box, self.walls, "brute")
+            return self.last
+        sph = _spheres(positions, axes, self.shape)
+        x = sph[0]
+        periodic = _periodic_flags(self.box, self.walls)
+        stale = self._x_ref is None or self._x_ref.shape != x.shape
+        if not stale:
+            d = _min_image(x - self._x_ref, self.box, periodic)
+            stale = bool(dot3(d, d).max() > (0.5 * self.skin) ** 2)
+        if stale:
+            i, j = _cell_list_pairs(x, sph[2], self.box, periodic, 2.0 * self.shape.radius + self.skin)
+            # in a canonical order, so that the force sums do not depend on when the list was
+            # built (a resumed run stays bit-identical to an uninterrupted one)
+            order = torch.argsort(i * x.shape[0] + j)
+            self._pairs = (i.index_select(0, order), j.index_select(0, order))
+            self._x_ref = x.clone()
+            self.builds += 1
+        self.last = _wca(positions, axes, self.shape, self.epsilon, self.box, self.walls, self._pairs, spheres=sph)
         return self.last

@@ -140,3 +140,37 @@ def test_box_too_small_and_bad_epsilon():
     with pytest.raises(InputError) as e:
         RodWCA(sh, -1.0, (40.0, 40.0, 40.0))
     assert e.value.field == "md.epsilon"
+
+
+def test_verlet_list_forces_equal_all_pairs_along_a_trajectory():
+    """RodWCA above BRUTE_FORCE_SPHERES keeps its cell-list candidates (within 2R + skin) until a
+    sphere moved skin/2: along a trajectory of random displacements and rotations, every call
+    equals the all-pairs result (pairs, forces, torques, energy, minimum distances), the list is
+    reused between small moves and rebuilt after large ones, and a fresh instance (as after a
+    resume) gives bit-identical forces."""
+    from engine.steric import BRUTE_FORCE_SPHERES
+    sh = RodShape(aspect_ratio=2.5)
+    box, n = (40.0, 36.0, 18.0), 48
+    assert n * sh.n_spheres > BRUTE_FORCE_SPHERES
+    g = torch.Generator().manual_seed(5)
+    p, a = _random_rods(n, box, g, planar=True)
+    w = RodWCA(sh, 1e3, box, walls=True)
+    step = 0.02 * sh.radius            # per call; the skin/2 = 0.25 R is crossed after ~10 calls
+    for k in range(40):
+        big = k in (20, 21)            # jumps of R: a rebuild each
+        d = torch.randn(n, 3, generator=g, dtype=F64) * (sh.radius if big else step)
+        d[:, 2] = 0
+        p = p + d
+        p[:, :2] = torch.remainder(p[:, :2], torch.tensor(box[:2], dtype=F64))
+        a = a + 0.02 * torch.randn(n, 3, generator=g, dtype=F64)
+        a[:, 2] = 0
+        a = a / a.norm(dim=1, keepdim=True)
+        r = w(p, a)
+        _assert_same(r, rod_wca_bruteforce(p, a, sh, 1e3, box, walls=True))
+        if k == 19:
+            builds_small = w.builds
+    assert r.n_pairs > 0
+    assert 2 <= builds_small <= 10            # reused between small moves
+    assert w.builds >= builds_small + 2       # rebuilt after each jump
+    fresh = RodWCA(sh, 1e3, box, walls=True)(p, a)
+    assert torch.equal(fresh.force, r.force) and torch.equal(fresh.torque, r.torque)
