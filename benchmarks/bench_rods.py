@@ -25,7 +25,7 @@ ROD_OPS = ("bounce_back_rods", "rod_ghosts", "rod_ghost_momentum", "rod_md", "re
 
 def run(cells, n0, phi, threads, steps, rule, aspect_ratio):
     cmd = [sys.executable, "-m", "engine.cli", "bench", "--rule", rule, "--cells", str(cells), "--slit", "18",
-           "--n0", str(n0), "--steps", str(steps), "--warmup", "10", "--threads", str(threads), "--compile",
+           "--n0", str(n0), "--steps", str(steps), "--warmup", "20", "--threads", str(threads), "--compile",
            "--breakdown", "--json", "--aspect-ratio", str(aspect_ratio)] + (["--rods-phi", str(phi)] if phi else [])
     out = subprocess.check_output(cmd, text=True, cwd=os.path.dirname(HERE), stderr=subprocess.DEVNULL)
     r = json.loads(out.strip().splitlines()[-1])
