@@ -4,13 +4,43 @@ from __future__ import annotations
 import numpy as np
 
 
+def autocorrelation_error(series) -> np.ndarray | float:
+    """Standard error of the mean from the integrated autocorrelation time (Sokal's automatic
+    window): tau_int(W) = 1/2 + sum_{t=1..W} rho(t) with the smallest window W >= 5 tau_int(W);
+    error = std sqrt(2 tau_int / n). Per column for a 2-D series (axis 0 = time)."""
+    a = np.asarray(series, dtype=np.float64)
+    one = a.ndim == 1
+    a = a.reshape(a.shape[0], -1)
+    n = a.shape[0]
+    out = np.full(a.shape[1], np.nan)
+    if n < 2:
+        return float(out[0]) if one else out
+    x = a - a.mean(axis=0)
+    f = np.fft.rfft(x, n=2 * n, axis=0)
+    acf = np.fft.irfft(f * np.conj(f), axis=0)[:n] / np.arange(n, 0, -1)[:, None]
+    for k in range(a.shape[1]):
+        c0 = acf[0, k]
+        if not c0 > 0:
+            out[k] = 0.0
+            continue
+        tau = 0.5 + np.cumsum(acf[1:, k] / c0)
+        w = np.nonzero(np.arange(1, n) >= 5.0 * tau)[0]
+        t = tau[w[0]] if w.size else tau[-1]
+        out[k] = np.sqrt(c0 * max(2.0 * t, 1.0) / n)
+    return float(out[0]) if one else out
+
+
 def block_error(series, min_blocks: int = 16) -> tuple[float, float]:
     """Mean and its standard error for a correlated time series (axis 0).
 
     The series is repeatedly halved into blocks of doubling length; the error estimate at each
     level is std(block means)/sqrt(n_blocks - 1). Correlations make it grow until blocks are
     longer than the correlation time, then it plateaus. We return the largest estimate over the
-    levels that still have >= min_blocks blocks (conservative plateau value)."""
+    levels that still have >= min_blocks blocks (conservative plateau value), or the error from
+    the integrated autocorrelation time (autocorrelation_error) where that is larger: with
+    min_blocks blocks a series shorter than ~16 x several correlation times never reaches the
+    plateau (the extended rule's kT at dt = 0.02, tau_int ~ 90 steps: 2000 steps gave half the
+    scatter of 20 seeds)."""
     a = np.asarray(series, dtype=np.float64)
     if a.shape[0] == 0:
         return float("nan"), float("nan")
@@ -27,6 +57,7 @@ def block_error(series, min_blocks: int = 16) -> tuple[float, float]:
         x = 0.5 * (x[0:2 * m:2] + x[1:2 * m:2])
     if best is None:   # too short for blocking: naive error
         best = a.std(axis=0, ddof=1) / np.sqrt(a.shape[0])
+    best = np.maximum(best, autocorrelation_error(a))
     return (float(mean), float(best)) if np.ndim(mean) == 0 else (mean, best)
 
 
