@@ -156,6 +156,10 @@ properties:
     minimum: 1
     default: 1
     description: "torch threads of one simulation (mpcd run --threads)"
+  keep_checkpoints:
+    type: boolean
+    default: true
+    description: "keep runs/.../checkpoint.pt after a run completed (false: delete it; a retry or an extension of the run then starts afresh)"
   analysis:
     type: object
     additionalProperties: false

@@ -42,3 +42,15 @@ def test_workflow_lint_is_clean():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert "Congratulations" in result.stdout + result.stderr
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_simulate_resumes_and_drops_checkpoints_only_when_asked(tmp_path, keep):
+    """Every simulation job runs `mpcd run --resume auto` (a retry continues from the killed
+    job's checkpoint); keep_checkpoints: false deletes checkpoint.pt after a complete run only."""
+    result = snakemake(tmp_path, "-n", "-p", "--config", f"keep_checkpoints={keep}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    cmds = [line for line in result.stdout.splitlines() if " run " in line and "--resume auto" in line]
+    assert cmds, result.stdout[-2000:]
+    for c in cmds:
+        assert ("&& rm -f" in c and c.endswith("/checkpoint.pt")) != keep
