@@ -243,9 +243,9 @@ class Run:
     dtype: str = "float32"
     checkpoint_every: int = 0     # steps; 0 = only at the end
     write_every: int = 0          # flush observables to HDF5 every N steps (0 = at checkpoints/end)
-    sort_every: int | str = field(default="auto", metadata={"auto_or_int": True})  # reorder particles by cell every N steps (0 = never; auto: see
-                                  # Scene.sort_interval): the per-cell gathers and sums of a sorted
-                                  # fluid are ~10x faster (cache locality)
+    # reorder particles by cell every N steps (0 = never; auto: Scene.sort_interval): the per-cell
+    # gathers and sums of a sorted fluid are ~10x faster (cache locality)
+    sort_every: int | str = field(default="auto", metadata={"auto_or_int": True})
     compile: bool = False         # fuse the per-particle kernels with torch.compile (engine.kernels)
     rng: str = "auto"             # thermal draws: torch (torch.Generator), counter (engine.random_numbers,
                                   # fused), auto = counter when compiled, else torch
@@ -396,9 +396,9 @@ def _coerce(f, val, name):
     if f.metadata.get("auto_or_int"):
         if val == "auto":
             return val
-        if isinstance(val, bool) or not isinstance(val, (int, float)) or not float(val).is_integer() or val < 0:
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not float(val).is_integer():
             raise InputError(name, "auto or an integer >= 0", val)
-        return int(val)
+        return int(val)                       # the range: Run.validate
     if isinstance(default, str):
         if not isinstance(val, str):
             raise InputError(name, "a string", val)

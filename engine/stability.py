@@ -534,7 +534,9 @@ def failed_run_writes_checkpoint(tmp_dir=None):
     ck = os.path.join(out, "failed_state.pt")
     meta = json.load(open(os.path.join(out, "run.json")))
     step = torch.load(ck, weights_only=False)["step"] if os.path.exists(ck) else None
-    ok = rc == 1 and step is not None and not os.path.exists(os.path.join(out, "checkpoint.pt")) and meta.get("status") == "failed" and f"step {step}" in meta.get("message", "")
+    no_checkpoint = not os.path.exists(os.path.join(out, "checkpoint.pt"))   # checkpoint_every = 0: no good state
+    ok = (rc == 1 and step is not None and no_checkpoint and meta.get("status") == "failed"
+          and f"step {step}" in meta.get("message", ""))
     if own:
         import shutil
         shutil.rmtree(d, ignore_errors=True)
