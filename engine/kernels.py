@@ -452,11 +452,29 @@ def eager_kernels() -> types.SimpleNamespace:
     return make_kernels(False)
 
 
+# The serial scatter kernels that run part by part on a multi-core CPU (engine.parallel_scatter):
+# positions of their accumulated outputs and of their per-particle inputs.
+SPLIT = {
+    "count_cells": ((0, 1), (2, 3, 4, 5)),
+    "scatter_rows": ((0,), (1, 2)),
+    "at_sums": ((0,), (1, 2, 3, 4, 5, 6, 7)),
+    "at_a_sums": ((0,), tuple(range(1, 11))),
+    "extended_side_sums": ((0,), (1, 2, 3)),
+    "extended_sums": ((0,), tuple(range(1, 8))),
+}
+
+
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
     """The kernel set: the plain functions, or the same functions through torch.compile
-    (dynamic shapes, so the particle count may change between calls without recompiling)."""
+    (dynamic shapes, so the particle count may change between calls without recompiling).
+    Compiled, the SPLIT kernels sum in one part per CPU thread (engine.parallel_scatter)."""
+    from .parallel_scatter import SplitScatter
     fns = {name: globals()[name] for name in _NAMES}
     if compiled:
+        plain = fns
         fns = {name: torch.compile(f, dynamic=True, options={"cpp.threads": 1} if name in SERIAL else None)
-               for name, f in fns.items()}
+               for name, f in plain.items()}
+        for name, (outs, parts) in SPLIT.items():
+            parallel = torch.compile(plain[name], dynamic=True, options={"cpp.threads": 1, "cpp_wrapper": True})
+            fns[name] = SplitScatter(fns[name], parallel, outs, parts)
     return types.SimpleNamespace(compiled=compiled, **fns)

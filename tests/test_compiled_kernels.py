@@ -1,9 +1,21 @@
 """The compiled step (run.compile: true, torch.compile of engine.kernels) computes the same
-trajectory as the eager step: same random numbers, same physics, to float round-off."""
+trajectory as the eager step: same random numbers, same physics, to float round-off, with the
+per-cell sums split over two threads."""
 import pytest
 import torch
 
-from engine import Simulation
+from engine import Simulation, parallel_scatter
+
+
+@pytest.fixture(autouse=True)
+def split_sums(monkeypatch):
+    """The compiled runs sum per cell in two parts (engine.parallel_scatter), as on a 2-core
+    machine at full size: parts of 64 particles, 2 intra-op threads."""
+    monkeypatch.setattr(parallel_scatter, "MIN_PART", 64)
+    n = torch.get_num_threads()
+    torch.set_num_threads(2)
+    yield
+    torch.set_num_threads(n)
 
 
 @pytest.mark.parametrize("rule,boundaries,rng", [
