@@ -15,7 +15,7 @@ to round-off (float addition in another order).
 
 The idle OpenMP workers of the parallel kernels spin for milliseconds after each loop and then
 compete with the pool's threads for the cores. `engine/__init__.py` therefore sets
-GOMP_SPINCOUNT=3000 (a short spin, then sleep) unless the environment sets a policy.
+GOMP_SPINCOUNT=30000 (a short spin, then sleep; measured there) unless the environment sets a policy.
 """
 from __future__ import annotations
 
