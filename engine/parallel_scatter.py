@@ -20,6 +20,7 @@ GOMP_SPINCOUNT=30000 (a short spin, then sleep; measured there) unless the envir
 from __future__ import annotations
 
 import concurrent.futures
+import os
 import threading
 
 import torch
@@ -30,6 +31,15 @@ MAX_PARTS = 16
 _pool: concurrent.futures.ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_lock = threading.Lock()
+
+
+def _forget_pool():
+    """In a forked child the pool's threads do not exist: start a new pool there."""
+    global _pool, _pool_size, _pool_lock
+    _pool, _pool_size, _pool_lock = None, 0, threading.Lock()
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def _executor(workers: int) -> concurrent.futures.ThreadPoolExecutor:

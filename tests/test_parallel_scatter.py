@@ -102,3 +102,39 @@ def test_not_split_off_cpu_or_small():
     run in parallel on their own)."""
     assert parallel_scatter.n_parts(100, torch.device("cpu")) == 1
     assert parallel_scatter.n_parts(10 ** 9, torch.device("meta")) == 1
+
+
+
+def test_forked_child_gets_a_new_pool(small_parts):
+    """After a fork the child's split sums still run (the pool's threads were not copied into
+    the child: without a new pool it would wait for them forever)."""
+    import os
+    import time
+    cell, x = _data()
+    k = SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
+    for _ in range(2):
+        k(list(torch.zeros(3, 300, dtype=torch.float64).unbind(0)), cell, *x[:6])
+    ref = torch.zeros(3, 300, dtype=torch.float64)
+    kernels.at_sums(list(ref.unbind(0)), cell, *x[:6])
+    pid = os.fork()
+    if pid == 0:   # the child exits with 0 when its sums are right
+        ok = False
+        try:
+            torch.set_num_threads(3)   # torch drops to one thread in a forked child
+            assert parallel_scatter.n_parts(cell.numel(), cell.device) == 3
+            out = torch.zeros(3, 300, dtype=torch.float64)
+            k(list(out.unbind(0)), cell, *x[:6])
+            ok = bool(torch.allclose(out, ref, rtol=1e-12, atol=1e-11))
+        finally:
+            os._exit(0 if ok else 1)
+    t0 = time.monotonic()
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() - t0 > 60:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+            pytest.fail("the forked child hung in the split sums")
+        time.sleep(0.05)
+    assert os.waitstatus_to_exitcode(status) == 0
