@@ -440,7 +440,8 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
 # inductor use atomic float adds: 474 ms against 24 ms serial for AT+a's 15 sums at L = 64 on
 # 2 threads (measured). They are compiled single-threaded (inductor cpp.threads = 1; no effect
-# on CUDA, where Triton's atomics are fast); all other kernels use every thread.
+# on CUDA, where Triton's atomics are fast); all other kernels use every thread. The SPLIT ones
+# run one such serial part per CPU thread (engine.parallel_scatter).
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
           "rod_ghost_impulse",
           "flow_field_bins")
