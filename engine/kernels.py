@@ -461,8 +461,9 @@ SPLIT = {
     "at_sums": ((0,), (1, 2, 3, 4, 5, 6, 7)),
     "at_a_sums": ((0,), tuple(range(1, 11))),
     "extended_side_sums": ((0,), (1, 2, 3)),
-    "extended_sums": ((0,), tuple(range(1, 8))),
 }
+# (extended_sums, over the particles of colliding cells only, is not split: 5.0-5.2 ms split
+# against 2.3-2.6 ms in one pass at L = 64, 1.6e5 particles into 17 rows; measured)
 
 
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:

@@ -127,7 +127,8 @@ class SplitScatter:
         first = self._first(args)
         n = first.shape[0]
         p = n_parts(n, first.device)
-        if p < 2:
+        outs = [t for i in self.out_args for t in _flat(args[i])]
+        if p < 2 or any(t.dtype != outs[0].dtype for t in outs):   # (one scratch buffer per part)
             return self.serial(*args)
         bounds = [n * k // p for k in range(p + 1)]
         parts = [self._part_args(args, k, bounds[k], bounds[k + 1]) for k in range(p)]
