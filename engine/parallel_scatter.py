@@ -98,17 +98,14 @@ class SplitScatter:
         self._scratch: dict = {}       # part -> flat buffer, all zeros between calls
         self._warm = False
 
-    def _first(self, args) -> torch.Tensor:
-        return _flat(args[self.particle_args[0]])[0]
-
-    def _part_args(self, args, part: int, lo: int, hi: int) -> list:
+    def _part_args(self, args, outs: list, part: int, lo: int, hi: int) -> list:
+        """The arguments of one part: the per-particle inputs sliced to [lo, hi); parts after the
+        first get views of their zeroed scratch buffer for the outputs (`outs`, flattened)."""
         a = list(args)
         for i in self.particle_args:
             x = args[i]
             a[i] = [t[lo:hi] for t in x] if isinstance(x, (list, tuple)) else x[lo:hi]
         if part:
-            # the part's tables: views of one zeroed buffer, in the order of the outputs
-            outs = [t for i in self.out_args for t in _flat(args[i])]
             n = sum(t.numel() for t in outs)
             buf = self._scratch.get(part)
             if buf is None or buf.numel() < n or buf.dtype != outs[0].dtype or buf.device != outs[0].device:
@@ -123,36 +120,44 @@ class SplitScatter:
                 a[i] = views if isinstance(args[i], (list, tuple)) else views[0]
         return a
 
+    def _run_parts(self, parts: list):
+        """All parts; the first call (which compiles) in this thread one after the other, later
+        calls in the pool. An error is raised once every part has ended."""
+        if not self._warm:
+            for a in parts:
+                self.parallel(*a)
+            self._warm = True
+            return
+        pool = _executor(len(parts) - 1)
+        futures = [pool.submit(self.parallel, *a) for a in parts[1:]]
+        error = None
+        try:
+            self.parallel(*parts[0])
+        except BaseException as e:
+            error = e
+        for f in futures:
+            try:
+                f.result()
+            except BaseException as e:
+                error = error or e
+        if error is not None:
+            raise error
+
     def __call__(self, *args):
-        first = self._first(args)
+        first = _flat(args[self.particle_args[0]])[0]
         n = first.shape[0]
         p = n_parts(n, first.device)
         outs = [t for i in self.out_args for t in _flat(args[i])]
         if p < 2 or any(t.dtype != outs[0].dtype for t in outs):   # (one scratch buffer per part)
             return self.serial(*args)
         bounds = [n * k // p for k in range(p + 1)]
-        parts = [self._part_args(args, k, bounds[k], bounds[k + 1]) for k in range(p)]
-        if not self._warm:
-            # the first call compiles: in this thread, one part after the other
-            for a in parts:
-                self.parallel(*a)
-            self._warm = True
-        else:
-            futures = [_executor(p - 1).submit(self.parallel, *a) for a in parts[1:]]
-            error = None
-            try:
-                self.parallel(*parts[0])
-            except BaseException as e:   # wait for the other parts before raising
-                error = e
-            for f in futures:
-                try:
-                    f.result()
-                except BaseException as e:
-                    error = error or e
-            if error is not None:
-                self._scratch.clear()    # partly summed: no longer zero
-                raise error
-        dst = _runs([t for i in self.out_args for t in _flat(args[i])])
+        parts = [self._part_args(args, outs, k, bounds[k], bounds[k + 1]) for k in range(p)]
+        try:
+            self._run_parts(parts)
+        except BaseException:
+            self._scratch.clear()    # partly summed: no longer zero
+            raise
+        dst = _runs(outs)
         n_out = sum(d.numel() for d in dst)
         for k in range(1, p):
             buf, off = self._scratch[k], 0

@@ -51,34 +51,36 @@ def test_split_sums_equal_one_pass(small_parts):
             assert torch.allclose(s, s_ref, rtol=1e-12, atol=1e-11)
 
 
+def _at_sums(k, cell, x, start=0.0):
+    """at_sums through k into a (3, 300) table filled with `start`; returns the table."""
+    out = torch.full((3, 300), start, dtype=torch.float64)
+    k(list(out.unbind(0)), cell, *x[:6])
+    return out
+
+
+def _split_at_sums():
+    return SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
+
+
 def test_outputs_accumulate(small_parts):
     """The kernels add into their outputs (the caller zeroes them): so do the split ones."""
     cell, x = _data()
-    k = SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
-    k(list(torch.zeros(3, 300, dtype=torch.float64).unbind(0)), cell, *x[:6])   # warm
-    out = torch.ones(3, 300, dtype=torch.float64)
-    k(list(out.unbind(0)), cell, *x[:6])
-    ref = torch.ones(3, 300, dtype=torch.float64)
-    kernels.at_sums(list(ref.unbind(0)), cell, *x[:6])
-    assert torch.allclose(out, ref, rtol=1e-12, atol=1e-11)
+    k = _split_at_sums()
+    _at_sums(k, cell, x)   # warm: the threaded path from here on
+    assert torch.allclose(_at_sums(k, cell, x, 1.0), _at_sums(kernels.at_sums, cell, x, 1.0), rtol=1e-12, atol=1e-11)
 
 
 def test_failing_part_raises_and_recovers(small_parts):
     """An out-of-range cell index (a NaN position) in the last part raises the kernel's error
     after all parts ended; the next call is right again (no half-summed scratch left)."""
     cell, x = _data()
-    k = SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
-    out = torch.zeros(3, 300, dtype=torch.float64)
-    k(list(out.unbind(0)), cell, *x[:6])   # warm: the threaded path from here on
+    k = _split_at_sums()
+    _at_sums(k, cell, x)   # warm: the threaded path from here on
     bad = cell.clone()
     bad[-1] = 10 ** 6
     with pytest.raises((RuntimeError, IndexError)):
-        k(list(torch.zeros(3, 300, dtype=torch.float64).unbind(0)), bad, *x[:6])
-    out = torch.zeros(3, 300, dtype=torch.float64)
-    k(list(out.unbind(0)), cell, *x[:6])
-    ref = torch.zeros(3, 300, dtype=torch.float64)
-    kernels.at_sums(list(ref.unbind(0)), cell, *x[:6])
-    assert torch.allclose(out, ref, rtol=1e-12, atol=1e-11)
+        _at_sums(k, bad, x)
+    assert torch.allclose(_at_sums(k, cell, x), _at_sums(kernels.at_sums, cell, x), rtol=1e-12, atol=1e-11)
 
 
 def test_compiled_split_kernel(small_parts):
@@ -104,27 +106,23 @@ def test_not_split_off_cpu_or_small():
     assert parallel_scatter.n_parts(10 ** 9, torch.device("meta")) == 1
 
 
-
 def test_forked_child_gets_a_new_pool(small_parts):
     """After a fork the child's split sums still run (the pool's threads were not copied into
     the child: without a new pool it would wait for them forever)."""
     import os
     import time
     cell, x = _data()
-    k = SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
+    k = _split_at_sums()
     for _ in range(2):
-        k(list(torch.zeros(3, 300, dtype=torch.float64).unbind(0)), cell, *x[:6])
-    ref = torch.zeros(3, 300, dtype=torch.float64)
-    kernels.at_sums(list(ref.unbind(0)), cell, *x[:6])
+        _at_sums(k, cell, x)
+    ref = _at_sums(kernels.at_sums, cell, x)
     pid = os.fork()
     if pid == 0:   # the child exits with 0 when its sums are right
         ok = False
         try:
             torch.set_num_threads(3)   # torch drops to one thread in a forked child
             assert parallel_scatter.n_parts(cell.numel(), cell.device) == 3
-            out = torch.zeros(3, 300, dtype=torch.float64)
-            k(list(out.unbind(0)), cell, *x[:6])
-            ok = bool(torch.allclose(out, ref, rtol=1e-12, atol=1e-11))
+            ok = bool(torch.allclose(_at_sums(k, cell, x), ref, rtol=1e-12, atol=1e-11))
         finally:
             os._exit(0 if ok else 1)
     t0 = time.monotonic()
