@@ -49,6 +49,7 @@ def cmd_run(args):
 
     import torch
 
+    from . import checkpoint
     from .io import RunDirectory
     from .scene import Scene
     from .simulation import Simulation
@@ -66,7 +67,7 @@ def cmd_run(args):
     state = None
     if args.resume != "no":
         if os.path.exists(rd.checkpoint_path):
-            state = torch.load(rd.checkpoint_path, map_location="cpu", weights_only=False)
+            state = checkpoint.load(rd.checkpoint_path)
             if args.resume == "auto" and _scene_key(state["scene"]) != _scene_key(scene.to_dict()):
                 print(f"mpcd: {rd.checkpoint_path} is of another scene: starting afresh", file=sys.stderr)
                 state = None

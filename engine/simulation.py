@@ -20,6 +20,7 @@ import warnings
 
 import torch
 
+from . import checkpoint
 from .collision import collide_at, collide_at_a, collide_extended, collide_srd
 from .errors import InputError, SimulationError
 from .grid import Grid, bin_particles, fill_wall_ghosts, unbin_lees_edwards
@@ -613,10 +614,9 @@ class Simulation:
             self._rod_cl = None          # and every particle near a rod is tested
 
     def save_checkpoint(self, path):
-        """Atomic: write a temporary file, then rename over the old checkpoint."""
-        tmp = f"{path}.tmp"
-        torch.save(self.state_dict(), tmp)
-        os.replace(tmp, path)
+        """Atomic, checksummed, fsync'ed (engine.checkpoint)."""
+        checkpoint.save(self.state_dict(), path)
 
     def load_checkpoint(self, path):
-        self.load_state_dict(torch.load(path, map_location="cpu", weights_only=False))
+        """Plain tensors only (weights_only=True) and a verified checksum (engine.checkpoint)."""
+        self.load_state_dict(checkpoint.load(path))

@@ -24,7 +24,7 @@ import warnings
 import numpy as np
 import torch
 
-from . import theory
+from . import checkpoint, theory
 from .errors import InputError, SimulationError
 from .rod_geometry import RodShape
 from .scene import Scene
@@ -533,7 +533,7 @@ def failed_run_writes_checkpoint(tmp_dir=None):
     rc = main(["run", path, "--out", out, "--quiet"])
     ck = os.path.join(out, "failed_state.pt")
     meta = json.load(open(os.path.join(out, "run.json")))
-    step = torch.load(ck, weights_only=False)["step"] if os.path.exists(ck) else None
+    step = checkpoint.load(ck)["step"] if os.path.exists(ck) else None
     no_checkpoint = not os.path.exists(os.path.join(out, "checkpoint.pt"))   # checkpoint_every = 0: no good state
     ok = (rc == 1 and step is not None and no_checkpoint and meta.get("status") == "failed"
           and f"step {step}" in meta.get("message", ""))

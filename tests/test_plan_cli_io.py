@@ -11,7 +11,7 @@ import pytest
 import torch
 import yaml
 
-from engine import Scene, Simulation, compile_plan
+from engine import Scene, Simulation, checkpoint, compile_plan
 from engine.cli import main
 
 WALL_WORDS = ("wall", "ghost")
@@ -131,8 +131,8 @@ def test_run_directory_checkpoint_resume(tmp_path):
     # interrupted after 10 steps, then resumed
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--steps", "10", "--quiet"]) == 0
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "--quiet"]) == 0
-    a = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    a = checkpoint.load(tmp_path / "full" / "checkpoint.pt")
+    b = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
     assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
     with h5py.File(tmp_path / "part" / "trajectory.h5") as h5:
         assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
@@ -161,13 +161,13 @@ def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_pa
     monkeypatch.setattr(Simulation, "_op_grid_shift", orig)
     meta = json.loads((tmp_path / "part" / "run.json").read_text())
     assert meta["status"] == "failed" and "SIGTERM" in meta["message"] and meta["step"] == 38
-    assert torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)["step"] == 38
+    assert checkpoint.load(tmp_path / "part" / "checkpoint.pt")["step"] == 38
     # Snakemake removes a failed job's outputs before the retry
     os.remove(tmp_path / "part" / "trajectory.h5")
     os.remove(tmp_path / "part" / "run.json")
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
-    a = torch.load(tmp_path / "full" / "checkpoint.pt", weights_only=False)
-    b = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    a = checkpoint.load(tmp_path / "full" / "checkpoint.pt")
+    b = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
     assert a["step"] == b["step"] == 60
     assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
     with h5py.File(tmp_path / "full" / "trajectory.h5") as fa, h5py.File(tmp_path / "part" / "trajectory.h5") as fb:
@@ -178,7 +178,7 @@ def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_pa
     scene["run"]["seed"] = 6
     p.write_text(yaml.safe_dump(scene))
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
-    c = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    c = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
     assert c["step"] == 60 and not torch.equal(c["v"], a["v"])
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
