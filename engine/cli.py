@@ -155,12 +155,15 @@ def cmd_bench(args):
     threads = _threads(args.threads)
     out = bench(rule=args.rule, cells=args.cells, n0=args.n0, steps=args.steps, device=args.device,
                 dtype=args.dtype, walls=args.walls, warmup=args.warmup, breakdown=args.breakdown,
-                compile=args.compile, slit=args.slit, rods_phi=args.rods_phi, aspect_ratio=args.aspect_ratio)
+                compile=args.compile, slit=args.slit, rods_phi=args.rods_phi, aspect_ratio=args.aspect_ratio,
+                scene=args.scene, no_rods=args.no_rods)
     out["threads"] = threads
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"{args.rule} L={args.cells} n0={args.n0} {args.dtype} {args.device} threads={threads}"
+        what = (f"{args.scene}{' without rods' if args.no_rods else ''}" if args.scene
+                else f"{args.rule} L={args.cells} n0={args.n0}")
+        print(f"{what} {args.dtype} {args.device} threads={threads}"
               f"{' compiled' if args.compile else ''}: "
               f"{out['particle_steps_per_s']:.3g} particle-steps/s")
         for k, v in out.get("breakdown_ms", {}).items():
@@ -241,6 +244,9 @@ def build_parser():
     b.add_argument("--slit", type=int, default=0, help="Hele-Shaw slit of this height (cells), walls normal to z")
     b.add_argument("--rods-phi", dest="rods_phi", type=float, default=0.0, help="squirmer rods at this area fraction")
     b.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, default=2.5)
+    b.add_argument("--scene", help="benchmark this scene file instead (its fluid, box and rods; "
+                                   "--compile, --device and --dtype still apply)")
+    b.add_argument("--no-rods", dest="no_rods", action="store_true", help="with --scene: the same scene without rods")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     return p

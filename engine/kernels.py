@@ -292,6 +292,33 @@ def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0:
     return torch.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius
 
 
+def rod_inside_csr(clear, hit, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int, L0: float,
+                   L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float,
+                   n_max: float, radius: float, K: int):
+    """Membership test of points against the rods listed for their unit cell, in one pass
+    (engine.rod_coupling.RodOccupancy: per cell `count` rods from `start` in `rods`, C = cells per
+    direction): clear = min over the cell's rods of kernels.rod_clearance (inf where the cell
+    lists no rod; negative inside), hit = the first listed rod that contains the point (-1: none).
+    K = the largest number of rods listed for one cell."""
+    c0 = torch.floor(x0).clamp(0.0, C0 - 1.0).to(torch.int64)
+    c1 = torch.floor(x1).clamp(0.0, C1 - 1.0).to(torch.int64)
+    c2 = torch.floor(x2).clamp(0.0, C2 - 1.0).to(torch.int64)
+    lin = c0 + C0 * (c1 + C1 * c2)
+    cnt = count.index_select(0, lin)
+    st = start.index_select(0, lin)
+    best = torch.full_like(x0, float("inf"))
+    inside = torch.full_like(lin, -1)
+    last = rods.shape[0] - 1
+    for j in range(K):
+        rod = rods.index_select(0, (st + j).clamp(0, last))
+        c = rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius)
+        c = torch.where(cnt > j, c, float("inf"))
+        inside = torch.where((inside < 0) & (c < 0.0), rod, inside)
+        best = torch.minimum(best, c)
+    clear.copy_(best)
+    hit.copy_(inside)
+
+
 def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
                     m0: float, m1: float, m2: float, r_max: float, n_r: int, n_a: int, slit: bool):
     """Co-moving flow-field accumulator (engine.observables.FlowField): per fluid particle the
@@ -433,7 +460,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "at_a_sums", "at_a_finish", "extended_planes", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
+          "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
           "rod_ghost_impulse")
 
 

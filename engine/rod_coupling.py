@@ -162,28 +162,31 @@ def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupan
     With `clearance`, also the distance of each point from the nearest candidate rod's surface
     (min over candidates of |x - nearest sphere centre| - R; negative inside, inf without
     candidates): a rod that moves less than it cannot cover the point."""
-    P = points.shape[0]
-    out = torch.full((P,), -1, dtype=torch.int64, device=points.device)
-    clear = torch.full((P,), float("inf"), dtype=points.dtype, device=points.device) if clearance else None
-    if P == 0 or positions.shape[0] == 0:
-        return (out, clear) if clearance else out
-    cand = occupancy.candidates(points.T)
     pts = points.T
-    pos, ax = list(positions.T), list(axes.T)
+    rod, clear = inside_rods_rows(pts[0], pts[1], pts[2], positions, axes, shape, box, periodic, occupancy)
+    return (rod, clear) if clearance else rod
+
+
+def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
+    """`inside_rods` of the points with coordinate rows x0, x1, x2, in one fused pass over the
+    points and their cells' candidate rods (kernels.rod_inside_csr). Returns (rod, clearance)."""
+    P = x0.shape[0]
+    rod = torch.full((P,), -1, dtype=torch.int64, device=x0.device)
+    clear = torch.full((P,), float("inf"), dtype=x0.dtype, device=x0.device)
+    if P == 0 or positions.shape[0] == 0 or occupancy.rods.numel() == 0:
+        return rod, clear
     flags = [1.0 if p else 0.0 for p in periodic]
     n = shape.n_spheres if shape.spacing else 1
-    for j in range(cand.shape[1]):            # loop over candidate slots (a few), not rods
-        rod = cand[:, j]
-        valid = rod >= 0
-        c = occupancy.k.rod_clearance(pts[0], pts[1], pts[2], rod.clamp(min=0), pos, ax,
-                                      float(box[0]), float(box[1]), float(box[2]), *flags,
-                                      float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1),
-                                      float(shape.radius))
-        c = torch.where(valid, c, torch.full_like(c, float("inf")))
-        out = torch.where((out < 0) & (c < 0), rod, out)
-        if clearance:
-            clear = torch.minimum(clear, c)
-    return (out, clear) if clearance else out
+    try:
+        occupancy.k.rod_inside_csr(clear, rod, x0, x1, x2, occupancy.count, occupancy.start, occupancy.rods,
+                                   list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims,
+                                   float(box[0]), float(box[1]), float(box[2]), *flags,
+                                   float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius),
+                                   max(occupancy.max_per_cell, 1))
+    except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
+        raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
+                              "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
+    return rod, clear
 
 
 def surface_velocity(points, rod, positions, axes, velocity, omega, shape: RodShape, box, periodic):
@@ -220,7 +223,7 @@ def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance
     rods, testing the particles `near` (default: all in cells of the occupancy). With
     `clearance`, also (near, clearance of every near particle) as in `inside_rods`."""
     if near is None:
-        near = occupancy.near(x)
+        near = occupancy.near(x)     # a pass over all particles in their cells' candidates was slower
     empty = near[:0]
     if near.numel() == 0:
         none = (near, torch.zeros(0, dtype=x.dtype, device=x.device))
@@ -228,10 +231,10 @@ def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance
     pts = _columns(x, near)
     res = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy, clearance=clearance)
     rod, clear = res if clearance else (res, None)
-    hit = rod >= 0
+    hit = torch.nonzero(rod >= 0).squeeze(1)
     if clearance:
-        return near[hit], pts[hit], rod[hit], (near, clear)
-    return near[hit], pts[hit], rod[hit]
+        return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit), (near, clear)
+    return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit)
 
 
 def _bounce_at(xs, vp, rod, mass, rods, shape, box, periodic, dP, dL):

@@ -97,7 +97,6 @@ class Simulation:
         """Rod shape, placement, rigid-body state and integrator (engine.rod_* modules)."""
         from .rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
         from .rod_placement import place_rods
-        from .steric import RodWCA
         rs, f = self.scene.rods, self.scene.fluid
         self.rod_shape = shape = rs.shape()
         box = [float(c) for c in self.cells]
@@ -125,15 +124,17 @@ class Simulation:
                 warnings.warn(f"rods.substeps = {rs.substeps} resolves WCA contacts only coarsely at rods.epsilon = "
                               f"{rs.epsilon:g} kBT: {k_acc} keep the energy error of a contact below 1 % "
                               f"(stability suite)", stacklevel=2)
-        forces = []
+        constraint = MidplaneConstraint() if rs.confinement == "constraint" else None
+        harmonic = MidplaneHarmonic(0.5 * box[2]) if rs.confinement == "harmonic" else None
         if pos.shape[0] > 1 or self._walls:
-            forces.append(RodWCA(shape, rs.epsilon, box, walls=self._walls))
-        constraint = None
-        if rs.confinement == "constraint":
-            constraint = MidplaneConstraint()
-        elif rs.confinement == "harmonic":
-            forces.append(MidplaneHarmonic(0.5 * box[2]))
-        self.rod_integrator = RigidRodIntegrator(f.dt, rs.substeps, forces=forces, constraint=constraint)
+            # all K substeps as one fixed-shape function (engine.rod_md), compiled with the run
+            from .rod_md import FusedRodMD
+            self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, rs.substeps, walls=self._walls,
+                                             constraint=constraint, harmonic=harmonic,
+                                             compiled=self.scene.run.compile)
+        else:                       # one free rod: no steric forces
+            self.rod_integrator = RigidRodIntegrator(f.dt, rs.substeps, forces=[harmonic] if harmonic else [],
+                                                     constraint=constraint)
         self._rod_dP = torch.zeros_like(pos)
         self._rod_dL = torch.zeros_like(pos)
         self._rod_ghost = None

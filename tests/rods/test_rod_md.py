@@ -1,0 +1,89 @@
+"""The fused MD step (engine.rod_md.FusedRodMD) integrates the same equations as the reference
+integrator (RigidRodIntegrator + RodWCA): same trajectories in float64, eager and compiled,
+for all-pairs and Verlet-list systems, with walls, constraint or harmonic confinement."""
+import pytest
+import torch
+
+from engine.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
+from engine.rod_geometry import RodShape
+from engine.rod_md import FusedRodMD
+from engine.steric import RodWCA
+
+F64 = torch.float64
+
+
+def _state(n, box, shape, seed, planar):
+    g = torch.Generator().manual_seed(seed)
+    L = torch.tensor(box, dtype=F64)
+    # rods on a jittered lattice, randomly oriented, with velocities that make them collide
+    side = int(n ** 0.5) + 1
+    k = torch.arange(n)
+    p = torch.stack(((k % side + 0.5) * box[0] / side, (k // side + 0.5) * box[1] / side,
+                     torch.full((n,), box[2] / 2, dtype=F64)), 1).to(F64)
+    p[:, :2] += 0.1 * torch.randn(n, 2, generator=g, dtype=F64)
+    a = torch.randn(n, 3, generator=g, dtype=F64)
+    if planar:
+        a[:, 2] = 0
+    st = RodState.from_shape(shape, 5.0, p % L, a)
+    st.momentum = 100.0 * torch.randn(n, 3, generator=g, dtype=F64)        # |v| ~ 1: many contacts
+    st.angular_momentum = 300.0 * torch.randn(n, 3, generator=g, dtype=F64)
+    if planar:
+        MidplaneConstraint().apply(st)
+    return st
+
+
+@pytest.mark.parametrize("n, box, walls, conf, compiled", [
+    (12, (40.0, 40.0, 6.0), True, "constraint", False),    # all pairs (<= 384 spheres)
+    (60, (80.0, 80.0, 6.0), True, "constraint", False),    # Verlet list
+    (60, (80.0, 80.0, 6.0), True, "constraint", True),     # compiled
+    (20, (50.0, 50.0, 12.0), True, "harmonic", False),
+    (49, (70.0, 70.0, 70.0), False, "none", False),        # bulk, periodic
+])
+def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled):
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    planar = conf != "none"
+    ref = _state(n, box, shape, 3, planar)
+    fus = ref.clone()
+    constraint = MidplaneConstraint() if conf == "constraint" else None
+    harmonic = MidplaneHarmonic(0.5 * box[2]) if conf == "harmonic" else None
+    forces = [RodWCA(shape, 1e4, box, walls=walls)] + ([harmonic] if harmonic else [])
+    a = RigidRodIntegrator(0.1, 10, forces=forces, constraint=constraint)
+    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=walls, constraint=constraint, harmonic=harmonic,
+                   compiled=compiled)
+    contacts = 0
+    for _ in range(60):
+        a.step(ref)
+        b.step(fus)
+        contacts += int(forces[0].last.n_pairs > 0)
+        for name in ("position", "axis", "momentum", "angular_momentum", "force", "torque"):
+            x, y = getattr(ref, name), getattr(fus, name)
+            # a grazing WCA contact turns round-off in r (1e-13) into ~1e-8 of force (stiffness)
+            atol = 1e-6 if name in ("force", "torque") else 1e-9 * float(x.abs().max().clamp_min(1.0))
+            assert torch.allclose(x, y, rtol=1e-9, atol=atol), name
+        assert torch.allclose(ref.potential, fus.potential, rtol=1e-8, atol=1e-8)
+    assert contacts >= 3             # the test exercises contacts, not free flight
+    if n * shape.n_spheres > 384:
+        assert b.builds >= 1
+
+
+def test_stale_list_inside_a_step_is_redone():
+    """A rod that jumps farther than the skin inside one step makes the step run again with a
+    fresh list (forces stay equal to all pairs)."""
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    box = (80.0, 80.0, 6.0)
+    st = _state(60, box, shape, 5, True)
+    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    md.step(st)
+    # pretend rod 0 had moved 0.15 a0 since the list was built (not stale at the step's start:
+    # < skin / 4), then give it 0.3 a0 in this step: 0.45 > skin / 2 inside the step
+    from engine.steric import _spheres
+    md._x_ref = _spheres(st.position, st.axis, shape)[0].clone()
+    md._x_ref[:10, 0] -= 0.15
+    st.momentum[0, 0] += 0.3 * st.mass / 0.1
+    st.force = None
+    ref = st.clone()
+    md.step(st)
+    assert md.redone == 1
+    a = RigidRodIntegrator(0.1, 10, forces=[RodWCA(shape, 1e4, box, walls=True)], constraint=MidplaneConstraint())
+    a.step(ref)
+    assert torch.allclose(ref.position, st.position, rtol=1e-9, atol=1e-9)
