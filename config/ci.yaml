@@ -8,7 +8,7 @@ scene:
   box: {cells: [32, 32, 6]}
   boundaries: {walls: true}
   fluid: {rule: at, n0: 3, dt: 0.1}
-  rods: {radius: 1.5, B1: 0.1, substeps: 10, confinement: constraint, trajectory_every: 40}
+  rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 40}
   run: {steps: 400}
 analysis: {start: 1, blocks: 3}
 resources:

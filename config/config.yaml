@@ -10,7 +10,7 @@ scene:
   box: {cells: [40, 40, 6]}          # L = 40, slit height dz = 6 = 4R
   boundaries: {walls: true}
   fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
-  rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, substeps: 10, confinement: constraint,
+  rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, confinement: constraint,
          trajectory_every: 50}
   run: {steps: 1200, device: cpu, dtype: float32}
 threads_per_run: 1

@@ -96,7 +96,7 @@ $defs:
           B1: {type: number}
           beta: {type: number}
           epsilon: {type: number, exclusiveMinimum: 0}
-          substeps: {type: integer, minimum: 1}
+          substeps: {oneOf: [{const: auto}, {type: integer, minimum: 1}]}
           confinement: {enum: [none, constraint, harmonic]}
           trajectory_every: {type: integer, minimum: 1}
       observables:

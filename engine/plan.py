@@ -171,7 +171,7 @@ def compile_plan(scene) -> Plan:
                              "collision handed to the rods (thesis L3275)"))
         conf = {"none": "", "constraint": ", midplane constraint (paper II L8100)",
                 "harmonic": ", harmonic midplane potential (paper 4 L9425)"}[scene.rods.confinement]
-        ops.append(Operation("rod_md", f"{scene.rods.substeps} MD substeps: WCA eps = {scene.rods.epsilon:g} kBT"
+        ops.append(Operation("rod_md", f"{scene.rods.md_substeps(scene.fluid)} MD substeps: WCA eps = {scene.rods.epsilon:g} kBT"
                              f"{' + walls' if bd.walls.enabled else ''}, symplectic rigid-body integrator "
                              f"eqs. (3.20)-(3.23){conf}", {"rod state (12, R) float64": 12 * 8 * R}))
         ops.append(Operation("repair_overlaps", "fluid particles covered by the moved rods put back on "

@@ -141,7 +141,9 @@ class Rods:
     B1: float = 0.1
     beta: float = 0.0
     epsilon: float = 1.0e4
-    substeps: int = 10
+    # MD substeps per MPCD step; auto: the fewest that keep the energy error of a WCA contact below
+    # 1 % (theory.md_substeps_needed at MD_PHASE_ACCURATE, from the rod mass, epsilon and dt)
+    substeps: int | str = field(default="auto", metadata={"auto_or_int": True})
     confinement: str = "none"
     position: tuple = ()
     axis: tuple = (1.0, 0.0, 0.0)
@@ -154,6 +156,16 @@ class Rods:
                         aspect_ratio=self.aspect_ratio if self.aspect_ratio > 0 else None,
                         chi=self.chi, B1=self.B1, beta=self.beta)
 
+    def md_substeps(self, fluid) -> int:
+        """The MD substeps per MPCD step: `substeps`, or for auto the engine's rule
+        (theory.md_substeps_needed at MD_PHASE_ACCURATE: energy error of a contact < 1 %)."""
+        if self.substeps != "auto":
+            return int(self.substeps)
+        from . import theory
+        sh = self.shape()
+        return theory.md_substeps_needed(self.epsilon, sh.radius, sh.mass(fluid.n0 * fluid.mass), fluid.dt,
+                                         theory.MD_PHASE_ACCURATE)
+
     def validate(self, box):
         if not self.enabled:
             return
@@ -164,8 +176,9 @@ class Rods:
             raise InputError("rods.phi", "a number in (0, 1) when rods.count is 0", self.phi)
         if not _finite(self.epsilon) or self.epsilon <= 0:
             raise InputError("rods.epsilon", "a positive WCA energy in kBT (> 0)", self.epsilon)
-        if self.substeps < 1:
-            raise InputError("rods.substeps", "an integer >= 1 (MD steps per MPCD step)", self.substeps)
+        if self.substeps != "auto" and (isinstance(self.substeps, bool) or not isinstance(self.substeps, int)
+                                        or self.substeps < 1):
+            raise InputError("rods.substeps", "auto or an integer >= 1 (MD steps per MPCD step)", self.substeps)
         if self.confinement not in CONFINEMENTS:
             raise InputError("rods.confinement", "one of " + ", ".join(CONFINEMENTS), self.confinement)
         if self.position and (len(self.position) != 3 or not all(_finite(p) for p in self.position)):

@@ -112,16 +112,17 @@ class Simulation:
             pos, ax = pl.position, pl.axis
         rho0 = f.n0 * f.mass
         self.rods = RodState.from_shape(shape, rho0, pos, ax)
+        self.md_substeps = substeps = rs.md_substeps(f)
         from . import theory as _th
         if pos.shape[0] > 1 or self._walls:
             k_min = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt)
-            if rs.substeps < k_min:
+            if substeps < k_min:
                 raise InputError("rods.substeps", f"at least {k_min} for rods.epsilon = {rs.epsilon:g} kBT, "
                                  f"rod mass {self.rods.mass:.4g} and dt = {f.dt:g} (WCA contacts need "
-                                 f"omega dt/K <= 0.5), or a softer epsilon", rs.substeps)
+                                 f"omega dt/K <= 0.5), or a softer epsilon", substeps)
             k_acc = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt, _th.MD_PHASE_ACCURATE)
-            if rs.substeps < k_acc:
-                warnings.warn(f"rods.substeps = {rs.substeps} resolves WCA contacts only coarsely at rods.epsilon = "
+            if substeps < k_acc:
+                warnings.warn(f"rods.substeps = {substeps} resolves WCA contacts only coarsely at rods.epsilon = "
                               f"{rs.epsilon:g} kBT: {k_acc} keep the energy error of a contact below 1 % "
                               f"(stability suite)", stacklevel=2)
         constraint = MidplaneConstraint() if rs.confinement == "constraint" else None
@@ -129,11 +130,11 @@ class Simulation:
         if pos.shape[0] > 1 or self._walls:
             # all K substeps as one fixed-shape function (engine.rod_md), compiled with the run
             from .rod_md import FusedRodMD
-            self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, rs.substeps, walls=self._walls,
+            self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=self._walls,
                                              constraint=constraint, harmonic=harmonic,
                                              compiled=self.scene.run.compile)
         else:                       # one free rod: no steric forces
-            self.rod_integrator = RigidRodIntegrator(f.dt, rs.substeps, forces=[harmonic] if harmonic else [],
+            self.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=[harmonic] if harmonic else [],
                                                      constraint=constraint)
         self._rod_dP = torch.zeros_like(pos)
         self._rod_dL = torch.zeros_like(pos)
@@ -524,7 +525,7 @@ class Simulation:
             if dmin < 0.8 * 2 * sh.radius:
                 raise SimulationError(
                     f"step {self.step_count}: rods overlap, minimum sphere distance {dmin:.3g} < 0.8 x 2R "
-                    f"(likely cause: too few MD substeps (rods.substeps = {self.scene.rods.substeps}) for "
+                    f"(likely cause: too few MD substeps (rods.substeps = {self.md_substeps}) for "
                     f"rods.epsilon = {self.scene.rods.epsilon:g}, or a start configuration that overlaps)")
         occ = self._rod_occupancy()
         near = occ.near(self.x_fluid)
