@@ -1,0 +1,23 @@
+# Reduced-scale neutral-rod study: the papers' regime (paper II, fig. 6) in dimensionless groups,
+# sized for a 2-core CPU. Design, the groups against the papers' and the result:
+# docs/reduced_study.md. Run: snakemake --configfile config/reduced.yaml --workflow-profile
+# workflow/profiles/default (resumable: an interrupted run continues from its last checkpoint).
+study: reduced
+grid:
+  - {alpha: [1.75, 3.25], phi: [0.1, 0.4, 0.6, 0.77]}   # below and well above alpha_min ~ 2
+  - {alpha: [2.5], phi: [0.4]}                         # paper II's extended-vs-traditional point
+seeds: [1]
+scene:
+  box: {cells: [60, 60, 6]}            # L = 6.2 l_S at alpha = 3.25 (11.4 at 1.75); dz = 4R
+  boundaries: {walls: true}
+  fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
+  rods: {n_spheres: 10, radius: 1.5, B1: 0.11, beta: 0.0, confinement: constraint, trajectory_every: 250}
+  # 15000 steps of start-up (>= 14 swim times l_S/v at alpha = 3.25), then 60000 sampled
+  # (>= 50 swim times at the rods' measured speed; docs/reduced_study.md)
+  run: {equilibration: 15000, steps: 60000, checkpoint_every: 5000, compile: true, device: cpu, dtype: float32}
+threads_per_run: 1
+analysis: {start: 0, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
+plots: {x: phi, y: alpha, run_figures: true}
+resources:
+  simulate: {threads: 1, mem_mb: 2000, runtime: 300, gpu: 0}
+  analyse: {threads: 1, mem_mb: 2000, runtime: 30}
