@@ -166,7 +166,10 @@ class OrientationalAutocorrelation:
         return self._ce
 
     def value_at(self, lag_time: float) -> float:
-        """C_e at ``lag_time`` (linear interpolation; the last lag if beyond the data)."""
+        """C_e at ``lag_time`` (linear interpolation); NaN if the run is shorter than the lag
+        (never the last lag instead: a short run would look static)."""
+        if self._lags.size == 0 or lag_time > self._lags[-1] * (1 + 1e-9):
+            return float("nan")
         return float(np.interp(lag_time, self._lags, self._ce))
 
     @property

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from .geometry import RodGeometry, in_plane, in_plane_unit, midplane_box
-from .states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT
+from .states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT, UNDECIDED
 
 STATE_MARKERS = {
     DISORDERED: dict(marker="o", color="tab:red"),
@@ -21,6 +21,7 @@ STATE_MARKERS = {
     JAMMED_CLUSTER: dict(marker="s", color="black"),
     TURBULENT: dict(marker="^", color="tab:blue"),
     DYNAMIC_CLUSTER: dict(marker="D", color="tab:purple"),
+    UNDECIDED: dict(marker="X", color="0.55"),
 }
 
 
@@ -30,17 +31,24 @@ def _axes(ax):
     return ax
 
 
-def plot_state_diagram(table, x="phi", y="aspect_ratio", state="state", ax=None):
-    """One marker per run at (x, y) in the style of each state (papers: α over φ, or χ over φ)."""
+def plot_state_diagram(table, x="phi", y="aspect_ratio", state="state", ax=None, confidence="confidence"):
+    """One marker per grid point at (x, y) in the style of its state (papers: α over φ, or χ over
+    φ). The legend, outside the axes, lists all six states and `undecided` with fixed markers;
+    with a ``confidence`` column the marker's opacity shows it (faint = low, NaN = half)."""
+    from matplotlib.lines import Line2D
     ax = _axes(ax)
-    for name, style in STATE_MARKERS.items():
-        rows = table[table[state] == name]
-        if len(rows):
-            ax.plot(rows[x], rows[y], linestyle="none", label=name, **{"markersize": 8, **style})
+    conf = table[confidence].to_numpy(dtype=float) if confidence in table else np.full(len(table), np.nan)
+    for (_, row), c in zip(table.iterrows(), conf):
+        style = STATE_MARKERS.get(row[state], STATE_MARKERS[UNDECIDED])
+        alpha = 0.5 if not np.isfinite(c) else 0.25 + 0.75 * float(np.clip(c, 0.0, 1.0))
+        ax.plot([row[x]], [row[y]], linestyle="none", alpha=alpha, **{"markersize": 9, **style})
     labels = {"phi": "area fraction φ", "aspect_ratio": "aspect ratio α", "chi": "dipole strength χ"}
     ax.set_xlabel(labels.get(x, x))
     ax.set_ylabel(labels.get(y, y))
-    ax.legend(fontsize="small", frameon=False, loc="best")
+    handles = [Line2D([], [], linestyle="none", label=name, **{"markersize": 8, **style})
+               for name, style in STATE_MARKERS.items()]
+    ax.legend(handles=handles, fontsize="small", frameon=False, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              title="opacity: confidence", title_fontsize="x-small")
     return ax
 
 

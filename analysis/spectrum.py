@@ -106,6 +106,9 @@ class PowerSpectrum:
         if k is None:
             k = np.geomspace(np.pi / r.max(), 2 * self.k_c, 120)
         self._k_used = k
+        if np.isfinite(np.asarray(c_v, dtype=np.float64)).sum() < 2:   # too few pairs: no spectrum
+            self._e = np.full(k.shape, np.nan)
+            return self
         self._e = hankel_power_spectrum(r, c_v, k, shift=0.5 * self.rod_length)
         return self
 
@@ -120,14 +123,16 @@ class PowerSpectrum:
 
     @property
     def k_peak(self) -> float:
-        """argmax E(k) over k ≤ k_c."""
-        sel = self._k_used <= self.k_c
+        """argmax E(k) over k ≤ k_c (NaN without a spectrum)."""
+        sel = (self._k_used <= self.k_c) & np.isfinite(self._e)
+        if not sel.any():
+            return float("nan")
         return float(self._k_used[sel][np.argmax(self._e[sel])])
 
     @property
     def peak_is_interior(self) -> bool:
         """The maximum lies inside the range with room for a fit window below it."""
-        return self.k_peak / self.peak_ratio >= self.min_window * self._k_used[0]
+        return bool(self.k_peak / self.peak_ratio >= self.min_window * self._k_used[0])
 
     @property
     def low_k_fit(self) -> PowerLawFit:

@@ -24,13 +24,26 @@ Decision (each comparison uses a named threshold of :class:`StateThresholds`):
    clusters of >= ``swarm_min_size`` rods, and those clusters move
    (|v_c|/v0 >= ``swarm_speed_min``; collision groups are slow, L8458-L8463).
 4. otherwise **disordered** (narrow P(φ_loc), small slow clusters; L8450-L8455).
+
+**undecided** replaces a label the data cannot support, with the reason: fewer rods than
+``min_rods`` or snapshots than ``min_snapshots``; a sign-changing C̃_v in a box too small for
+E(k) to show a maximum near 0.2 k_c (L/l_S < ``spectrum_min_box_lengths``), so turbulence can
+be neither confirmed nor excluded; a slow big cluster in a run shorter than the C_e probe lag,
+so jammed cannot be told from a slowly rearranging cluster. Nothing is clamped: C_e beyond the
+run is NaN, not the last lag.
+
+**Confidence** (:func:`decision_confidence`): every comparison on the decision path is
+recorded with its feature; with the feature's standard error over time blocks σ, the
+comparison holds with probability Φ(|value − threshold| / σ); the confidence is the smallest of
+these. It needs no block to be classified on its own, so states whose measures need long
+blocks (E(k), C_e) are not rated down for that.
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.stats import kurtosis, skew
+from scipy.stats import kurtosis, norm, skew
 
 DISORDERED = "disordered"
 DYNAMIC_SWARMS = "dynamic swarms"
@@ -39,6 +52,8 @@ JAMMED_CLUSTER = "jammed cluster"
 TURBULENT = "turbulent"
 DYNAMIC_CLUSTER = "dynamic cluster"
 STATES = (DISORDERED, DYNAMIC_SWARMS, SINGLE_SWARM, JAMMED_CLUSTER, TURBULENT, DYNAMIC_CLUSTER)
+UNDECIDED = "undecided"
+OUTCOMES = STATES + (UNDECIDED,)
 
 
 @dataclass(frozen=True)
@@ -79,6 +94,11 @@ class StateThresholds:
         swarm_speed_min: mean |v_c|/v0 of those clusters (swarms move, collision
             groups are slow, L8458-L8463).
         swarm_phi_loc_std_min: standard deviation of φ_loc of a broad P(φ_loc).
+        min_rods: fewer rods give no cluster or φ_loc statistics (undecided).
+        min_snapshots: fewer analysed snapshots give no time average (undecided).
+        spectrum_min_box_lengths: E(k) can show an interior maximum at 0.2 k_c with a fit window
+            below it only for L/l_S >= this: k starts at 2π/L and the maximum needs
+            k_peak / peak_ratio >= min_window · k_min, i.e. L >= 1.5 · 1.3 l_S / 0.2 ≈ 10 l_S.
     """
 
     cv_significance: float = 0.005
@@ -99,6 +119,9 @@ class StateThresholds:
     swarm_clustered_fraction_min: float = 0.2
     swarm_speed_min: float = 0.4
     swarm_phi_loc_std_min: float = 0.12
+    min_rods: int = 10
+    min_snapshots: int = 10
+    spectrum_min_box_lengths: float = 10.0
 
 
 @dataclass
@@ -127,22 +150,58 @@ class StateFeatures:
     ek_high_r2: float
     ce_probe: float
     ce_decay_time: float
+    n_rods: int = 0
+    n_snapshots: int = 0
+    span: float = float("nan")           # analysed time in l_S / v0
+    box_lengths: float = float("nan")    # min(Lx, Ly) / l_S
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
 @dataclass
+class Comparison:
+    """One threshold comparison on the decision path: ``feature`` ``op`` ``threshold``
+    (op ">=" or "<"), whether it held, and the value."""
+
+    feature: str
+    value: float
+    op: str
+    threshold: float
+    holds: bool
+
+
+@dataclass
 class StateDecision:
-    """The state, the comparisons that led to it, and the features."""
+    """The state (or ``undecided``), the comparisons that led to it, and the features.
+    ``undecided_reason`` says what the data lack when the state is undecided."""
 
     state: str
     reasons: list = field(default_factory=list)
     features: StateFeatures | None = None
+    comparisons: list = field(default_factory=list)
+    undecided_reason: str = ""
 
     @property
     def reason(self) -> str:
         return "; ".join(self.reasons)
+
+
+def decision_confidence(decision: StateDecision, errors: dict) -> float:
+    """min over the decision's comparisons of Φ(|value − threshold| / σ), σ = errors[feature]
+    (standard error over time blocks). A comparison whose σ is unknown (NaN) or zero counts as
+    certain when it is not exactly at the threshold. NaN for undecided outcomes and when no
+    comparison has an error."""
+    if decision.state == UNDECIDED:
+        return float("nan")
+    probs = []
+    for c in decision.comparisons:
+        sigma = errors.get(c.feature, float("nan"))
+        margin = abs(c.value - c.threshold)
+        if not np.isfinite(sigma):
+            continue
+        probs.append(1.0 if sigma == 0 and margin > 0 else float(norm.cdf(margin / sigma)) if sigma > 0 else 0.5)
+    return float(min(probs)) if probs else float("nan")
 
 
 def count_zero_crossings(c, significance: float, error=None, n_sigma: float = 2.0) -> int:
@@ -169,41 +228,89 @@ def bimodality_coefficient(x) -> float:
     return float((g * g + 1) / (k + 3 * (n - 1) ** 2 / ((n - 2) * (n - 3))))
 
 
+class _Path:
+    """Records the comparisons of one classification."""
+
+    def __init__(self, f: StateFeatures):
+        self.f, self.comparisons, self.reasons = f, [], []
+
+    def ge(self, name: str, threshold: float) -> bool:
+        value = float(getattr(self.f, name))
+        holds = bool(value >= threshold)
+        self.comparisons.append(Comparison(name, value, ">=", float(threshold), holds))
+        return holds
+
+    def lt(self, name: str, threshold: float) -> bool:
+        value = float(getattr(self.f, name))
+        holds = bool(value < threshold)
+        self.comparisons.append(Comparison(name, value, "<", float(threshold), holds))
+        return holds
+
+    def done(self, state, undecided=""):
+        if undecided:
+            self.reasons.append(undecided)
+        return StateDecision(state, self.reasons, self.f, self.comparisons, undecided)
+
+
 def classify_state(f: StateFeatures, t: StateThresholds = StateThresholds()) -> StateDecision:
     """Apply the decision of the module docstring to the features."""
-    reasons = []
-    two_cascades = (bool(f.ek_peak_interior)
-                    and t.turbulent_peak_min <= f.ek_peak <= t.turbulent_peak_max
-                    and f.ek_low_slope >= t.turbulent_low_slope_min
-                    and f.ek_high_slope <= t.turbulent_high_slope_max
-                    and f.ek_low_r2 >= t.power_law_r2_min and f.ek_high_r2 >= t.power_law_r2_min)
+    p = _Path(f)
+    reasons = p.reasons
+    if f.n_rods and f.n_rods < t.min_rods:
+        return p.done(UNDECIDED, f"only {f.n_rods} rods (< {t.min_rods}): no cluster or φ_loc statistics")
+    if f.n_snapshots and f.n_snapshots < t.min_snapshots:
+        return p.done(UNDECIDED, f"only {f.n_snapshots} snapshots analysed (< {t.min_snapshots})")
     oscillating = f.cv_zero_crossings >= t.turbulent_min_zero_crossings
-    if two_cascades and oscillating:
-        reasons.append(f"C̃_v zero crossings {f.cv_zero_crossings} >= {t.turbulent_min_zero_crossings}")
-        reasons.append(f"E(k) peak {f.ek_peak:.3f} k_c between k^{f.ek_low_slope:.2f} (R² {f.ek_low_r2:.2f}) "
-                       f"and k^{f.ek_high_slope:.2f} (R² {f.ek_high_r2:.2f})")
-        return StateDecision(TURBULENT, reasons, f)
-    reasons.append(f"not turbulent (zero crossings {f.cv_zero_crossings}, two cascades {two_cascades})")
-    if f.largest_cluster_fraction >= t.single_cluster_fraction:
+    spectrum_ok = not (np.isfinite(f.box_lengths) and f.box_lengths < t.spectrum_min_box_lengths)
+    if oscillating and not spectrum_ok:
+        return p.done(UNDECIDED, f"C̃_v changes sign ({f.cv_zero_crossings} zero crossings), but L/l_S = "
+                                 f"{f.box_lengths:.1f} < {t.spectrum_min_box_lengths:g} is too small for E(k) to "
+                                 f"show a maximum near 0.2 k_c: turbulence can be neither confirmed nor excluded")
+    if oscillating:
+        sub = _Path(f)
+        two_cascades = (bool(f.ek_peak_interior) and sub.ge("ek_peak", t.turbulent_peak_min)
+                        and sub.lt("ek_peak", t.turbulent_peak_max + 1e-12)
+                        and sub.ge("ek_low_slope", t.turbulent_low_slope_min)
+                        and sub.lt("ek_high_slope", t.turbulent_high_slope_max + 1e-12)
+                        and sub.ge("ek_low_r2", t.power_law_r2_min) and sub.ge("ek_high_r2", t.power_law_r2_min))
+        if two_cascades:
+            p.comparisons += sub.comparisons
+            reasons.append(f"C̃_v zero crossings {f.cv_zero_crossings} >= {t.turbulent_min_zero_crossings}")
+            reasons.append(f"E(k) peak {f.ek_peak:.3f} k_c between k^{f.ek_low_slope:.2f} (R² {f.ek_low_r2:.2f}) "
+                           f"and k^{f.ek_high_slope:.2f} (R² {f.ek_high_r2:.2f})")
+            return p.done(TURBULENT)
+        if sub.comparisons:
+            p.comparisons.append(sub.comparisons[-1])     # the comparison that failed
+        reasons.append(f"not turbulent (zero crossings {f.cv_zero_crossings}, no two-cascade E(k): peak "
+                       f"{f.ek_peak:.3f} k_c, slopes {f.ek_low_slope:.2f} / {f.ek_high_slope:.2f})")
+    else:
+        reasons.append(f"not turbulent (C̃_v zero crossings {f.cv_zero_crossings} < {t.turbulent_min_zero_crossings})")
+    if p.ge("largest_cluster_fraction", t.single_cluster_fraction):
         reasons.append(f"largest cluster {f.largest_cluster_fraction:.2f} >= {t.single_cluster_fraction}")
-        if f.swim_speed < t.jammed_speed_max and f.ce_probe >= t.jammed_ce_min:
-            reasons.append(f"<v·e>/v0 {f.swim_speed:.2f} < {t.jammed_speed_max}")
-            reasons.append(f"C_e(probe) {f.ce_probe:.2f} >= {t.jammed_ce_min}")
-            return StateDecision(JAMMED_CLUSTER, reasons, f)
+        if p.lt("swim_speed", t.jammed_speed_max):
+            if not np.isfinite(f.ce_probe):
+                return p.done(UNDECIDED, f"a slow big cluster (<v·e>/v0 {f.swim_speed:.2f} < {t.jammed_speed_max}) "
+                                         f"but the run spans {f.span:.2f} l_S/v0 < the C_e probe lag "
+                                         f"{t.ce_probe_lengths:g} l_S/v0: jammed cannot be told from a slowly "
+                                         f"rearranging (dynamic) cluster")
+            if p.ge("ce_probe", t.jammed_ce_min):
+                reasons.append(f"<v·e>/v0 {f.swim_speed:.2f} < {t.jammed_speed_max}")
+                reasons.append(f"C_e(probe) {f.ce_probe:.2f} >= {t.jammed_ce_min}")
+                return p.done(JAMMED_CLUSTER)
         reasons.append(f"not jammed (<v·e>/v0 {f.swim_speed:.2f}, C_e(probe) {f.ce_probe:.2f})")
-        if f.largest_cluster_polar_order >= t.single_swarm_polar_min:
+        if p.ge("largest_cluster_polar_order", t.single_swarm_polar_min):
             reasons.append(f"cluster polar order {f.largest_cluster_polar_order:.2f} >= {t.single_swarm_polar_min}")
-            return StateDecision(SINGLE_SWARM, reasons, f)
+            return p.done(SINGLE_SWARM)
         reasons.append(f"cluster polar order {f.largest_cluster_polar_order:.2f} < {t.single_swarm_polar_min}")
-        return StateDecision(DYNAMIC_CLUSTER, reasons, f)
+        return p.done(DYNAMIC_CLUSTER)
     reasons.append(f"largest cluster {f.largest_cluster_fraction:.2f} < {t.single_cluster_fraction}")
     swarm_speed = f.large_cluster_speed if np.isfinite(f.large_cluster_speed) else 0.0
-    if (f.phi_loc_std >= t.swarm_phi_loc_std_min and f.clustered_fraction >= t.swarm_clustered_fraction_min
-            and swarm_speed >= t.swarm_speed_min):
+    if (p.ge("phi_loc_std", t.swarm_phi_loc_std_min) and p.ge("clustered_fraction", t.swarm_clustered_fraction_min)
+            and swarm_speed >= t.swarm_speed_min and p.ge("large_cluster_speed", t.swarm_speed_min)):
         reasons.append(f"std φ_loc {f.phi_loc_std:.3f} >= {t.swarm_phi_loc_std_min}")
         reasons.append(f"rods in clusters >= {t.swarm_min_size}: {f.clustered_fraction:.2f} "
                        f">= {t.swarm_clustered_fraction_min}, moving at {swarm_speed:.2f} v0 >= {t.swarm_speed_min}")
-        return StateDecision(DYNAMIC_SWARMS, reasons, f)
+        return p.done(DYNAMIC_SWARMS)
     reasons.append(f"no moving swarms (std φ_loc {f.phi_loc_std:.3f}, clustered {f.clustered_fraction:.2f}, "
                    f"swarm speed {swarm_speed:.2f} v0)")
-    return StateDecision(DISORDERED, reasons, f)
+    return p.done(DISORDERED)

@@ -5,7 +5,9 @@ snapshot the clusters, φ_loc, order parameters, swim speed and the pair correla
 accumulates C_v, C̃_v, ⟨ê_i·ê_j⟩(Δx), P(φ_loc), E(k) and C_e over the run, and classifies
 the state (:mod:`analysis.states`). Uncertainties are standard errors over contiguous time
 blocks; the confidence is the fraction of blocks whose own classification agrees with the
-run's.
+run's
+(``block_agreement``); the ``confidence`` is the margin-based one of
+:func:`analysis.states.decision_confidence`, from the features' block errors.
 """
 from __future__ import annotations
 
@@ -21,7 +23,8 @@ from .io import RodTrajectory, TrajectoryError, read_rod_trajectory
 from .local_area_fraction import LocalAreaFraction
 from .order import OrderParameters
 from .spectrum import PowerSpectrum
-from .states import StateFeatures, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings
+from .states import (StateFeatures, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings,
+                     decision_confidence)
 
 #: per-snapshot measures that get a mean and a block error in the summary row
 SNAPSHOT_MEASURES = ("largest_cluster_fraction", "largest_cluster_polar_order", "clustered_fraction",
@@ -74,6 +77,9 @@ class RunAnalysis:
         if not frames:
             raise TrajectoryError(traj.path, "/particles/rods/position/value",
                                   f"no snapshots after start = {self.start} (T = {traj.n_frames})")
+        if traj.n_rods < 2:
+            raise TrajectoryError(traj.path, "/particles/rods/position/value",
+                                  f"{traj.n_rods} rod(s): clusters and pair correlations need at least 2")
         box = traj.box
         clusters = RodClusters(geometry, self.cluster_cutoff)
         phi = LocalAreaFraction(geometry)
@@ -116,8 +122,14 @@ class RunAnalysis:
         self._compute_run_measures(np.arange(len(frames)), keep=True)
         self.decision = classify_state(self.features, self.thresholds)
         blocks = np.array_split(np.arange(len(frames)), max(1, min(self.n_blocks, len(frames))))
-        self.block_states = [classify_state(self._compute_run_measures(b), self.thresholds).state
-                             for b in blocks] if len(blocks) > 1 else []
+        block_features = [self._compute_run_measures(b) for b in blocks] if len(blocks) > 1 else []
+        self.block_states = [classify_state(bf, self.thresholds).state for bf in block_features]
+        # standard error of each whole-run feature from the scatter of its block values
+        self.feature_errors = {}
+        for name in self.features.as_dict():
+            vals = np.array([getattr(bf, name) for bf in block_features], dtype=np.float64)
+            vals = vals[np.isfinite(vals)]
+            self.feature_errors[name] = float(vals.std(ddof=1) / np.sqrt(vals.size)) if vals.size > 1 else float("nan")
         return self
 
     def _compute_run_measures(self, idx, keep=False) -> StateFeatures:
@@ -150,7 +162,10 @@ class RunAnalysis:
             ek_low_slope=low.exponent, ek_low_r2=low.r_squared,
             ek_high_slope=high.exponent, ek_high_r2=high.r_squared,
             ce_probe=ce.value_at(t.ce_probe_lengths * time_unit),
-            ce_decay_time=ce.decay_time / time_unit)
+            ce_decay_time=ce.decay_time / time_unit,
+            n_rods=int(traj.n_rods), n_snapshots=int(len(idx)),
+            span=float(np.ptp(traj.times[self._frames[idx]]) / time_unit) if len(idx) else float("nan"),
+            box_lengths=float(min(traj.box_edges[0], traj.box_edges[1]) / g.length))
         if keep:
             self.features = features
             self.velocity_correlation, self.velocity_correlation_normalized = c_v, c_v_norm
@@ -194,7 +209,14 @@ class RunAnalysis:
 
     @property
     def confidence(self) -> float:
-        """Fraction of time blocks classified like the whole run (NaN for one block)."""
+        """Probability that the weakest comparison of the decision holds, from the features'
+        block errors (analysis.states.decision_confidence); NaN when undecided or with one block."""
+        return decision_confidence(self.decision, self.feature_errors)
+
+    @property
+    def block_agreement(self) -> float:
+        """Fraction of time blocks classified like the whole run (NaN for one block). Biased
+        against states whose measures need long blocks (E(k), C_e); kept for comparison."""
         if not self.block_states:
             return float("nan")
         return float(np.mean([s == self.state for s in self.block_states]))
@@ -213,7 +235,10 @@ class RunAnalysis:
             row[name], row[name + "_err"] = block_mean_error(self.series[name].to_numpy(), self.n_blocks)
         for key, value in self.features.as_dict().items():
             row["feature_" + key] = value
-        row.update(state=self.state, confidence=self.confidence, state_reason=self.decision.reason)
+        for key, value in self.feature_errors.items():
+            row["feature_" + key + "_err"] = value
+        row.update(state=self.state, confidence=self.confidence, block_agreement=self.block_agreement,
+                   undecided_reason=self.decision.undecided_reason, state_reason=self.decision.reason)
         return pd.DataFrame([row])
 
 

@@ -6,7 +6,7 @@ import pandas as pd  # noqa: E402
 
 from analysis import plots  # noqa: E402
 from analysis.fields import CoarseGrainedVelocityField  # noqa: E402
-from analysis.states import STATES  # noqa: E402
+from analysis.states import OUTCOMES, STATES  # noqa: E402
 from analysis.summary import RunAnalysis  # noqa: E402
 from analysis.synthetic import synthetic_trajectory  # noqa: E402
 
@@ -24,7 +24,7 @@ def test_figures_are_written(tmp_path):
             plots.plot_snapshot(tr.box, tr.positions[0], tr.orientations[0], g),
             plots.plot_velocity_field(field, color="vorticity"),
             plots.plot_velocity_field(field, color="speed")]
-    assert len(axes[0].get_legend().get_texts()) == len(STATES)
+    assert len(axes[0].get_legend().get_texts()) == len(OUTCOMES)     # all states + undecided
     for i, ax in enumerate(axes):
         out = tmp_path / f"fig{i}.png"
         ax.figure.savefig(out, dpi=60)

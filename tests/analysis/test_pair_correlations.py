@@ -77,7 +77,8 @@ def test_orientational_autocorrelation_of_rotational_diffusion():
     sel = lags <= 3 * tau
     np.testing.assert_allclose(ce.correlation[sel], np.exp(-lags[sel] / tau), atol=0.02)
     assert ce.decay_time == pytest.approx(tau, rel=0.05)
-    assert ce.value_at(1e9) == ce.correlation[-1]
+    assert np.isnan(ce.value_at(1e9))          # beyond the run: unknown, never the last lag
+    assert ce.value_at(lags[-1]) == pytest.approx(ce.correlation[-1])
 
 
 def test_autocorrelation_needs_equal_spacing():

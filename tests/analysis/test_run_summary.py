@@ -48,17 +48,18 @@ def test_start_beyond_the_snapshots(tmp_path):
         RunAnalysis(start=5).compute(path)
 
 
-def test_single_snapshot_run(tmp_path):
+def test_single_snapshot_run_is_undecided(tmp_path):
     path = _write(tmp_path, "single swarm", "one", n_frames=1)
     run = RunAnalysis().compute(path)
-    assert run.state == "single swarm"
+    assert run.state == "undecided" and "only 1 snapshots" in run.decision.undecided_reason
     assert np.isnan(run.confidence)
-    assert run.summary_row().n_snapshots.item() == 1
+    row = run.summary_row()
+    assert row.n_snapshots.item() == 1 and "snapshots" in row.undecided_reason.item()
 
 
 def test_command_line(tmp_path, capsys):
     from analysis.__main__ import main
-    path = _write(tmp_path, "jammed cluster", "cli", n_frames=4)
+    path = _write(tmp_path, "jammed cluster", "cli", n_frames=10)
     assert main(["summarise", str(path), "--out", str(tmp_path / "t" / "runs")]) == 0
     assert "jammed cluster" in capsys.readouterr().out
     assert (tmp_path / "t" / "runs.parquet").exists() and (tmp_path / "t" / "runs.csv").exists()

@@ -8,10 +8,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from analysis.states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT
+from analysis.states import OUTCOMES, UNDECIDED
 
 ROOT = Path(__file__).resolve().parents[2]
-STATES = {DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT}
+STATES = set(OUTCOMES)          # the six states or undecided (with its reason)
 RUN_COLUMNS = ["point", "seed", "grid.alpha", "grid.phi", "grid.chi", "n_rods", "n_snapshots", "phi_box",
                "swim_speed", "swim_speed_err", "largest_cluster_fraction", "largest_cluster_fraction_err",
                "phi_loc_std", "feature_cv_zero_crossings", "feature_ek_peak", "state", "confidence", "state_reason"]
@@ -39,6 +39,8 @@ def test_run_table_has_one_row_per_run_with_a_state(ci_run):
     assert len(runs) == 4                                  # 2 grid points x 2 seeds
     assert set(RUN_COLUMNS) <= set(runs.columns)
     assert runs["state"].isin(STATES).all() and runs["state_reason"].str.len().gt(0).all()
+    undecided = runs["state"] == UNDECIDED
+    assert runs.loc[undecided, "undecided_reason"].str.len().gt(0).all()
     assert sorted(runs["grid.phi"].unique()) == [0.2, 0.4] and sorted(runs["seed"].unique()) == [1, 2]
     assert runs["n_rods"].gt(0).all() and runs["n_snapshots"].ge(5).all()
     csv = pd.read_csv(ci_run / "results/tables/ci_runs.csv")
