@@ -5,6 +5,7 @@ Bad input ends with exit code 2 and one line naming the field and the allowed va
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -44,52 +45,137 @@ def _scene_key(d: dict) -> dict:
     return d
 
 
+def _changed_fields(a: dict, b: dict, prefix="") -> list:
+    """Dotted names of the fields that differ between two scene dicts."""
+    out = []
+    for k in sorted(set(a) | set(b), key=str):
+        name = f"{prefix}{k}"
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out += _changed_fields(x, y, name + ".")
+        elif x != y:
+            out.append(name)
+    return out
+
+
+def _available_memory(device) -> int | None:
+    """Bytes the run may still allocate: MemAvailable (CPU) or the free device memory (CUDA)."""
+    try:
+        if str(device).startswith("cuda"):
+            import torch
+            return int(torch.cuda.mem_get_info(torch.device(device))[0])
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, RuntimeError, ValueError, IndexError):
+        return None
+    return None
+
+
+def _read_checkpoint(rd, auto: bool):
+    """The newest readable checkpoint of `rd` (None if there is none). With `auto`, an
+    unreadable checkpoint.pt falls back to checkpoint.prev.pt; else it is refused (exit 2)."""
+    from . import checkpoint
+    if not os.path.exists(rd.checkpoint_path):
+        if auto and os.path.exists(rd.previous_checkpoint_path):
+            return checkpoint.load(rd.previous_checkpoint_path)
+        return None
+    try:
+        return checkpoint.load(rd.checkpoint_path)
+    except checkpoint.CheckpointError as exc:
+        if auto and os.path.exists(rd.previous_checkpoint_path):
+            print(f"mpcd: {exc}; resuming from the one before it ({rd.previous_checkpoint_path})", file=sys.stderr)
+            return checkpoint.load(rd.previous_checkpoint_path)
+        raise
+
+
 def cmd_run(args):
+    """`mpcd run`: one error path. Signals are caught from the start; the run directory is
+    locked before anything is written; every failure after that leaves run.json `failed`."""
+    import signal
+
+    stopped = []
+
+    def _stop(signum, frame):
+        # SIGTERM (a batch system's time limit) and SIGINT stop the run after the current step,
+        # with a checkpoint of that step: a signal in the middle of a step must not save half a step
+        stopped.append(signum)
+        if _CURRENT[0] is not None:
+            _CURRENT[0].stop_requested = True
+
+    handlers = {s: signal.signal(s, _stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        return _run(args, stopped)
+    finally:
+        for s, h in handlers.items():
+            signal.signal(s, h)
+
+
+def _run(args, stopped):
     import signal
 
     import torch
 
-    from . import checkpoint
     from .io import RunDirectory
     from .scene import Scene
     from .simulation import Simulation
+    if args.out.strip() == "":
+        raise InputError("--out", "a directory path (got an empty string)")
     scene = Scene.from_yaml(args.scene)
     if args.device:
         scene.run.device = args.device
     if args.steps is not None:
+        if args.steps < 0:
+            raise InputError("--steps", "an integer >= 0 (production steps, after run.equilibration)", args.steps)
         scene.run.steps = args.steps
     scene.validate()
     _threads(args.threads)
-    sim = Simulation(scene)
     rd = RunDirectory(args.out)
-    # --resume: continue from OUT's checkpoint (it must exist); --resume auto: continue when OUT
-    # holds a checkpoint of this scene (a workflow retry after a time limit or a kill), else start
-    state = None
-    if args.resume != "no":
-        if os.path.exists(rd.checkpoint_path):
-            state = checkpoint.load(rd.checkpoint_path)
-            if args.resume == "auto" and _scene_key(state["scene"]) != _scene_key(scene.to_dict()):
-                print(f"mpcd: {rd.checkpoint_path} is of another scene: starting afresh", file=sys.stderr)
-                state = None
-        elif args.resume == "yes":
-            raise InputError("--resume", f"a run directory with a checkpoint ({rd.checkpoint_path} is missing)")
-    if state is not None:
-        sim.load_state_dict(state)
-        del state
-    rd.start(sim, resume=sim.step_count > 0)
-    total = scene.run.equilibration + scene.run.steps
-    every = scene.run.checkpoint_every or 0
-    write_every = scene.run.write_every or every
-    # SIGTERM (a batch system's time limit) and SIGINT stop the run after the current step, with
-    # a checkpoint of that step: a signal in the middle of a step must not save half a step
-    stopped = []
-
-    def _stop(signum, frame):
-        stopped.append(signum)
-        sim.stop_requested = True
-
-    handlers = {s: signal.signal(s, _stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    rd.lock()
+    started = False
+    sim = None
     try:
+        if stopped:
+            raise KeyboardInterrupt
+        state = None
+        if args.resume != "no":
+            state = _read_checkpoint(rd, auto=args.resume == "auto")
+            if state is None and args.resume == "yes":
+                raise InputError("--resume", f"a run directory with a checkpoint ({rd.checkpoint_path} is missing)")
+            if state is not None:
+                changed = _changed_fields(_scene_key(state["scene"]), _scene_key(scene.to_dict()))
+                if changed and args.resume == "yes":
+                    raise InputError("--resume", "the scene of the checkpoint (changed since: "
+                                     + ", ".join(changed[:8]) + ("…" if len(changed) > 8 else "")
+                                     + "); run it into another --out, or without --resume")
+                if changed:
+                    dest = rd.move_aside()
+                    print(f"mpcd: {rd.checkpoint_path} is of another scene ({', '.join(changed[:4])}): "
+                          f"moved it aside to {dest}, starting afresh", file=sys.stderr)
+                    state = None
+        elif rd.status() == "complete" and not args.force:
+            raise InputError("--out", f"a directory without a complete run ({rd.path} holds one; "
+                                      f"--force overwrites it, --resume extends it)")
+        from .plan import compile_plan
+        need = compile_plan(scene).memory_bytes()
+        have = _available_memory(scene.run.device)
+        if have is not None and need > have:
+            raise InputError("scene", f"a run that fits in memory: the plan needs {need / 2**30:.3g} GiB, "
+                                      f"{have / 2**30:.3g} GiB are available (mpcd plan shows the buffers)")
+        sim = Simulation(scene)
+        if state is not None:
+            sim.load_state_dict(state)
+            del state
+        rd.start(sim, resume=sim.step_count > 0)
+        started = True
+        total = scene.run.equilibration + scene.run.steps
+        every = scene.run.checkpoint_every or 0
+        write_every = scene.run.write_every or every
+        if stopped:
+            sim.stop_requested = True
+        _CURRENT[0] = sim
+        last = -1                              # step of the last checkpoint written
         while sim.step_count < total and not stopped:
             chunk = total - sim.step_count
             for k in (every, write_every):
@@ -97,9 +183,25 @@ def cmd_run(args):
                     chunk = min(chunk, k - sim.step_count % k)
             sim.run(chunk, progress=not args.quiet)
             if every and sim.step_count % every == 0:
+                sim.check_health()             # never checkpoint an unphysical state
                 rd.checkpoint(sim)
+                last = sim.step_count
             elif write_every and sim.step_count % write_every == 0:
                 rd.flush(sim)
+        sim.check_health()
+        if last != sim.step_count:
+            rd.checkpoint(sim)
+        if stopped and sim.step_count < total:
+            name = signal.Signals(stopped[0]).name
+            msg = f"stopped by {name} at step {sim.step_count} of {total}; `mpcd run --resume` continues"
+            rd.finish(sim, status="failed", message=msg)
+            print(f"mpcd: {msg}", file=sys.stderr)
+            return 128 + stopped[0]
+        rd.finish(sim, status="complete")
+        if not args.quiet:
+            print(json.dumps({"out": args.out, "steps": sim.step_count, "wall_s": sim.wall_s,
+                              "particle_steps_per_s": sim.n_fluid * sim.step_count / max(sim.wall_s, 1e-12)}))
+        return 0
     except SimulationError as exc:
         # the state is unphysical (or from the middle of a step): checkpoint.pt stays the last good
         # state; the failing one goes to failed_state.pt for inspection
@@ -107,21 +209,42 @@ def cmd_run(args):
         rd.finish(sim, status="failed", message=str(exc))
         print(f"mpcd: run stopped: {exc}", file=sys.stderr)
         return 1
+    except BaseException as exc:
+        if started:
+            _mark_failed(rd, sim, exc)
+        if isinstance(exc, KeyboardInterrupt) or (stopped and not isinstance(exc, (InputError, OSError))):
+            sig = stopped[0] if stopped else signal.SIGINT
+            print(f"mpcd: stopped by {signal.Signals(sig).name} during start-up; nothing to resume", file=sys.stderr)
+            return 128 + sig
+        raise
     finally:
-        for s, h in handlers.items():
-            signal.signal(s, h)
-    rd.checkpoint(sim)
-    if stopped and sim.step_count < total:
-        name = signal.Signals(stopped[0]).name
-        msg = f"stopped by {name} at step {sim.step_count} of {total}; `mpcd run --resume` continues"
-        rd.finish(sim, status="failed", message=msg)
-        print(f"mpcd: {msg}", file=sys.stderr)
-        return 128 + stopped[0]
-    rd.finish(sim, status="complete")
-    if not args.quiet:
-        print(json.dumps({"out": args.out, "steps": sim.step_count, "wall_s": sim.wall_s,
-                          "particle_steps_per_s": sim.n_fluid * sim.step_count / max(sim.wall_s, 1e-12)}))
-    return 0
+        _CURRENT[0] = None
+        rd.unlock()
+
+
+_CURRENT = [None]       # the running Simulation, for the signal handler
+
+
+def _mark_failed(rd, sim, exc):
+    """run.json `failed` with the reason (best effort: the failure may be the disk itself)."""
+    try:
+        rd.meta.update({"status": "failed", "message": _one_line(exc)})
+        from .io import atomic_write_json
+        atomic_write_json(rd.meta_path, rd.meta)
+    except Exception:
+        pass
+
+
+def _one_line(exc) -> str:
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        return f"{where}{exc.strerror or exc}" + (" (disk full)" if exc.errno == errno.ENOSPC else "") + \
+               (" (read-only file system)" if exc.errno == errno.EROFS else "")
+    if isinstance(exc, MemoryError) or type(exc).__name__ == "OutOfMemoryError":
+        return f"out of memory ({str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__}); " \
+               f"`mpcd plan` shows the buffers"
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:200]}" if text else type(exc).__name__
 
 
 def cmd_validate(args):
@@ -171,83 +294,131 @@ def cmd_bench(args):
     return 0
 
 
-def _positive_int(name):
-    def conv(s):
+def _int_range(name, lo, hi=None, what=""):
+    def conv(text):
         try:
-            v = int(s)
+            v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1 (got {s!r})")
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= 1 (got {s!r})")
+            v = None
+        if v is None or v < lo or (hi is not None and v > hi):
+            rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+            raise argparse.ArgumentTypeError(f"{name} must be an integer {rng}{what} (got {text!r})")
         return v
     return conv
 
 
-def build_parser():
-    p = _Parser(prog="mpcd", description="MPCD engine for squirmer-rod parameter studies")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def _positive_int(name):
+    return _int_range(name, 1)
 
-    r = sub.add_parser("run", help="run a scene into a run directory")
-    r.add_argument("scene")
-    r.add_argument("--out", required=True)
-    r.add_argument("--device")
-    r.add_argument("--steps", type=int)
+
+def _finite_float(name, positive=False):
+    def conv(text):
+        import math
+        try:
+            v = float(text)
+        except ValueError:
+            v = float("nan")
+        if not math.isfinite(v) or (positive and v <= 0):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number{' > 0' if positive else ''} (got {text!r})")
+        return v
+    return conv
+
+
+MAX_THREADS = 1024
+_THREADS_HELP = "torch CPU threads (default: torch's, i.e. OMP_NUM_THREADS or the cores)"
+
+
+def _version():
+    from .io import VERSION
+    return VERSION
+
+
+class _Help(argparse.HelpFormatter):
+    """Help with the default of every option: the value, or the help text says it."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS) or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def build_parser():
+    p = _Parser(prog="mpcd", description="MPCD engine for squirmer-rod parameter studies", formatter_class=_Help)
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    threads = _int_range("--threads", 1, MAX_THREADS)
+
+    r = sub.add_parser("run", help="run a scene into a run directory", formatter_class=_Help)
+    r.add_argument("scene", help="scene YAML file (README: A scene)")
+    r.add_argument("--out", required=True, help="run directory (run.json, trajectory.h5, checkpoint.pt)")
+    r.add_argument("--device", help="cpu or cuda[:N] (default: the scene's run.device)")
+    r.add_argument("--steps", type=_int_range("--steps", 0),
+                   help="production steps, after run.equilibration (default: the scene's run.steps)")
     r.add_argument("--resume", nargs="?", const="yes", default="no", choices=["yes", "auto", "no"],
-                   help="continue from the checkpoint in --out (auto: when there is one of this scene, "
-                        "else start; for workflow retries)")
-    r.add_argument("--threads", type=int)
-    r.add_argument("--quiet", action="store_true")
+                   help="continue from the checkpoint in --out; the scene must be the same (else exit 2). "
+                        "auto: continue when there is a checkpoint of this scene, move a run of another "
+                        "scene aside to previous/N and start (workflow retries)")
+    r.add_argument("--force", action="store_true", help="overwrite a complete run in --out")
+    r.add_argument("--threads", type=threads, help=_THREADS_HELP)
+    r.add_argument("--quiet", action="store_true", help="no progress lines and no summary")
     r.set_defaults(func=cmd_run)
 
-    pl = sub.add_parser("plan", help="print the step plan and memory estimate of a scene")
-    pl.add_argument("scene")
-    pl.add_argument("--json", action="store_true")
+    pl = sub.add_parser("plan", help="print the step plan and memory estimate of a scene", formatter_class=_Help)
+    pl.add_argument("scene", help="scene YAML file")
+    pl.add_argument("--json", action="store_true", help="the plan as JSON")
     pl.set_defaults(func=cmd_plan)
 
-    v = sub.add_parser("validate", help="one validation case against theory")
-    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles", "dipole"])
-    v.add_argument("--rule", default="at", choices=RULES)
-    v.add_argument("--n0", type=float)
-    v.add_argument("--dt", type=float)
-    v.add_argument("--c", type=float)
-    v.add_argument("--probability", choices=["bounded", "linear"])
-    v.add_argument("--cells", type=_positive_int("--cells"))
-    v.add_argument("--steps", type=_positive_int("--steps"))
-    v.add_argument("--shear-rate", dest="shear_rate", type=float)
-    v.add_argument("--g", type=float)
-    v.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, help="swim: rod aspect ratio alpha")
-    v.add_argument("--chi", type=float, help="swim, multipoles: pusher/puller parameter")
+    v = sub.add_parser("validate", help="one validation case against theory", formatter_class=_Help)
+    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles", "dipole"],
+                   help="the case (docs/validation.md)")
+    v.add_argument("--rule", default="at", choices=RULES, help="collision rule")
+    v.add_argument("--n0", type=_finite_float("--n0", True), help="particles per cell (default: the case's)")
+    v.add_argument("--dt", type=_finite_float("--dt", True), help="time step (default: the case's)")
+    v.add_argument("--c", type=_finite_float("--c", True), help="extended rule: collision parameter c")
+    v.add_argument("--probability", choices=["bounded", "linear"], help="extended rule: eq. (5) or eq. (6)")
+    v.add_argument("--cells", type=_positive_int("--cells"), help="box edge in cells (default: the case's)")
+    v.add_argument("--steps", type=_positive_int("--steps"), help="sampled steps (default: the case's)")
+    v.add_argument("--shear-rate", dest="shear_rate", type=_finite_float("--shear-rate", True),
+                   help="shear: Lees-Edwards rate")
+    v.add_argument("--g", type=_finite_float("--g", True), help="poiseuille: body force per mass")
+    v.add_argument("--aspect-ratio", dest="aspect_ratio", type=_finite_float("--aspect-ratio", True),
+                   help="swim: rod aspect ratio alpha")
+    v.add_argument("--chi", type=_finite_float("--chi"), help="swim, multipoles: pusher/puller parameter")
     v.add_argument("--kind", choices=["bulk", "slit"], help="multipoles: bulk box or Hele-Shaw slit")
-    v.add_argument("--dz", type=int, help="multipoles: slit height (cells)")
-    v.add_argument("--seed", type=int)
-    v.add_argument("--device")
-    v.add_argument("--dtype", choices=["float32", "float64"])
-    v.add_argument("--threads", type=int)
+    v.add_argument("--dz", type=_positive_int("--dz"), help="multipoles: slit height (cells)")
+    v.add_argument("--seed", type=_int_range("--seed", 0, 2 ** 63 - 1), help="random seed (default: the case's)")
+    v.add_argument("--device", help="cpu or cuda[:N] (default: cpu)")
+    v.add_argument("--dtype", choices=["float32", "float64"], help="floating-point type (default: the case's)")
+    v.add_argument("--threads", type=threads, help=_THREADS_HELP)
     v.add_argument("--compressibility", action="store_true", help="eos: also beta/beta_id from n0 +- 2")
     v.add_argument("--compile", action="store_true", help="swim, multipoles: fused kernels (run.compile)")
-    v.add_argument("--json", action="store_true")
+    v.add_argument("--json", action="store_true", help="the result as one JSON line")
     v.set_defaults(func=cmd_validate)
 
-    b = sub.add_parser("bench", help="throughput in particle-steps per second")
-    b.add_argument("--rule", default="srd", choices=RULES)
-    b.add_argument("--cells", type=_positive_int("--cells"), default=64)
-    b.add_argument("--n0", type=float, default=10.0)
-    b.add_argument("--steps", type=_positive_int("--steps"), default=20)
-    b.add_argument("--warmup", type=int, default=20,
+    b = sub.add_parser("bench", help="throughput in particle-steps per second", formatter_class=_Help)
+    b.add_argument("--rule", default="srd", choices=RULES, help="collision rule")
+    b.add_argument("--cells", type=_positive_int("--cells"), default=64, help="box edge L in cells")
+    b.add_argument("--n0", type=_finite_float("--n0", True), default=10.0, help="particles per cell")
+    b.add_argument("--steps", type=_positive_int("--steps"), default=20, help="timed steps")
+    b.add_argument("--warmup", type=_int_range("--warmup", 0), default=20,
                    help="untimed steps first (the particles are sorted by cell at the first step)")
-    b.add_argument("--device", default="cpu")
-    b.add_argument("--dtype", default="float32", choices=["float32", "float64"])
-    b.add_argument("--threads", type=int)
+    b.add_argument("--device", default="cpu", help="cpu or cuda[:N]")
+    b.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="floating-point type")
+    b.add_argument("--threads", type=threads, help=_THREADS_HELP)
     b.add_argument("--walls", action="store_true", help="slit walls normal to z")
     b.add_argument("--breakdown", action="store_true", help="time every plan operation")
     b.add_argument("--compile", action="store_true", help="fuse the per-particle kernels (torch.compile)")
-    b.add_argument("--slit", type=int, default=0, help="Hele-Shaw slit of this height (cells), walls normal to z")
-    b.add_argument("--rods-phi", dest="rods_phi", type=float, default=0.0, help="squirmer rods at this area fraction")
-    b.add_argument("--aspect-ratio", dest="aspect_ratio", type=float, default=2.5)
+    b.add_argument("--slit", type=_int_range("--slit", 0), default=0,
+                   help="Hele-Shaw slit of this height (cells), walls normal to z")
+    b.add_argument("--rods-phi", dest="rods_phi", type=_finite_float("--rods-phi"), default=0.0,
+                   help="squirmer rods at this area fraction")
+    b.add_argument("--aspect-ratio", dest="aspect_ratio", type=_finite_float("--aspect-ratio", True), default=2.5,
+                   help="rod aspect ratio alpha")
     b.add_argument("--scene", help="benchmark this scene file instead (its fluid, box and rods; "
                                    "--compile, --device and --dtype still apply)")
     b.add_argument("--no-rods", dest="no_rods", action="store_true", help="with --scene: the same scene without rods")
-    b.add_argument("--json", action="store_true")
+    b.add_argument("--json", action="store_true", help="the result as one JSON line")
     b.set_defaults(func=cmd_bench)
     return p
 
@@ -262,6 +433,18 @@ def main(argv=None):
     except FileNotFoundError as exc:
         print(f"mpcd: error: {exc.filename}: no such file", file=sys.stderr)
         return 2
+    except OSError as exc:           # disk full, read-only file system, a path under a file, a busy directory
+        print(f"mpcd: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError as exc:
+        print(f"mpcd: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:      # torch's allocation failures (OutOfMemoryError, "can't allocate memory")
+        text = str(exc)
+        if type(exc).__name__ == "OutOfMemoryError" or "allocate" in text or "DefaultCPUAllocator" in text:
+            print(f"mpcd: error: {_one_line(MemoryError(text.splitlines()[0] if text else ''))}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":

@@ -6,15 +6,22 @@ A run directory holds
   never leaves a run that claims to be complete;
 - trajectory.h5: /h5md (attrs version, creator, complete), /parameters (scene as attributes),
   /observables/<name>/{step, time, value} appended at every flush;
-- checkpoint.pt: the simulation state (atomic), for `mpcd run --resume`;
-- failed_state.pt: the state of a run stopped as unphysical (for inspection; never resumed).
+- checkpoint.pt: the simulation state (atomic, checksummed: engine.checkpoint), for
+  `mpcd run --resume`; checkpoint.prev.pt: the one before it (the fallback of `--resume auto`
+  when the newest is unreadable);
+- failed_state.pt: the state of a run stopped as unphysical (for inspection; never resumed);
+- .lock: held (fcntl.flock) by the one `mpcd run` that writes into the directory;
+- previous/N/: an earlier run of another scene, moved aside by `--resume auto`.
 """
 from __future__ import annotations
 
 import datetime as _dt
+import fcntl
 import json
 import os
 import platform
+import shutil
+import tempfile
 
 import h5py
 import numpy as np
@@ -24,12 +31,25 @@ VERSION = "0.1.0"
 
 
 def atomic_write_json(path, data):
-    tmp = f"{path}.tmp"
-    with open(tmp, "w") as fh:
-        json.dump(data, fh, indent=2, default=_json_default)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    """Write JSON to a unique temporary file in the same folder, fsync, rename over `path`."""
+    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(str(path)) + ".", suffix=".tmp",
+                               dir=os.path.dirname(os.path.abspath(str(path))))
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh, indent=2, default=_json_default)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+class RunDirectoryBusy(OSError):
+    """Another `mpcd run` holds the run directory's lock."""
 
 
 def _json_default(o):
@@ -62,14 +82,70 @@ class RunDirectory:
         self.h5_path = os.path.join(self.path, "trajectory.h5")
         self.checkpoint_path = os.path.join(self.path, "checkpoint.pt")
         self.failed_state_path = os.path.join(self.path, "failed_state.pt")
+        self.previous_checkpoint_path = os.path.join(self.path, "checkpoint.prev.pt")
+        self.lock_path = os.path.join(self.path, ".lock")
         self.meta = {}
+        self._lock = None
+
+    # ------------------------------------------------------------ ownership
+    def lock(self):
+        """Create the directory and take its lock; RunDirectoryBusy if another run holds it."""
+        os.makedirs(self.path, exist_ok=True)
+        fh = open(self.lock_path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            owner = fh.read().strip() or "?"
+            fh.close()
+            raise RunDirectoryBusy(f"{self.path} is in use by another `mpcd run` (pid {owner}); "
+                                   f"wait for it or choose another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(str(os.getpid()))
+        fh.flush()
+        self._lock = fh
+
+    def unlock(self):
+        if self._lock is not None:
+            fcntl.flock(self._lock.fileno(), fcntl.LOCK_UN)
+            self._lock.close()
+            self._lock = None
+
+    def status(self):
+        """The status in run.json (None without a readable run.json)."""
+        try:
+            with open(self.meta_path) as fh:
+                return json.load(fh).get("status")
+        except (OSError, ValueError):
+            return None
+
+    def move_aside(self) -> str:
+        """Move this directory's run files into previous/N/ (N = 1, 2, ...); returns that path."""
+        base = os.path.join(self.path, "previous")
+        n = 1
+        while os.path.exists(os.path.join(base, str(n))):
+            n += 1
+        dest = os.path.join(base, str(n))
+        os.makedirs(dest)
+        for name in os.listdir(self.path):
+            if name in ("previous", ".lock", "scene.yaml"):
+                continue
+            shutil.move(os.path.join(self.path, name), os.path.join(dest, name))
+        return dest
 
     # ------------------------------------------------------------ lifecycle
     def start(self, sim, resume: bool = False):
         os.makedirs(self.path, exist_ok=True)
+        old = None
         if resume and os.path.exists(self.meta_path):
-            with open(self.meta_path) as fh:
-                self.meta = json.load(fh)
+            try:
+                with open(self.meta_path) as fh:
+                    old = json.load(fh)
+            except (OSError, ValueError):
+                old = None          # a corrupt run.json is rebuilt from the scene
+        if isinstance(old, dict) and "scene" in old:
+            self.meta = old
         else:
             self.meta = {"scene": sim.scene.to_dict(), "seed": sim.scene.run.seed,
                          "versions": {"squirmer-mpcd": VERSION, "torch": torch.__version__,
@@ -81,9 +157,14 @@ class RunDirectory:
                 self.meta["swimmer_numbers"] = sim.swimmer_numbers
         self.meta["status"] = "running"
         self.meta["updated"] = _now()
-        atomic_write_json(self.meta_path, self.meta)
         mode = "a" if resume and os.path.exists(self.h5_path) else "w"
-        with h5py.File(self.h5_path, mode) as h5:
+        try:
+            h5 = h5py.File(self.h5_path, mode)
+        except OSError as exc:      # written after the file is open: a corrupt file leaves run.json as it was
+            raise OSError(exc.errno, f"unreadable trajectory ({str(exc).splitlines()[0][:100]}); move it away "
+                                     f"to start afresh, or resume from another copy", self.h5_path) from None
+        atomic_write_json(self.meta_path, self.meta)
+        with h5:
             if mode == "w":
                 g = h5.create_group("h5md")
                 g.attrs["version"] = np.array([1, 1])
@@ -184,7 +265,10 @@ class RunDirectory:
                 g[ds][have:n] = data
 
     def checkpoint(self, sim):
+        """Flush the observables, keep the last checkpoint as checkpoint.prev.pt, write the new one."""
         self.flush(sim)
+        if os.path.exists(self.checkpoint_path):
+            os.replace(self.checkpoint_path, self.previous_checkpoint_path)
         sim.save_checkpoint(self.checkpoint_path)
 
     def finish(self, sim, status: str = "complete", message: str | None = None):

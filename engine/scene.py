@@ -7,7 +7,9 @@ naming the field and the allowed values (`engine.errors.InputError`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +31,7 @@ class Box:
             raise InputError("box.cells", "a list of three whole numbers of cells [Lx, Ly, Lz]", self.cells)
         out = []
         for i, c in enumerate(self.cells):
-            if isinstance(c, bool) or not float(c).is_integer():
+            if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or not float(c).is_integer():
                 raise InputError(f"box.cells[{i}]", "a whole number of cells (the box must be a whole number of cells a0)", c)
             if int(c) < 1:
                 raise InputError(f"box.cells[{i}]", "an integer >= 1", c)
@@ -244,6 +246,8 @@ class Observables:
 
 
 RNG_KINDS = ("auto", "torch", "counter")
+MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
+MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
 
 
@@ -272,6 +276,8 @@ class Run:
         return self.rng
 
     def validate(self):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not (0 <= self.seed < 2 ** 63):
+            raise InputError("run.seed", "an integer in [0, 2^63)", self.seed)
         if not _finite(self.max_temperature_ratio) or self.max_temperature_ratio <= 1:
             raise InputError("run.max_temperature_ratio", "a number > 1", self.max_temperature_ratio)
         if self.sort_every != "auto" and (isinstance(self.sort_every, bool) or not isinstance(self.sort_every, int)
@@ -312,6 +318,20 @@ class Scene:
             raise InputError("observables.flow_field", "used only with rods.enabled = true", self.observables.flow_field)
         if self.observables.collision_rate and self.fluid.rule != "extended":
             raise InputError("observables.collision_rate", "used only with fluid.rule = extended", self.fluid.rule)
+        f = self.fluid
+        thermal = math.sqrt(f.kT / f.mass)
+        if f.dt * thermal > MAX_THERMAL_PATH:
+            raise InputError("fluid.dt", f"at most {MAX_THERMAL_PATH / thermal:g} (a thermal particle would cross more "
+                             f"than {MAX_THERMAL_PATH:g} cells per step; measured stable up to dt sqrt(kT/m) = 1, "
+                             f"docs/stability.md)", f.dt)
+        rate = abs(self.boundaries.lees_edwards.shear_rate)
+        if rate > MAX_SHEAR_RATE * thermal:
+            raise InputError("boundaries.lees_edwards.shear_rate", f"at most {MAX_SHEAR_RATE * thermal:g} in magnitude "
+                             f"(the shear velocity across one cell would exceed {MAX_SHEAR_RATE:g} x the thermal "
+                             f"speed; validation runs use 0.00625)", self.boundaries.lees_edwards.shear_rate)
+        if self.n_particles < 1:
+            raise InputError("fluid.n0", f"large enough for at least one fluid particle in the box "
+                             f"(n0 = {f.n0:g} in {self.box.cells} cells gives none)", f.n0)
         return self
 
     def sort_interval(self) -> int:
@@ -335,9 +355,9 @@ class Scene:
 
     @classmethod
     def from_yaml(cls, path) -> "Scene":
-        import yaml
-        with open(path) as fh:
-            return cls.from_dict(yaml.safe_load(fh) or {})
+        """A scene file: UTF-8 YAML with a mapping at the top. Empty or comment-only files,
+        duplicate keys, syntax errors and unreadable files are refused with one line."""
+        return cls.from_dict(read_scene_file(path))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -351,6 +371,66 @@ class Scene:
             from .plan import n_rods
             V -= n_rods(self) * self.rods.shape().volume
         return int(round(self.fluid.n0 * V))
+
+
+def read_scene_file(path) -> dict:
+    """The mapping of a scene YAML file; InputError (one line, naming the file) for anything else."""
+    import yaml
+    path = str(path)
+    if os.path.isdir(path):
+        raise InputError(path, "a scene file, not a directory")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise InputError(path, f"a readable scene file ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"a UTF-8 text file (byte {exc.start} is not UTF-8: binary or UTF-16?)") from None
+    if "\x00" in text:
+        raise InputError(path, "a text file (it holds NUL bytes)")
+    try:
+        data = yaml.load(text, Loader=_unique_key_loader())
+    except _DuplicateKey as exc:
+        raise InputError(path, f"free of duplicate keys ({exc})") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise InputError(path, f"valid YAML ({problem}{where})") from None
+    if data is None:
+        raise InputError(path, "a scene (the file is empty or holds only comments; "
+                               "write at least one section, e.g. `box: {cells: [16, 16, 16]}`)")
+    if not isinstance(data, dict):
+        raise InputError(path, "a mapping with keys box, boundaries, fluid, rods, observables, run", type(data).__name__)
+    return data
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+@functools.lru_cache(maxsize=None)
+def _unique_key_loader():
+    """A safe YAML loader that refuses a key given twice in one mapping."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def construct_mapping(loader, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise _DuplicateKey(f"key {key!r} twice, line {key_node.start_mark.line + 1}")
+            seen.add(key)
+        return yaml.SafeLoader.construct_mapping(loader, node, deep)
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
+    return Loader
 
 
 def _finite(x) -> bool:

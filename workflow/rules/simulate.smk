@@ -37,4 +37,4 @@ rule simulate:
     shell:
         "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {output.trajectory})"
         " --threads {threads} --resume auto --quiet > {log} 2>&1"
-        + ("" if config["keep_checkpoints"] else " && rm -f $(dirname {output.trajectory})/checkpoint.pt")
+        + ("" if config["keep_checkpoints"] else " && rm -f $(dirname {output.trajectory})/checkpoint.pt $(dirname {output.trajectory})/checkpoint.prev.pt")
