@@ -13,7 +13,12 @@ if not config:  # no --configfile / --config given: the default study
 
 
 
+include: "workflow/rules/config_check.smk"
+
+
+check_top_level(config, "config/schema.yaml")
 validate(config, "config/schema.yaml")
+check_device(config)
 
 
 report: "workflow/report/workflow.rst"

@@ -29,7 +29,7 @@ $defs:
     type: array
     minItems: 1
     uniqueItems: true
-    items: {type: string, pattern: "^[A-Za-z0-9.-]+$"}
+    items: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9.-]*$"}
   grid_block:
     type: object
     additionalProperties: false
@@ -52,7 +52,7 @@ $defs:
       mem_mb: {type: integer, minimum: 1, default: 2000}
       runtime: {type: integer, minimum: 1, default: 30, description: "minutes on attempt 1; attempt n gets n times this"}
       gpu: {type: integer, minimum: 0, default: 0}
-      gpu_model: {type: string, default: ""}
+      gpu_model: {type: string, pattern: "^[A-Za-z0-9_.:-]{0,64}$", default: "", description: "the SLURM executor's GPU model (letters, digits, _ . : -), empty: any"}
   scene:
     type: object
     additionalProperties: false
@@ -127,8 +127,8 @@ $defs:
 properties:
   study:
     type: string
-    pattern: "^[A-Za-z0-9_.-]+$"
-    description: "name of the study: prefix of results/tables/<study>_*.{parquet,csv} and results/figures/<study>*"
+    pattern: "^[A-Za-z0-9][A-Za-z0-9_-]*$"
+    description: "name of the study (letters, digits, _ and -; it forms paths, so no dots or slashes): prefix of results/tables/<study>_*.{parquet,csv} and results/figures/<study>*"
   grid:
     description: "one block {alpha, phi, chi, variant: lists} (their product) or a list of blocks (union of products)"
     if: {type: array}
@@ -197,7 +197,7 @@ properties:
           additionalProperties: false
           required: [name, case, rule]
           properties:
-            name: {type: string, pattern: "^[A-Za-z0-9_.-]+$"}
+            name: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
             case: {enum: [eos, shear, poiseuille]}
             rule: {enum: [srd, at, at_a, extended]}
             n0: {type: number, exclusiveMinimum: 0}

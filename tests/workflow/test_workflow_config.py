@@ -12,7 +12,7 @@ from snakemake.utils import validate
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = str(ROOT / "config" / "schema.yaml")
-CONFIGS = ["config", "ci", "neutral", "pusher", "puller", "chi_phi", "traditional_vs_extended", "validation"]
+CONFIGS = ["config", "ci", "reduced", "neutral", "pusher", "puller", "chi_phi", "traditional_vs_extended", "validation"]
 
 
 def load(name):
@@ -100,3 +100,43 @@ def test_engine_errors_stop_snakemake_before_any_job(tmp_path):
     assert result.returncode != 0
     assert "box.cells" in result.stdout + result.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def _snakemake_dry(tmp_path, config):
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(path), "--cores", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    return result.stdout + result.stderr
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda c: c.pop("study"), "missing top-level key(s) study"),
+    (lambda c: c.update(bogus=1), "unknown top-level key(s) 'bogus'"),
+    (lambda c: c.update(study=".."), "'..' does not match"),
+    (lambda c: c["resources"].setdefault("simulate", {}).update(gpu_model="a100; rm -rf ~"), "does not match"),
+])
+def test_bad_top_level_and_path_names_are_short_errors(tmp_path, edit, needle):
+    config = load("ci")
+    edit(config)
+    text = _snakemake_dry(tmp_path, config)
+    assert needle in text
+    assert len(text.splitlines()) < 40          # not the ~325 lines of a schema dump
+
+
+def test_cuda_scene_without_gpu_is_refused_at_parse_time(tmp_path):
+    import torch
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    config = load("ci")
+    config["scene"]["run"]["device"] = "cuda"
+    assert "needs a CUDA GPU" in _snakemake_dry(tmp_path, config)
+    config["resources"]["simulate"]["gpu"] = 1          # GPU jobs on a cluster: allowed
+    path = tmp_path / "ok.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(path), "--cores", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
