@@ -19,7 +19,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from engine import kernels as K  # noqa: E402
+from engine.core import kernels as K  # noqa: E402
 
 
 def per_call_ms(f, *args, n=20):
@@ -79,8 +79,8 @@ def binning(L=64, n0=10):
 
 
 def small_tensor_forms():
-    from engine.rod_geometry import dot3
-    from engine.steric import _all_pairs
+    from engine.rods.geometry import dot3
+    from engine.rods.steric import _all_pairs
     dx = torch.randn(15300, 3, dtype=torch.float64)
     print(f"(dx * dx).sum(-1) {1e3 * per_call_ms(lambda: (dx * dx).sum(-1), n=2000):.0f} us, "
           f"dot3 {1e3 * per_call_ms(lambda: dot3(dx, dx), n=2000):.0f} us (15300 x 3)")
@@ -92,8 +92,8 @@ def small_tensor_forms():
 
 
 def rods():
-    from engine.scene import Scene
-    from engine.simulation import Simulation
+    from engine.core.scene import Scene
+    from engine.core.simulation import Simulation
     sc = Scene.from_dict({"box": {"cells": [60, 60, 18]}, "fluid": {"rule": "extended", "n0": 20, "dt": 0.005},
                           "boundaries": {"walls": True},
                           "rods": {"enabled": True, "phi": 0.4, "aspect_ratio": 2.5, "confinement": "constraint",

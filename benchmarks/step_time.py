@@ -13,8 +13,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import engine  # noqa: E402,F401  (before torch: sets the OpenMP spin count, engine/__init__.py)
 import torch  # noqa: E402
 
-from engine.scene import Scene  # noqa: E402
-from engine.simulation import Simulation  # noqa: E402
+from engine.core.scene import Scene  # noqa: E402
+from engine.core.simulation import Simulation  # noqa: E402
 
 
 def main():

@@ -3,7 +3,7 @@ title: squirmer-rod parameter study
 description: >
   Config of the Snakemake workflow (config/README.md describes every key). Validated with
   snakemake.utils.validate, which also fills in the defaults below. `scene` is passed to the
-  engine (engine/scene.py); its sub-keys are checked here by name, their values by the engine
+  engine (engine/core/scene.py); its sub-keys are checked here by name, their values by the engine
   when the Snakefile is parsed, before any job runs.
 type: object
 additionalProperties: false
@@ -56,7 +56,7 @@ $defs:
   scene:
     type: object
     additionalProperties: false
-    description: "engine scene (engine/scene.py) without rods.aspect_ratio, rods.phi, rods.chi, run.seed (grid and seeds set them)"
+    description: "engine scene (engine/core/scene.py) without rods.aspect_ratio, rods.phi, rods.chi, run.seed (grid and seeds set them)"
     properties:
       box:
         type: object

@@ -5,8 +5,8 @@ import time
 
 import torch
 
-from .scene import Scene
-from .simulation import Simulation
+from engine.core.scene import Scene
+from engine.core.simulation import Simulation
 
 
 def scene_for(rule="srd", cells=64, n0=10.0, device="cpu", dtype="float32", walls=False, extra_fluid=None,

@@ -11,8 +11,8 @@ import os
 import sys
 import time
 
-from .errors import InputError, SimulationError
-from .scene import RULES
+from engine.core.errors import InputError, SimulationError
+from engine.core.scene import RULES
 
 
 class _Parser(argparse.ArgumentParser):
@@ -29,8 +29,8 @@ def _threads(n):
 
 
 def cmd_plan(args):
-    from .plan import compile_plan
-    from .scene import Scene
+    from engine.core.plan import compile_plan
+    from engine.core.scene import Scene
     scene = Scene.from_yaml(args.scene)
     plan = compile_plan(scene)
     print(json.dumps(plan.to_dict(), indent=2) if args.json else plan.describe())
@@ -76,7 +76,7 @@ def _available_memory(device) -> int | None:
 def _read_checkpoint(rd, auto: bool):
     """The newest readable checkpoint of `rd` (None if there is none). With `auto`, an
     unreadable checkpoint.pt falls back to checkpoint.prev.pt; else it is refused (exit 2)."""
-    from . import checkpoint
+    from engine.core import checkpoint
     if not os.path.exists(rd.checkpoint_path):
         if auto and os.path.exists(rd.previous_checkpoint_path):
             return checkpoint.load(rd.previous_checkpoint_path)
@@ -117,9 +117,9 @@ def _run(args, stopped):
 
     import torch
 
-    from .io import RunDirectory
-    from .scene import Scene
-    from .simulation import Simulation
+    from engine.core.run_directory import RunDirectory
+    from engine.core.scene import Scene
+    from engine.core.simulation import Simulation
     if args.out.strip() == "":
         raise InputError("--out", "a directory path (got an empty string)")
     scene = Scene.from_yaml(args.scene)
@@ -157,7 +157,7 @@ def _run(args, stopped):
         elif rd.status() == "complete" and not args.force:
             raise InputError("--out", f"a directory without a complete run ({rd.path} holds one; "
                                       f"--force overwrites it, --resume extends it)")
-        from .plan import compile_plan
+        from engine.core.plan import compile_plan
         need = compile_plan(scene).memory_bytes()
         have = _available_memory(scene.run.device)
         if have is not None and need > have:
@@ -229,7 +229,7 @@ def _mark_failed(rd, sim, exc):
     """run.json `failed` with the reason (best effort: the failure may be the disk itself)."""
     try:
         rd.meta.update({"status": "failed", "message": _one_line(exc)})
-        from .io import atomic_write_json
+        from engine.core.run_directory import atomic_write_json
         atomic_write_json(rd.meta_path, rd.meta)
     except Exception:
         pass
@@ -248,7 +248,7 @@ def _one_line(exc) -> str:
 
 
 def cmd_validate(args):
-    from .validate import CASES
+    from engine.validate import CASES
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
                                          "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz")}
@@ -274,7 +274,7 @@ def cmd_validate(args):
 
 
 def cmd_bench(args):
-    from .bench import bench
+    from engine.bench import bench
     threads = _threads(args.threads)
     out = bench(rule=args.rule, cells=args.cells, n0=args.n0, steps=args.steps, device=args.device,
                 dtype=args.dtype, walls=args.walls, warmup=args.warmup, breakdown=args.breakdown,
@@ -329,7 +329,7 @@ _THREADS_HELP = "torch CPU threads (default: torch's, i.e. OMP_NUM_THREADS or th
 
 
 def _version():
-    from .io import VERSION
+    from engine.core.run_directory import VERSION
     return VERSION
 
 

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import torch
 
-from .stats import block_error
+from engine.stats import block_error
 
 
 class Observer:

@@ -383,7 +383,7 @@ def rod_swim_speed_estimate(shape, n_quad=64):
     """Swim-speed estimate of a squirmer rod: minus the surface average of ê·v_s over the
     exposed rod surface, eq. (14) of paper 1 (thesis L4740; appendix C, L5640-L5740).
 
-    ``shape`` is an ``engine.rod_geometry.RodShape`` (any object with ``n_spheres``,
+    ``shape`` is an ``engine.rods.geometry.RodShape`` (any object with ``n_spheres``,
     ``radius``, ``spacing``, ``length``, ``B1``, ``beta``, ``chi``). The surface is split
     into the exposed spherical zones (sphere k owns z = x·ê − s_k in [−d/2, d/2], the end
     spheres out to ±R); on a zone dS = 2πR dz and ê·x̂ = z/R, and
@@ -468,3 +468,29 @@ def md_substeps_needed(epsilon, radius, mass, dt, max_phase=MD_PHASE_STABLE):
 
 
 __all__ += ["wca_stiffness", "md_substeps_needed", "MD_PHASE_STABLE", "MD_PHASE_ACCURATE"]
+
+
+# ------------------------------------------------------------- by the scene's fluid section
+def theory_viscosity(f: dict) -> dict:
+    """Viscosity of the fluid described by the scene section `f` (dict), by its rule."""
+    rule, n, dt = f["rule"], f["n0"], f["dt"]
+    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
+    if rule == "srd":
+        return srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)
+    if rule == "at":
+        return at_viscosity(n, dt, kT=kT, m=m)
+    if rule == "at_a":
+        return at_a_viscosity(n, dt, kT=kT, m=m)
+    return extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
+
+
+def theory_pressure(f: dict) -> dict:
+    """Pressure of the fluid described by the scene section `f` (dict), by its rule."""
+    n, kT = f["n0"], f.get("kT", 1.0)
+    if f["rule"] == "extended":
+        return extended_pressure(n, f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
+                                        kT=kT, m=f.get("mass", 1.0))
+    return {"ideal": n * kT, "collisional": 0.0, "total": n * kT, "ratio": 1.0}
+
+
+__all__ += ["theory_viscosity", "theory_pressure"]

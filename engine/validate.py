@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from . import theory
-from .scene import Scene
-from .simulation import Simulation
-from .stats import block_error
+from engine import theory
+from engine.core.scene import Scene
+from engine.core.simulation import Simulation
+from engine.stats import block_error
 
 # the papers' parameters per rule (physics.md sec. 1; thesis L4462, L8064)
 PAPER_PARAMETERS = {
@@ -33,26 +33,6 @@ def fluid_params(rule, **over):
     p.update({k: v for k, v in over.items() if v is not None})
     p["rule"] = rule
     return p
-
-
-def theory_viscosity(f: dict) -> dict:
-    rule, n, dt = f["rule"], f["n0"], f["dt"]
-    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
-    if rule == "srd":
-        return theory.srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)
-    if rule == "at":
-        return theory.at_viscosity(n, dt, kT=kT, m=m)
-    if rule == "at_a":
-        return theory.at_a_viscosity(n, dt, kT=kT, m=m)
-    return theory.extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
-
-
-def theory_pressure(f: dict) -> dict:
-    n, kT = f["n0"], f.get("kT", 1.0)
-    if f["rule"] == "extended":
-        return theory.extended_pressure(n, f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
-                                        kT=kT, m=f.get("mass", 1.0))
-    return {"ideal": n * kT, "collisional": 0.0, "total": n * kT, "ratio": 1.0}
 
 
 def _steps_for_time(t_units, dt):
@@ -99,7 +79,7 @@ def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, ce
 
     t0 = time.perf_counter()
     sim, P, Perr = measure(f["n0"])
-    th = theory_pressure(f)
+    th = theory.theory_pressure(f)
     pid = f["n0"] * f.get("kT", 1.0)
     out = {"case": "eos", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
            "seed": seed, "device": device, "dtype": dtype, "quantity": "P/P_id",
@@ -148,7 +128,7 @@ def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=
     kin, ekin = block_error(a[:, 0])
     coll, ecoll = block_error(a[:, 1])
     tot, etot = block_error(a[:, 2])
-    th = theory_viscosity(f)
+    th = theory.theory_viscosity(f)
     out = {"case": "shear", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
            "shear_rate": rate, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
            "measured": tot / rate, "stat_error": etot / rate, "theory": th["total"],
@@ -179,7 +159,7 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     L = int(cells or POISEUILLE_DEFAULTS[rule][0])
     steps = steps or _steps_for_time(POISEUILLE_DEFAULTS[rule][1], f["dt"])
-    th = theory_viscosity(f)
+    th = theory.theory_viscosity(f)
     eta_th = th["total"]
     if g is None:   # v_max about 0.05 (Mach number ~0.05)
         g = 0.05 * 8 * eta_th / (f["n0"] * L * L)
@@ -219,7 +199,7 @@ def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=N
     overestimates) and the papers' simulations (1.1-1.2 v0, paper II L8329).
     Box: (l_S + 2W) x W x W with W = `cells` (default 8R = 24), rod along x at the centre;
     the first 20 MPCD time units are discarded (start-up)."""
-    from .rod_geometry import RodShape
+    from engine.rods.geometry import RodShape
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     shape = RodShape(aspect_ratio=aspect_ratio if aspect_ratio != 1 else None,
                      spacing=0.0 if aspect_ratio == 1 else None, n_spheres=10, chi=chi, beta=beta, B1=B1)
@@ -263,9 +243,9 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
     `exponents` maps every mode to (exponent, error). The papers average 5e6-1e7 steps in
     boxes of L = 100-200; the defaults here are a small, short check. `callback(sim)`, called
     every `callback_every` steps (as in validate_poiseuille), sees the partial averages
-    (benchmarks/error_vs_runtime.py uses it for error against run length)."""
+    (studies/error_vs_runtime.py uses it for error against run length)."""
     from analysis.multipoles import BulkMultipoles, SlitMultipoles
-    from .rod_geometry import RodShape
+    from engine.rods.geometry import RodShape
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, chi=chi, B1=B1)
     W = int(cells or 48)
@@ -324,7 +304,7 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
     0; A2 changes sign with chi. `measured` is the reduced chi^2 of the linear fit, theory 1.
     The swim speed <v.e>/v0 per chi is reported too (nearly independent of chi, paper 4)."""
     from analysis.multipoles import BulkMultipoles
-    from .rod_geometry import RodShape
+    from engine.rods.geometry import RodShape
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, B1=B1)
     W = int(cells or 40)

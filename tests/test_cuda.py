@@ -38,9 +38,9 @@ def test_cuda_conservation_and_temperature(make_scene, rule, compiled):
 def test_cuda_kernels_equal_cpu(compiled):
     """Binning, the fused per-cell sums (AT+a's 15 moments) and the SRD rotation give the same
     numbers on both devices for the same inputs (float64, up to summation order)."""
-    from engine.grid import Grid, bin_particles
-    from engine.kernels import make_kernels
-    from engine.workspace import Workspace
+    from engine.fluid.grid import Grid, bin_particles
+    from engine.core.kernels import make_kernels
+    from engine.core.workspace import Workspace
     g = torch.Generator().manual_seed(3)
     x = torch.rand(3, 4000, generator=g, dtype=torch.float64) * 8
     v = torch.randn(3, 4000, generator=g, dtype=torch.float64)

@@ -5,12 +5,11 @@ import math
 import pytest
 import torch
 
-from engine.errors import InputError
-from engine.rigid_body import (MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator,
-                               RodState, angular_velocity)
-from engine.rod_geometry import RodShape
-from engine.rod_placement import place_rods
-from engine.steric import RodWCA
+from engine.core.errors import InputError
+from engine.rods.rigid_body import (MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState, angular_velocity)
+from engine.rods.geometry import RodShape
+from engine.rods.placement import place_rods
+from engine.rods.steric import RodWCA
 
 F64 = torch.float64
 RHO0 = 10.0          # m0 n0 with n0 = 10

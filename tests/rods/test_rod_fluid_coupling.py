@@ -3,8 +3,8 @@ import pytest
 import torch
 
 from engine import Scene, Simulation
-from engine.errors import InputError
-from engine.rod_coupling import inside_rods
+from engine.core.errors import InputError
+from engine.rods.coupling import inside_rods
 
 
 def _scene(rule="at", cells=(30, 16, 16), walls=False, **rods):
@@ -145,7 +145,7 @@ def test_flow_field_accumulator_known_field(kind):
 
 
 def test_rod_overlap_and_fluid_inside_are_detected():
-    from engine.errors import SimulationError
+    from engine.core.errors import SimulationError
     sc = Scene.from_dict({"box": {"cells": [40, 24, 16]}, "fluid": {"rule": "at", "n0": 4},
                           "rods": {"enabled": True, "count": 1, "aspect_ratio": 1.75},
                           "run": {"check_every": 1}})
@@ -192,7 +192,7 @@ def test_too_few_md_substeps_for_stiff_wca_rejected():
 
 
 def test_nan_near_rods_is_a_simulation_error():
-    from engine.errors import SimulationError
+    from engine.core.errors import SimulationError
     sim = Simulation(_scene())
     sim.x_fluid[0, 3] = float("nan")
     with pytest.raises(SimulationError, match="NaN"):
@@ -202,7 +202,7 @@ def test_nan_near_rods_is_a_simulation_error():
 def test_repair_clears_the_lens_between_overlapping_rods():
     """A particle in the overlap of two pressed rods cannot be pushed out of one without
     entering the other; the repair passes and the relocation leave no particle inside."""
-    from engine.rod_coupling import RodOccupancy, repair_overlaps
+    from engine.rods.coupling import RodOccupancy, repair_overlaps
     sc = Scene.from_dict({"box": {"cells": [40, 40, 10]}, "boundaries": {"walls": True},
                           "fluid": {"rule": "at", "n0": 4}, "run": {"dtype": "float64"},
                           "rods": {"enabled": True, "count": 2, "aspect_ratio": 1.75, "substeps": 10}})
@@ -225,7 +225,7 @@ def test_repair_clears_the_lens_between_overlapping_rods():
 @pytest.mark.parametrize("rule,dt", [("at_a", 0.02), ("extended", 0.005)])
 def test_clearance_skin_gives_the_same_trajectory_as_a_full_search(rule, dt):
     """The bounce-back and the repair test only the particles whose clearance bound from the rods
-    fell below the rods' motion (a Verlet skin, engine.simulation). Searching every particle near a
+    fell below the rods' motion (a Verlet skin, engine.core.simulation). Searching every particle near a
     rod at every step instead must give the same trajectory, bit for bit: several rods in a slit,
     colliding (WCA), fast swimmers, a sort every 5 steps. No particle ends a step inside a rod."""
     runs = []
@@ -258,9 +258,9 @@ def test_rod_ghosts_fill_cut_cells_with_rigid_motion_plus_noise(rng):
     the rod; their number agrees between the torch and the counter-based generator (Poisson
     error); their velocities minus the rigid motion V + omega x d are Maxwell-Boltzmann at kT."""
     import math
-    from engine.random_numbers import CounterRNG
-    from engine.rod_coupling import fill_rod_ghosts
-    from engine.kernels import make_kernels
+    from engine.core.random_numbers import CounterRNG
+    from engine.rods.coupling import fill_rod_ghosts
+    from engine.core.kernels import make_kernels
     sc = Scene.from_dict({"box": {"cells": [30, 20, 20]}, "fluid": {"rule": "at", "n0": 10},
                           "rods": {"enabled": True, "count": 1, "aspect_ratio": 2.5, "B1": 0.0,
                                    "axis": [0.8, 0.6, 0.0]}, "run": {"dtype": "float64", "seed": 2}})

@@ -1,13 +1,13 @@
-"""The fused MD step (engine.rod_md.FusedRodMD) integrates the same equations as the reference
+"""The fused MD step (engine.rods.md.FusedRodMD) integrates the same equations as the reference
 integrator (RigidRodIntegrator + RodWCA): same trajectories in float64, eager and compiled,
 for all-pairs and Verlet-list systems, with walls, constraint or harmonic confinement."""
 import pytest
 import torch
 
-from engine.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
-from engine.rod_geometry import RodShape
-from engine.rod_md import FusedRodMD
-from engine.steric import RodWCA
+from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
+from engine.rods.geometry import RodShape
+from engine.rods.md import FusedRodMD
+from engine.rods.steric import RodWCA
 
 F64 = torch.float64
 
@@ -76,7 +76,7 @@ def test_stale_list_inside_a_step_is_redone():
     md.step(st)
     # pretend rod 0 had moved 0.15 a0 since the list was built (not stale at the step's start:
     # < skin / 4), then give it 0.3 a0 in this step: 0.45 > skin / 2 inside the step
-    from engine.steric import _spheres
+    from engine.rods.steric import _spheres
     md._x_ref = _spheres(st.position, st.axis, shape)[0].clone()
     md._x_ref[:10, 0] -= 0.15
     st.momentum[0, 0] += 0.3 * st.mass / 0.1

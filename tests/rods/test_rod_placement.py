@@ -2,9 +2,9 @@
 import pytest
 import torch
 
-from engine.errors import InputError
-from engine.rod_geometry import RodShape
-from engine.rod_placement import place_rods, rod_pair_min_distance
+from engine.core.errors import InputError
+from engine.rods.geometry import RodShape
+from engine.rods.placement import place_rods, rod_pair_min_distance
 
 
 def _min_sphere_distance(pl, shape, box):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from engine.errors import InputError
-from engine.rod_geometry import RodShape
+from engine.core.errors import InputError
+from engine.rods.geometry import RodShape
 
 RHO0 = 10.0
 ALPHAS_MC = (1.0, 1.75, 3.25, 4.75)

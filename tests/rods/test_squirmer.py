@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from engine import theory
-from engine.rod_geometry import RodShape
-from engine.squirmer import rod_envelope, rod_surface_slip, sphere_slip
+from engine.rods.geometry import RodShape
+from engine.rods.squirmer import rod_envelope, rod_surface_slip, sphere_slip
 
 ALPHAS = (1.0, 1.75, 2.5, 3.25, 4.0, 4.75)
 

@@ -5,9 +5,9 @@ import math
 import pytest
 import torch
 
-from engine.errors import InputError
-from engine.rod_geometry import RodShape
-from engine.steric import RodWCA, rod_wca, rod_wca_bruteforce, wca_energy_force
+from engine.core.errors import InputError
+from engine.rods.geometry import RodShape
+from engine.rods.steric import RodWCA, rod_wca, rod_wca_bruteforce, wca_energy_force
 
 F64 = torch.float64
 
@@ -148,7 +148,7 @@ def test_verlet_list_forces_equal_all_pairs_along_a_trajectory():
     equals the all-pairs result (pairs, forces, torques, energy, minimum distances), the list is
     reused between small moves and rebuilt after large ones, and a fresh instance (as after a
     resume) gives bit-identical forces."""
-    from engine.steric import BRUTE_FORCE_SPHERES
+    from engine.rods.steric import BRUTE_FORCE_SPHERES
     sh = RodShape(aspect_ratio=2.5)
     box, n = (40.0, 36.0, 18.0), 48
     assert n * sh.n_spheres > BRUTE_FORCE_SPHERES

@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 def snakemake(workdir, *args):
@@ -24,14 +23,15 @@ def job_counts(text):
 
 
 @pytest.mark.parametrize("target, group_rule, module, names", [
-    ("error_vs_runtime", "error_vs_runtime_group", "error_vs_runtime", "GROUPS"),
-    ("stability", "stability_case", "stability_suite", "SUITE"),
+    ("error_vs_runtime", "error_vs_runtime_group", "studies.error_vs_runtime", "GROUPS"),
+    ("stability", "stability_case", "studies.stability_suite", "SUITE"),
 ])
 def test_study_target_dry_run_lists_one_job_per_group(tmp_path, target, group_rule, module, names):
     result = snakemake(tmp_path, "-n", target)
     assert result.returncode == 0, result.stderr[-2000:]
     counts = job_counts(result.stdout)
-    expected = len(getattr(__import__(module), names))   # the workflow's list equals the script's
+    import importlib
+    expected = len(getattr(importlib.import_module(module), names))   # the workflow's list equals the script's
     assert counts[group_rule] == expected and counts[target] == 1
     assert not (tmp_path / "results" / "studies").exists()
 
@@ -53,4 +53,4 @@ def test_simulate_resumes_and_drops_checkpoints_only_when_asked(tmp_path, keep):
     cmds = [line for line in result.stdout.splitlines() if " run " in line and "--resume auto" in line]
     assert cmds, result.stdout[-2000:]
     for c in cmds:
-        assert ("&& rm -f" in c and c.endswith("/checkpoint.pt")) != keep
+        assert ("&& rm -f" in c and c.endswith("/checkpoint.prev.pt") and "/checkpoint.pt " in c) != keep

@@ -87,8 +87,8 @@ def scene_for(point, seed):
 
 def _check_scenes():
     """Every scene through the engine's own validation, before any job runs."""
-    from engine.errors import InputError
-    from engine.scene import Scene
+    from engine.core.errors import InputError
+    from engine.core.scene import Scene
 
     for point in paramspace.instance_patterns:
         try:

@@ -3,9 +3,9 @@
 # Outputs under results/studies/; the final table/figure are also copied to benchmarks/results/.
 # Independent of the study grid of the config (any config works; the default is used if none).
 
-#: groups of benchmarks/error_vs_runtime.py (one job each)
+#: groups of studies/error_vs_runtime.py (one job each)
 ERROR_GROUPS = ["shear", "eos", "poiseuille", "swim", "multipoles", "collective", "dt_scan", "n0_scan", "cost"]
-#: cases of engine.stability (one job each)
+#: cases of studies.stability (one job each)
 STABILITY_CASES = ["wca_substeps", "dense_start", "half_passive", "largest_aspect_ratio", "dt_edges",
                    "small_n0", "precision", "fast_swimmers", "failure_detection"]
 STUDIES = "results/studies"
@@ -28,7 +28,7 @@ rule error_vs_runtime_group:
     wildcard_constraints:
         group="|".join(ERROR_GROUPS),
     shell:
-        "OMP_NUM_THREADS=1 {params.python} benchmarks/error_vs_runtime.py run {wildcards.group} --out {output}"
+        "OMP_NUM_THREADS=1 {params.python} studies/error_vs_runtime.py run {wildcards.group} --out {output}"
         " > {log} 2>&1"
 
 
@@ -53,7 +53,7 @@ rule error_vs_runtime:
         out_dir=lambda wc, output: os.path.dirname(output.md),
     localrule: True
     shell:
-        "{params.python} benchmarks/error_vs_runtime.py report {input} --out-dir {params.out_dir}"
+        "{params.python} studies/error_vs_runtime.py report {input} --out-dir {params.out_dir}"
         " --copy-to benchmarks/results > {log} 2>&1"
 
 
@@ -72,7 +72,7 @@ rule stability_case:
     wildcard_constraints:
         case="|".join(STABILITY_CASES),
     shell:
-        "OMP_NUM_THREADS=1 {params.python} benchmarks/stability_suite.py run {wildcards.case} --out {output}"
+        "OMP_NUM_THREADS=1 {params.python} studies/stability_suite.py run {wildcards.case} --out {output}"
         " > {log} 2>&1"
 
 
@@ -92,5 +92,5 @@ rule stability:
         out_dir=lambda wc, output: os.path.dirname(output.md),
     localrule: True
     shell:
-        "{params.python} benchmarks/stability_suite.py report {input} --out-dir {params.out_dir}"
+        "{params.python} studies/stability_suite.py report {input} --out-dir {params.out_dir}"
         " --copy-to benchmarks/results > {log} 2>&1"

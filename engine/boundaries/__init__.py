@@ -1,0 +1,1 @@
+"""Boundaries: slit walls with their ghosts, Lees-Edwards shear, body forces."""

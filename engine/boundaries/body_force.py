@@ -1,0 +1,28 @@
+"""Body forces: a constant acceleration g per particle (uniform), or +g_x below y = Ly/2 and -g_x
+above (double Poiseuille flow, thesis L6935); free flight under the force,
+x += v dt + g dt^2/2, v += g dt."""
+from __future__ import annotations
+
+import torch
+
+
+def body_force_acceleration(x, kind: str, g, Ly: float):
+    """Per-particle acceleration along x for the double-Poiseuille set-up (thesis L6935):
+    +g for y < Ly/2, -g above. Returns a (M,) tensor; uniform forces need no tensor."""
+    return torch.where(x[1] < 0.5 * Ly, g[0], -g[0]).to(x.dtype)
+
+
+def stream_accelerated(x, v, dt: float, kind: str, g, Ly: float):
+    """Free flight under a constant body force: x += v dt + g dt^2/2, v += g dt."""
+    if kind == "uniform":
+        for d in range(3):
+            if g[d] != 0.0:
+                x[d].add_(v[d], alpha=dt).add_(0.5 * g[d] * dt * dt)
+                v[d].add_(g[d] * dt)
+            else:
+                x[d].add_(v[d], alpha=dt)
+        return
+    ax = body_force_acceleration(x, kind, g, Ly)
+    x.add_(v, alpha=dt)
+    x[0].add_(ax, alpha=0.5 * dt * dt)
+    v[0].add_(ax, alpha=dt)

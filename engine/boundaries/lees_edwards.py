@@ -1,0 +1,36 @@
+"""Lees-Edwards shear boundaries (thesis L6907-L6919): gradient along y, flow along x. Particles
+crossing y = Ly re-enter at y = 0 with x - offset and v_x - rate Ly (and the reverse); in the
+binning, images of the top layer carry the velocity jump, which the collision step removes again
+(`unbin_lees_edwards`)."""
+from __future__ import annotations
+
+import torch
+
+from engine.fluid.streaming import wrap_periodic
+
+
+def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):
+    """Lees-Edwards boundary in y (thesis L6907-L6919): crossing the top (y >= Ly) re-enters at the
+    bottom with x - offset and v_x - shear_rate*Ly; crossing the bottom the opposite. Wraps x and
+    z periodically too. Returns the x momentum per unit mass the boundary added (for stress checks)."""
+    Lx, Ly, Lz = cells
+    y = x[1]
+    k = torch.floor(y / Ly)                     # +1 crossed top, -1 crossed bottom
+    moved = torch.nonzero(k != 0).squeeze(1)
+    dp = 0.0
+    if moved.numel():
+        kk = k.index_select(0, moved)
+        x[1, moved] -= kk * Ly
+        x[0, moved] -= kk * offset
+        dvx = -kk * (shear_rate * Ly)
+        v[0, moved] += dvx
+        dp = float(dvx.sum())
+    wrap_periodic(x, Lx, 0)
+    wrap_periodic(x, Lz, 2)
+    wrap_periodic(x, Ly, 1)
+    return dp
+
+
+def unbin_lees_edwards(v: torch.Tensor, b: Binning):
+    if b.le_index is not None and b.le_index.numel() and b.le_dvx != 0.0:
+        v[0, b.le_index] += b.le_dvx

@@ -1,0 +1,87 @@
+"""No-slip slit walls normal to z at z = 0 and z = Lz (physics.md sec. 3): bounce-back at the
+crossing point, v' = -v (thesis eq. 3.15, L3225), and ghost particles of a wall at rest in the
+wall parts of the cut cell layers (thesis eq. 3.16, L3260)."""
+from __future__ import annotations
+
+import torch
+
+from engine.fluid.streaming import gather_columns
+
+
+def wall_ghost_layers(cells, shift_z: float):
+    """The two cut cell layers of a slit and the part of each inside a wall: [(layer, z_lo, z_hi)]
+    (thesis eq. 3.16, L3260). Layer 0 spans z in [-s, 1 - s), layer Lz spans [Lz - s, Lz + 1 - s)."""
+    Lz = cells[2]
+    out = []
+    if 0.0 < shift_z < 1.0:
+        out.append((0, -shift_z, 0.0))
+        out.append((Lz, float(Lz), Lz + 1.0 - shift_z))
+    return out
+
+
+def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
+                     gen: torch.Generator, dtype, device):
+    """Ghost particles in the wall parts of cut cells: Poisson(n0 * wall volume) per cell,
+    uniform positions in the wall part, Maxwell-Boltzmann velocities of a wall at rest
+    (thesis eq. 3.16, L3260). Returns (x, v) of shape (3, Ng)."""
+    Lx, Ly, _ = cells
+    sx, sy, sz = (float(s) for s in shift)
+    xs, vs = [], []
+    for _, z_lo, z_hi in wall_ghost_layers(cells, sz):
+        frac = z_hi - z_lo
+        lam = torch.full((Lx * Ly,), n0 * frac, dtype=torch.float32, device=device)
+        k = torch.poisson(lam, generator=gen).to(torch.int64)
+        ng = int(k.sum())
+        if ng == 0:
+            continue
+        col = torch.repeat_interleave(torch.arange(Lx * Ly, device=device), k)
+        u = torch.rand(3, ng, generator=gen, dtype=dtype, device=device)
+        # cell (i, j) of the layer covers x in [i - s_x, i + 1 - s_x), y likewise
+        gx = (col % Lx).to(dtype) + u[0] - sx
+        gy = (col // Lx).to(dtype) + u[1] - sy
+        gz = z_lo + frac * u[2]
+        xs.append(torch.stack([gx, gy, gz]))
+        vs.append(torch.randn(3, ng, generator=gen, dtype=dtype, device=device) * (kT / mass) ** 0.5)
+    if not xs:
+        z = torch.zeros(3, 0, dtype=dtype, device=device)
+        return z, z.clone()
+    return torch.cat(xs, 1), torch.cat(vs, 1)
+
+
+def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
+    """No-slip bounce-back at walls z = 0 and z = Lz at the exact crossing point (thesis L3225,
+    v' = -v at the wall). Particles that left [0, Lz] during the last free flight are taken back to
+    the crossing point, their velocity reversed there, and streamed for the remaining time.
+    `accel_x` is the body-force acceleration along x (a scalar or a per-particle tensor), which
+    does not change the crossing time because it has no z component. `ws`: the run's workspace,
+    for the fused search of the crossing particles.
+    Returns the indices of the bounced particles (their momentum change goes to the walls)."""
+    z = x[2]
+    if ws is not None:                      # fused flag (engine.core.kernels.wall_flag)
+        flag = ws.get("wall_flag", (z.shape[0],), dtype=torch.uint8)
+        ws.k.wall_flag(flag, z, float(Lz))
+        out = torch.nonzero(flag).squeeze(1)
+    else:
+        out = torch.nonzero((z < 0) | (z > Lz)).squeeze(1)
+    if out.numel() == 0:
+        return out
+    zs = z.index_select(0, out)
+    vs = gather_columns(v, out)
+    over = torch.where(zs < 0, zs, zs - Lz)            # distance beyond the wall (signed like v_z)
+    t_o = (over / vs[2]).clamp(min=0.0, max=dt)          # time since the crossing
+    xs = gather_columns(x, out)
+    xc = xs - vs * t_o
+    vc = vs.clone()
+    if accel_x is not None:
+        a = accel_x if not torch.is_tensor(accel_x) or accel_x.dim() == 0 else accel_x.index_select(0, out)
+        xc[0] += 0.5 * a * t_o * t_o
+        vc[0] -= a * t_o
+    vn = -vc
+    xn = xc + vn * t_o
+    if accel_x is not None:
+        xn[0] += 0.5 * a * t_o * t_o
+        vn[0] += a * t_o
+    xn[2] = xn[2].clamp(0.0, Lz)
+    x[:, out] = xn
+    v[:, out] = vn
+    return out

@@ -1,0 +1,627 @@
+"""A simulation executes the compiled step plan on tensors of one device.
+
+    from engine import Scene, Simulation
+    sim = Simulation(Scene.from_dict({"box": {"cells": [16, 16, 16]}, "fluid": {"rule": "at"}}))
+    sim.run(100)
+
+State: fluid particles x, v as (3, N) tensors (a (3, N + G) buffer whose tail holds the ghost
+particles of the current step), a seeded torch.Generator, the step counter, the Lees-Edwards
+offset and the observers' time series. Checkpoints hold all of it, so a resumed CPU run equals
+an uninterrupted one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+import warnings
+
+import torch
+
+from engine.core import checkpoint
+from engine.fluid.collision import collide_at, collide_at_a, collide_extended, collide_srd
+from engine.core.errors import InputError, SimulationError
+from engine.fluid.grid import Grid, bin_particles
+from engine.boundaries.walls import fill_wall_ghosts
+from engine.boundaries.lees_edwards import unbin_lees_edwards
+from engine.core.workspace import Workspace
+from engine.observables import make_observers
+from engine.core.plan import compile_plan
+from engine.boundaries.body_force import body_force_acceleration, stream_accelerated
+from engine.boundaries.walls import bounce_back_walls
+from engine.fluid.streaming import gather_columns, stream, wrap_box
+from engine.boundaries.lees_edwards import lees_edwards_wrap
+
+DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def resolve_device(name: str) -> torch.device:
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError("run.device", "cpu here (no CUDA device is available)", name)
+    return torch.device(name)
+
+
+class Simulation:
+    def __init__(self, scene, init: bool = True):
+        self.scene = scene.validate()
+        self.plan = compile_plan(scene)
+        self.device = resolve_device(scene.run.device)
+        self.dtype = DTYPES[scene.run.dtype]
+        self.gen = torch.Generator(device=self.device)
+        self.gen.manual_seed(int(scene.run.seed))
+        f = scene.fluid
+        self.cells = scene.box.cells
+        self.volume = float(self.cells[0] * self.cells[1] * self.cells[2])
+        self.n_fluid = self.plan.n_particles
+        self.n_ghost = 0
+        cap = self.n_fluid + self.plan.n_ghost_max
+        self._x = torch.zeros(3, cap, dtype=self.dtype, device=self.device)
+        self._v = torch.zeros(3, cap, dtype=self.dtype, device=self.device)
+        self.step_count = 0
+        self.time = 0.0
+        self.le_offset = 0.0
+        self.le_momentum = 0.0        # x momentum per mass added by the Lees-Edwards boundary
+        self.bins = None
+        self.last_chi = None
+        self._pre = None
+        self.observers = make_observers(scene) if (scene.observables.any() or scene.rods.enabled) else []
+        # all measure_* operations of the plan run as one `observe` operation at their place
+        self._ops = []
+        for op in self.plan.ops:
+            if op.name.startswith("measure_"):
+                if self._op_observe not in self._ops:
+                    self._ops.append(self._op_observe)
+            else:
+                self._ops.append(getattr(self, "_op_" + op.name))
+        self._sort_interval = scene.sort_interval()
+        self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
+        self._walls = scene.boundaries.walls.enabled
+        self._le_rate = scene.boundaries.lees_edwards.shear_rate
+        self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
+        self.grid = Grid(self.cells, self._walls)
+        from engine.core.kernels import make_kernels
+        self.ws = Workspace(self.device, self.dtype, make_kernels(scene.run.compile))
+        if scene.run.rng_kind() == "counter":
+            from engine.core.random_numbers import CounterRNG
+            self.ws.counter_rng = CounterRNG(scene.run.seed, self.device)
+        self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        self._inv_L = 1.0 / self._L
+        self.wall_s = 0.0
+        self.rods = None
+        if scene.rods.enabled:
+            self._setup_rods()
+        if init:
+            self._initialise()
+        self._rule_kw = dict(kT=f.kT, mass=f.mass)
+
+    # ---------------------------------------------------------------- rods
+    def _setup_rods(self):
+        """Rod shape, placement, rigid-body state and integrator (engine.rod_* modules)."""
+        from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
+        from engine.rods.placement import place_rods
+        rs, f = self.scene.rods, self.scene.fluid
+        self.rod_shape = shape = rs.shape()
+        box = [float(c) for c in self.cells]
+        self.rod_box = box
+        self.rod_periodic = (True, True, not self._walls)
+        dev, dt_ = self.device, self.dtype
+        if rs.count == 1:
+            pos = torch.tensor([list(rs.position) if rs.position else [0.5 * b for b in box]], dtype=dt_, device=dev)
+            ax = torch.tensor([list(rs.axis)], dtype=dt_, device=dev)
+        else:
+            pl = place_rods(shape, box, phi=rs.phi if not rs.count else None, n_rods=rs.count or None,
+                            generator=self.gen, dtype=dt_, device=dev)
+            pos, ax = pl.position, pl.axis
+        rho0 = f.n0 * f.mass
+        self.rods = RodState.from_shape(shape, rho0, pos, ax)
+        self.md_substeps = substeps = rs.md_substeps(f)
+        from engine import theory as _th
+        if pos.shape[0] > 1 or self._walls:
+            k_min = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt)
+            if substeps < k_min:
+                raise InputError("rods.substeps", f"at least {k_min} for rods.epsilon = {rs.epsilon:g} kBT, "
+                                 f"rod mass {self.rods.mass:.4g} and dt = {f.dt:g} (WCA contacts need "
+                                 f"omega dt/K <= 0.5), or a softer epsilon", substeps)
+            k_acc = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt, _th.MD_PHASE_ACCURATE)
+            if substeps < k_acc:
+                warnings.warn(f"rods.substeps = {substeps} resolves WCA contacts only coarsely at rods.epsilon = "
+                              f"{rs.epsilon:g} kBT: {k_acc} keep the energy error of a contact below 1 % "
+                              f"(stability suite)", stacklevel=2)
+        constraint = MidplaneConstraint() if rs.confinement == "constraint" else None
+        harmonic = MidplaneHarmonic(0.5 * box[2]) if rs.confinement == "harmonic" else None
+        if pos.shape[0] > 1 or self._walls:
+            # all K substeps as one fixed-shape function (engine.rods.md), compiled with the run
+            from engine.rods.md import FusedRodMD
+            self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=self._walls,
+                                             constraint=constraint, harmonic=harmonic,
+                                             compiled=self.scene.run.compile)
+        else:                       # one free rod: no steric forces
+            self.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=[harmonic] if harmonic else [],
+                                                     constraint=constraint)
+        self._rod_dP = torch.zeros_like(pos)
+        self._rod_dL = torch.zeros_like(pos)
+        self._rod_ghost = None
+        self.rod_stats = {"bounced": 0, "repaired": 0}
+        # clearance bounds of the fluid from the rods (see _op_bounce_back_rods); None: test all
+        self._rod_cl, self._rod_pending, self._rod_md_motion, self._rod_skin = None, 0.0, 0.0, 0.0
+        from engine.rods.coupling import RodOccupancy
+        self._rod_skin_on = math.sqrt(3.0 * f.kT / f.mass) * f.dt < 0.1 * RodOccupancy.MARGIN
+        bf = self.scene.boundaries.body_force
+        self._accel_bound = 0.0 if bf.kind == "none" else float(max(abs(float(g)) for g in bf.g)) * math.sqrt(3.0)
+        # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
+        from engine import theory
+        eta = theory.theory_viscosity(dataclasses.asdict(f))["total"]
+        v = theory.rod_swim_speed_estimate(shape) if shape.B1 else 0.0
+        self.swimmer_numbers = theory.swimmer_numbers(shape.radius, shape.length, v, f.n0, eta, f.kT, f.mass)
+        self.swimmer_numbers["eta"] = eta
+        if self.swimmer_numbers["mach"] > theory.MACH_LIMIT or self.swimmer_numbers["reynolds"] > theory.REYNOLDS_LIMIT:
+            warnings.warn(f"fast swimmers: Ma = {self.swimmer_numbers['mach']:.3g} (limit {theory.MACH_LIMIT}), "
+                          f"Re = {self.swimmer_numbers['reynolds']:.3g} (limit {theory.REYNOLDS_LIMIT}); "
+                          f"compressibility or inertia affect the flow (lower rods.B1)", stacklevel=2)
+
+    def _rod_occupancy(self):
+        from engine.rods.coupling import RodOccupancy
+        return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic,
+                            kernels=self.ws.k)
+
+    def _rod_motion(self, pos_ref, axis_ref) -> float:
+        """Farthest any rod sphere centre moved from the reference positions and axes:
+        |dr| + s_max |de| (membership of the union of spheres depends on the centres only)."""
+        if self.rods.position.shape[0] == 0:
+            return 0.0
+        moved = self.rods.position - pos_ref
+        for i in range(3):
+            if self.rod_periodic[i]:
+                moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
+        s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
+        return float((moved.norm(dim=1) + s_max * (self.rods.axis - axis_ref).norm(dim=1)).max())
+
+    def _rod_reach(self) -> float:
+        """Farthest any rod sphere centre moved since the occupancy was built."""
+        return self._rod_motion(self._rod_occ_pos, self._rod_occ_axis)
+
+    def _op_bounce_back_rods(self):
+        from engine.rods.coupling import bounce_back_rods
+        # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
+        # moved by more than half its margin since it was built: it then still covers every
+        # point within 0.25 a0 of every rod.
+        if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.5 * self._rod_occ.margin:
+            self._rod_occ = self._rod_occupancy()
+            self._rod_occ_pos, self._rod_occ_axis = self.rods.position.clone(), self.rods.axis.clone()
+        reach = self._rod_reach()
+        cap = self._rod_occ.margin - reach      # farther than this from every rod not listed in its cell
+        self._rod_bb_ref = (self.rods.position.clone(), self.rods.axis.clone())
+        # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
+        # distance from the rod surfaces; a step lowers it by the particle's path and the rods'
+        # motion (kernels.rod_skin). Only particles whose bound falls below the rods' predicted
+        # motion in this step's MD are tested (exact clearance, bounce-back); the others can be
+        # neither inside a rod now nor covered by one after the MD (checked in the repair).
+        # The skin pays where a particle's path per step is small against the margin (extended
+        # and AT+a time steps); at dt = 0.1 nearly every bound would run out every step.
+        N, dt = self.n_fluid, self.scene.fluid.dt
+        cl = getattr(self, "_rod_cl", None)
+        if not self._rod_skin_on or cl is None or cl.shape[0] != N:
+            near, self._rod_skin = None, cap            # all particles in cells of the occupancy
+        else:
+            D = 2.0 * self._rod_md_motion + 1e-3
+            par = torch.tensor([dt, self._rod_pending + self._accel_bound * dt * dt, D], dtype=self.dtype,
+                               device=self.device)
+            flag = self.ws.get("rod_flag", (N,), dtype=torch.uint8)
+            v = self.v_fluid
+            self.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
+            low = torch.nonzero(flag).squeeze(1)
+            x = self.x_fluid
+            covered = self._rod_occ.near(gather_columns(x, low))
+            cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
+            near, self._rod_skin = low.index_select(0, covered), min(D, cap)
+        dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
+                                                     dt, self.rods, self.rod_shape,
+                                                     self.rod_box, self.rod_periodic, self._rod_occ, near=near)
+        tested, clear = self._rod_near
+        if not self._rod_skin_on:
+            self._rod_cl = None
+        else:
+            if near is None:
+                self._rod_cl = torch.full((N,), cap, dtype=self.dtype, device=self.device)
+            self._rod_cl.index_copy_(0, tested, torch.clamp(clear, max=cap))
+        self._rod_pending = 0.0
+        self._rod_dP += dP
+        self._rod_dL += dL
+        self.rod_stats["bounced"] += n
+        self.rod_stats["tested"] = self.rod_stats.get("tested", 0) + int(tested.numel())
+
+    def _op_rod_ghosts(self):
+        from engine.rods.coupling import fill_rod_ghosts
+        f = self.scene.fluid
+        gx, gv, rod = fill_rod_ghosts(self._shift, f.n0, f.kT, f.mass, self.rods, self.rod_shape, self.rod_box,
+                                      self.rod_periodic, self.gen, self.dtype, self.device, kernels=self.ws.k,
+                                      counter_rng=self.ws.counter_rng)
+        start = self.n_fluid + self.n_ghost
+        self._ensure_capacity(start + gx.shape[1])
+        self._x[:, start:start + gx.shape[1]] = gx
+        self._v[:, start:start + gx.shape[1]] = gv
+        self.n_ghost += gx.shape[1]
+        self._rod_ghost = (start, gx, gv, rod)
+
+    def _ensure_capacity(self, n):
+        cap = self._x.shape[1]
+        if n <= cap:
+            return
+        new = int(n * 1.2) + 16
+        for name in ("_x", "_v"):
+            old = getattr(self, name)
+            t = torch.zeros(3, new, dtype=old.dtype, device=old.device)
+            t[:, :cap] = old
+            setattr(self, name, t)
+
+    def _op_rod_ghost_momentum(self):
+        from engine.rods.coupling import ghost_momentum_to_rods
+        start, gx, gv, rod = self._rod_ghost
+        if gx.shape[1]:
+            v_after = self._v[:, start:start + gx.shape[1]]
+            dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, self.scene.fluid.mass, self.rods,
+                                            self.rod_box, self.rod_periodic, kernels=self.ws.k)
+            self._rod_dP += dP
+            self._rod_dL += dL
+        self._rod_ghost = None
+
+    def _op_rod_md(self):
+        """Fluid impulses of this step to the rods, then the MD substeps (thesis L3340-L3460)."""
+        st = self.rods
+        st.momentum = st.momentum + self._rod_dP
+        st.angular_momentum = st.angular_momentum + self._rod_dL
+        self._rod_dP.zero_()
+        self._rod_dL.zero_()
+        # The MD works on a few hundred spheres: on CPU its small ops are faster on one thread
+        # (4.7 against 7.0 ms per step for 18 rods, 3 substeps, measured); no effect on CUDA.
+        threads = torch.get_num_threads()
+        if self.device.type == "cpu" and threads > 1:
+            torch.set_num_threads(1)
+        try:
+            self.rod_integrator.step(st)
+        finally:
+            if torch.get_num_threads() != threads:
+                torch.set_num_threads(threads)
+        for i in range(3):
+            if self.rod_periodic[i]:
+                st.position[:, i] = torch.remainder(st.position[:, i], self.rod_box[i])
+
+    def _op_repair_overlaps(self):
+        from engine.rods.coupling import repair_overlaps
+        moved = self._rod_motion(*self._rod_bb_ref)    # sphere-centre motion in the MD
+        if self._rod_reach() < 0.4 and moved <= self._rod_skin:
+            # only particles tested at the bounce-back and closer to a rod surface than the rods
+            # moved can now be covered (fluid positions have not changed since; the others are
+            # farther than the skin)
+            near_idx, clear = self._rod_near
+            near, occ = near_idx[clear < moved + 1e-6], self._rod_occ
+        else:               # search all particles again
+            self._rod_occ, self._rod_cl = None, None
+            near, occ = None, self._rod_occupancy()
+        dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
+                                               self.rod_shape, self.rod_box, self.rod_periodic,
+                                               occ, near=near, gen=self.gen)
+        self.rod_stats["relocated"] = self.rod_stats.get("relocated", 0) + relocated
+        self.rods.momentum = self.rods.momentum + dP
+        self.rods.angular_momentum = self.rods.angular_momentum + dL
+        if self.rod_integrator.constraint is not None:
+            self.rod_integrator.constraint.apply(self.rods)
+        self.rod_stats["repaired"] += n
+        if self._rod_cl is not None:
+            self._rod_cl.index_fill_(0, near, 0.0)   # repaired (or relocated) particles: retest
+            self._rod_pending = moved
+        self._rod_md_motion = moved
+
+    # ---------------------------------------------------------------- views
+    @property
+    def x_fluid(self):
+        return self._x[:, :self.n_fluid]
+
+    @property
+    def v_fluid(self):
+        return self._v[:, :self.n_fluid]
+
+    @property
+    def x_all(self):
+        return self._x[:, :self.n_fluid + self.n_ghost]
+
+    @property
+    def v_all(self):
+        return self._v[:, :self.n_fluid + self.n_ghost]
+
+    # ---------------------------------------------------------------- set-up
+    def _initialise(self):
+        """Uniform random positions, Maxwell-Boltzmann velocities with zero total momentum;
+        under Lees-Edwards shear the linear profile v_x = rate (y - Ly/2) is added (thesis L6953)."""
+        f = self.scene.fluid
+        N = self.n_fluid
+        L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        x = torch.rand(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * L
+        if self._walls:
+            x[2].clamp_(1e-6, self.cells[2] - 1e-6)
+        v = torch.randn(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * math.sqrt(f.kT / f.mass)
+        v -= v.mean(1, keepdim=True)
+        if self._le_rate:
+            v[0] += self._le_rate * (x[1] - 0.5 * self.cells[1])
+        if self.rods is not None:
+            # fluid fills the box outside the rods at density n0: redraw positions inside rods
+            from engine.rods.coupling import inside_rods
+            occ = self._rod_occupancy()
+            for _ in range(100):
+                inside = inside_rods(x.T, self.rods.position, self.rods.axis, self.rod_shape, self.rod_box,
+                                     self.rod_periodic, occ) >= 0
+                k = int(inside.sum())
+                if k == 0:
+                    break
+                x[:, inside] = torch.rand(3, k, generator=self.gen, dtype=self.dtype, device=self.device) * L
+        self.x_fluid.copy_(x)
+        self.v_fluid.copy_(v)
+
+    # ---------------------------------------------------------------- operations
+    def _op_stream(self):
+        stream(self.x_fluid, self.v_fluid, self.scene.fluid.dt)
+
+    def _op_stream_periodic(self):
+        x, v = self.x_fluid, self.v_fluid
+        Lx, Ly, Lz = (float(c) for c in self.cells)
+        self.ws.k.stream_wrap(x[0], x[1], x[2], v[0], v[1], v[2], self.scene.fluid.dt, Lx, Ly, Lz)
+
+    def _op_stream_accelerated(self):
+        bf = self.scene.boundaries.body_force
+        if self._walls:  # bounce-back needs the acceleration of this step
+            self._accel_x = (bf.g[0] if bf.kind == "uniform" else
+                             body_force_acceleration(self.x_fluid, bf.kind, bf.g, self.cells[1]))
+        stream_accelerated(self.x_fluid, self.v_fluid, self.scene.fluid.dt, bf.kind, bf.g, self.cells[1])
+
+    def _op_wrap_periodic(self):
+        x = self.x_fluid
+        if self._walls:
+            self.ws.k.wrap_xy(x[0], x[1], float(self.cells[0]), float(self.cells[1]))
+            return
+        wrap_box(x, self._L, self._inv_L, self.ws.get("wrap_tmp", x.shape))
+
+    def _op_lees_edwards_boundary(self):
+        t = self.time + self.scene.fluid.dt
+        Lx, Ly, _ = self.cells
+        self.le_offset = math.fmod(self._le_rate * Ly * t, Lx)
+        self.le_momentum += lees_edwards_wrap(self.x_fluid, self.v_fluid, self.cells, self.le_offset, self._le_rate)
+
+    def _op_bounce_back_walls(self):
+        accel = getattr(self, "_accel_x", None)
+        bounce_back_walls(self.x_fluid, self.v_fluid, float(self.cells[2]), self.scene.fluid.dt, accel, ws=self.ws)
+
+    def _op_grid_shift(self):
+        self._shift = torch.rand(3, generator=self.gen, dtype=self.dtype, device=self.device)
+
+    def _op_wall_ghosts(self):
+        f = self.scene.fluid
+        gx, gv = fill_wall_ghosts(self.cells, self._shift.tolist(), f.n0, f.kT, f.mass, self.gen,
+                                  self.dtype, self.device)
+        ng = gx.shape[1]
+        cap = self._x.shape[1] - self.n_fluid
+        if ng > cap:
+            raise SimulationError(f"step {self.step_count}: {ng} ghost particles exceed the buffer of {cap}")
+        self.n_ghost = ng
+        self._x[:, self.n_fluid:self.n_fluid + ng] = gx
+        self._v[:, self.n_fluid:self.n_fluid + ng] = gv
+
+    def _op_bin_cells(self):
+        try:
+            self._bin()
+        except SimulationError as exc:
+            if self.rods is not None and not all(bool(torch.isfinite(t).all()) for t in (
+                    self.rods.position, self.rods.momentum, self.rods.angular_momentum)):
+                raise SimulationError(
+                    f"step {self.step_count + 1}: the rod state is NaN/Inf (and has spread to the fluid) "
+                    f"(likely cause: too few rods.substeps for rods.epsilon = {self.scene.rods.epsilon:g}, "
+                    f"or dt too large)") from None
+            raise SimulationError(f"step {self.step_count + 1}: {exc}") from None
+
+    def _bin(self):
+        self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
+                                  le_offset=self.le_offset if self._le_rate else 0.0,
+                                  le_dvx=self._le_rate * self.cells[1], v=self.v_all,
+                                  position_sums=self.scene.fluid.rule == "extended")
+
+    def _sampling(self, every=None) -> bool:
+        s = self.step_count + 1
+        eq = self.scene.run.equilibration
+        return s > eq and (s - eq) % (every or self.scene.observables.every) == 0
+
+    def _op_record_pre_collision(self):
+        if self._sampling():
+            self._pre = self.v_all.clone()
+
+    def _op_collide_srd(self):
+        f = self.scene.fluid
+        collide_srd(self.v_all, self.bins, self.gen, self.ws, f.srd_angle, f.srd_thermostat, **self._rule_kw)
+
+    def _op_collide_at(self):
+        collide_at(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
+
+    def _op_collide_at_a(self):
+        collide_at_a(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
+
+    def _op_collide_extended(self):
+        f = self.scene.fluid
+        self.last_chi = collide_extended(self.v_all, self.bins, self.gen, self.ws, f.c, f.probability,
+                                         f.angular_momentum, **self._rule_kw)
+
+    def _op_observe(self):
+        for o in self.observers:
+            if self._sampling(o.every):
+                o.record(self.step_count + 1, o.measure(self, self._pre))
+        self._pre = None
+
+    def _op_lees_edwards_unbin(self):
+        unbin_lees_edwards(self.v_all, self.bins)
+        if self._pre is not None:      # keep pre-collision velocities in the same frame
+            unbin_lees_edwards(self._pre, self.bins)
+
+    def _op_sort_by_cell(self):
+        # from the first step on (the initial placement is random), then every sort_interval steps
+        if self.step_count % self._sort_interval:
+            return
+        perm = torch.sort(self.bins.cell[:self.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
+        for t in (self.x_fluid, self.v_fluid):
+            for i in range(3):        # row by row: the fluid rows are views of a larger buffer
+                t[i].copy_(t[i].index_select(0, perm))
+        if getattr(self, "_rod_cl", None) is not None:
+            self._rod_cl = self._rod_cl.index_select(0, perm)
+
+    # ---------------------------------------------------------------- driving
+    def step(self):
+        for op in self._ops:
+            op()
+        self.n_ghost = 0
+        self.step_count += 1
+        self.time += self.scene.fluid.dt
+
+    def step_timed(self, timings: dict):
+        """One step, accumulating wall seconds per plan operation into `timings` (benchmarks)."""
+        sync = torch.cuda.synchronize if self.device.type == "cuda" else (lambda: None)
+        for op in self._ops:
+            t0 = time.perf_counter()
+            op()
+            sync()
+            name = op.__name__[4:]
+            timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+        self.n_ghost = 0
+        self.step_count += 1
+        self.time += self.scene.fluid.dt
+
+    def check_health(self):
+        """Stop with a clear message when the fluid became unphysical: NaN/Inf velocities or
+        positions, or a temperature run-away (kinetic temperature above
+        run.max_temperature_ratio * kT). Costs two reductions; runs every run.check_every steps."""
+        f = self.scene.fluid
+        if self.rods is not None and self.rods.position.shape[0]:
+            self._check_rods()           # first: a rod blow-up spreads NaN to the fluid
+        v = self.v_fluid
+        e = float((v.double() ** 2).sum())
+        if not math.isfinite(e) or not bool(torch.isfinite(self.x_fluid).all()):
+            raise SimulationError(
+                f"step {self.step_count}: fluid velocities or positions are NaN/Inf "
+                f"(likely cause: dt = {f.dt} too large for the forces, or a body force/shear rate far "
+                f"beyond the linear regime)")
+        kT = f.mass * e / (3 * self.n_fluid)
+        if kT > self.scene.run.max_temperature_ratio * f.kT:
+            raise SimulationError(
+                f"step {self.step_count}: temperature run-away, kinetic kT = {kT:.4g} > "
+                f"{self.scene.run.max_temperature_ratio} x fluid.kT (likely cause: SRD without thermostat "
+                f"under a body force or shear, or dt too large)")
+
+    def _check_rods(self):
+        """Rods overlapping deeper than 20 % of the contact distance 2R, NaN rod states, or
+        fluid particles left inside a rod stop the run."""
+        from engine.rods.coupling import inside_rods
+        from engine.rods.steric import rod_wca
+        st, sh = self.rods, self.rod_shape
+        if not bool(torch.isfinite(st.position).all() and torch.isfinite(st.momentum).all()):
+            raise SimulationError(f"step {self.step_count}: rod positions or momenta are NaN/Inf "
+                                  f"(likely cause: WCA epsilon too stiff for the MD substeps, or dt too large)")
+        if st.position.shape[0] > 1:
+            res = rod_wca(st.position, st.axis, sh, self.scene.rods.epsilon, self.rod_box, walls=self._walls)
+            dmin = float(res.min_pair_distance)
+            if dmin < 0.8 * 2 * sh.radius:
+                raise SimulationError(
+                    f"step {self.step_count}: rods overlap, minimum sphere distance {dmin:.3g} < 0.8 x 2R "
+                    f"(likely cause: too few MD substeps (rods.substeps = {self.md_substeps}) for "
+                    f"rods.epsilon = {self.scene.rods.epsilon:g}, or a start configuration that overlaps)")
+        occ = self._rod_occupancy()
+        near = occ.near(self.x_fluid)
+        ins = inside_rods(self.x_fluid[:, near].T, st.position, st.axis, sh, self.rod_box, self.rod_periodic, occ)
+        n_in = int((ins >= 0).sum())
+        if n_in:
+            raise SimulationError(f"step {self.step_count}: {n_in} fluid particles inside rods "
+                                  f"(likely cause: rods moved more than 0.4 a0 in one step -- rod speed or "
+                                  f"dt too large)")
+
+    def run(self, steps: int, progress: bool = False, callback=None, callback_every: int = 0):
+        """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr.
+        Raises SimulationError (engine.core.errors) when `check_health` finds the run unphysical."""
+        t0 = time.perf_counter()
+        last = t0
+        check = self.scene.run.check_every
+        for i in range(steps):
+            if self.stop_requested:
+                break
+            self.step()
+            if check and self.step_count % check == 0:
+                self.check_health()
+            if callback is not None and callback_every and (i + 1) % callback_every == 0:
+                callback(self)
+            if progress:
+                now = time.perf_counter()
+                if now - last > 5.0 or i + 1 == steps:
+                    rate = (i + 1) / (now - t0)
+                    left = (steps - i - 1) / rate
+                    print(f"step {self.step_count} ({i + 1}/{steps}) {rate:.1f} steps/s, "
+                          f"{rate * self.n_fluid:.3g} particle-steps/s, {left:.0f} s left",
+                          file=sys.stderr, flush=True)
+                    last = now
+        if self.device.type == "cuda":
+            torch.cuda.synchronize(self.device)
+        self.wall_s += time.perf_counter() - t0
+
+    # ---------------------------------------------------------------- checks
+    def total_momentum(self):
+        return self.v_fluid.double().sum(1) * self.scene.fluid.mass
+
+    def total_momentum_with_rods(self):
+        p = self.total_momentum()
+        if self.rods is not None:
+            p = p + self.rods.momentum.double().sum(0) + self._rod_dP.double().sum(0)
+        return p
+
+    def kinetic_energy(self):
+        return 0.5 * self.scene.fluid.mass * float((self.v_fluid.double() ** 2).sum())
+
+    def summary(self) -> dict:
+        out = {}
+        for o in self.observers:
+            out.update(o.summary())
+        return out
+
+    # ---------------------------------------------------------------- checkpoints
+    def state_dict(self) -> dict:
+        return {"x": self.x_fluid.cpu().clone(), "v": self.v_fluid.cpu().clone(),
+                "step": self.step_count, "time": self.time, "le_offset": self.le_offset,
+                "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
+                "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
+                "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
+                "wall_s": self.wall_s,
+                "rods": None if self.rods is None else {
+                    k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}
+
+    def load_state_dict(self, st: dict):
+        if st["x"].shape[1] != self.n_fluid:
+            raise InputError("checkpoint", f"a checkpoint of a scene with {self.n_fluid} particles", st["x"].shape[1])
+        self.x_fluid.copy_(st["x"].to(self.device, self.dtype))
+        self.v_fluid.copy_(st["v"].to(self.device, self.dtype))
+        self.step_count = int(st["step"])
+        self.time = float(st["time"])
+        self.le_offset = float(st["le_offset"])
+        self.le_momentum = float(st["le_momentum"])
+        self.gen.set_state(st["generator"])
+        if self.ws.counter_rng is not None and st.get("counter_rng") is not None:
+            self.ws.counter_rng.load_state(st["counter_rng"])
+        self.wall_s = float(st.get("wall_s", 0.0))
+        for o, s in zip(self.observers, st["observers"]):
+            o.load_state(s)
+        if self.rods is not None and st.get("rods") is not None:
+            for k, t in st["rods"].items():
+                setattr(self.rods, k, t.to(self.device, self.dtype))
+            self.rods.force = None       # recomputed at the next MD substep
+            self._rod_occ = None         # the rods' cell list is rebuilt at the next step
+            self._rod_cl = None          # and every particle near a rod is tested
+
+    def save_checkpoint(self, path):
+        """Atomic, checksummed, fsync'ed (engine.core.checkpoint)."""
+        checkpoint.save(self.state_dict(), path)
+
+    def load_checkpoint(self, path):
+        """Plain tensors only (weights_only=True) and a verified checksum (engine.core.checkpoint)."""
+        self.load_state_dict(checkpoint.load(path))

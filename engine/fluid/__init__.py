@@ -1,0 +1,1 @@
+"""The MPCD fluid: collision grid and binning, streaming, collision rules."""

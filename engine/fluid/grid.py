@@ -1,0 +1,171 @@
+"""Random grid shift and cell binning (thesis L2680: shift every step for Galilean invariance).
+
+The shift s is drawn uniformly in [0, a0)^3, equivalent to [-a0/2, a0/2) modulo a cell. A
+particle at x lies in cell floor(x + s); `r = x + s - floor(x + s)` is its position inside the
+cell, in [0, 1)^3. Using r (not x) for centres of mass and inertia tensors makes cells that
+wrap across the periodic boundary consistent without any unwrapping.
+
+Periodic directions use an *extended* index range: x in [0, L) gives floor(x + s) in [0, L+1],
+so the grid has L + 2 layers and the per-cell sums of layers L, L+1 are folded onto layers 0, 1
+(`Grid.fold`) and copied back (`Grid.mirror`) before they are gathered. This avoids a modulo
+per particle in the hot path.
+
+With slit walls (normal z, at z = 0 and z = Lz) the z direction is not periodic: there are
+Lz + 1 cell layers, the first and the last cut by the walls; the wall parts of cut cells are
+filled with ghost particles (`fill_wall_ghosts`).
+With Lees-Edwards shear, particles whose shifted y lands in the top layer(s) are binned as the
+image below the box: x - offset and v_x - shear_rate*Ly (thesis L6915).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from engine.core.errors import SimulationError
+
+
+class Grid:
+    """Collision grid of a box of `cells` with optional slit walls normal to z."""
+
+    def __init__(self, cells, walls: bool):
+        self.cells = tuple(int(c) for c in cells)
+        self.walls = walls
+        Lx, Ly, Lz = self.cells
+        self.periodic = (True, True, not walls)
+        # index range per direction (extended by 2 layers where periodic, Lz + 1 layers in a slit)
+        self.shape = (Lx + 2, Ly + 2, Lz + 2 if not walls else Lz + 1)
+        nx, ny, nz = self.shape
+        self.n_cells = nx * ny * nz
+        self.n_physical = Lx * Ly * (Lz if not walls else Lz + 1)
+        self.strides = (1, nx, nx * ny)
+
+    def _view(self, t):
+        nx, ny, nz = self.shape
+        return t.view(*t.shape[:-1], nz, ny, nx)
+
+    def fold(self, sums: torch.Tensor) -> torch.Tensor:
+        """Add the extended layers onto their periodic images, then copy the totals back, so
+        every index of a physical cell holds that cell's sum. sums: (..., n_cells), in place."""
+        v = self._view(sums)
+        for d, periodic in enumerate(self.periodic):
+            if not periodic:
+                continue
+            L = self.cells[d]
+            ax = v.dim() - 1 - d            # x is the last axis
+            for k in (0, 1):
+                v.select(ax, k).add_(v.select(ax, L + k))
+        self.mirror(sums)
+        return sums
+
+    def mirror(self, t: torch.Tensor) -> torch.Tensor:
+        """Copy physical layers 0, 1 into the extended layers L, L+1 (per-cell random numbers
+        and derived per-cell quantities must agree on every index of a cell)."""
+        v = self._view(t)
+        for d, periodic in enumerate(self.periodic):
+            if not periodic:
+                continue
+            L = self.cells[d]
+            ax = v.dim() - 1 - d
+            for k in (0, 1):
+                v.select(ax, L + k).copy_(v.select(ax, k))
+        return t
+
+    def index_max(self, dtype, device) -> torch.Tensor:
+        """Largest valid index per direction, (3, 1)."""
+        key = (dtype, str(device))
+        if getattr(self, "_imax_key", None) != key:
+            self._imax = torch.tensor([[s - 1] for s in self.shape], dtype=dtype, device=device)
+            self._imax_key = key
+        return self._imax
+
+    def physical_mask(self, device) -> torch.Tensor:
+        """Bool (n_cells,) true on one index per physical cell (for cell statistics); built once
+        per device."""
+        key = str(device)
+        if getattr(self, "_phys_key", None) == key:
+            return self._phys
+        m = torch.zeros(self.shape[::-1], dtype=torch.bool, device=device)
+        Lx, Ly, Lz = self.cells
+        m[: (Lz if not self.walls else Lz + 1), :Ly, :Lx] = True
+        self._phys, self._phys_key = m.reshape(-1), key
+        return self._phys
+
+
+@dataclass
+class Binning:
+    cell: torch.Tensor      # (M,) int64 cell index of every collision particle
+    r: torch.Tensor         # (3, M) position inside the cell, [0, 1)^3
+    n_cells: int
+    counts: torch.Tensor    # (n_cells,) particles per cell (fluid + ghosts), folded
+    grid: Grid
+    le_index: torch.Tensor | None = None   # particles binned as Lees-Edwards images
+    le_dvx: float = 0.0
+    sr: torch.Tensor | None = None         # (3, n_cells) sums of r, folded, where requested
+
+    def cell_sum(self, values: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """Per-cell sums of (K, M) values, folded over the periodic images: (K, n_cells)."""
+        if out is None:
+            out = torch.zeros(values.shape[0], self.n_cells, dtype=values.dtype, device=values.device)
+        else:
+            out.zero_()
+        out.index_add_(1, self.cell, values)
+        return self.grid.fold(out)
+
+    def gather(self, per_cell: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
+        """Per-particle values of per-cell (K, n_cells) quantities: (K, M)."""
+        if out is None:
+            return per_cell.index_select(per_cell.dim() - 1, self.cell)
+        return torch.index_select(per_cell, per_cell.dim() - 1, self.cell, out=out)
+
+
+def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
+                  le_offset: float = 0.0, le_dvx: float = 0.0, v: torch.Tensor | None = None,
+                  position_sums: bool = False) -> Binning:
+    """Bin collision particles at x (3, M) (fluid in the box, ghosts in the walls) into the
+    shifted grid. With Lees-Edwards shear (le_dvx != 0) the image particles' v_x is shifted in
+    place by -le_dvx; `unbin_lees_edwards` undoes it after the collision. `position_sums`: also
+    the per-cell sums of r in the counting loop (Binning.sr; None under Lees-Edwards shear, whose
+    image particles are re-binned afterwards)."""
+    M = x.shape[1]
+    Lx, Ly, Lz = grid.cells
+    nx, ny, nz = grid.shape
+    r = ws.get("bin_r", (3, M))
+    cell = ws.get("bin_cell", (M,), torch.int64)
+    counts = ws.zeros("bin_counts", (grid.n_cells,))
+    s3 = shift.view(3, 1)
+    cmax = grid.index_max(x.dtype, x.device)
+    m = [float(n - 1) for n in grid.shape]
+    shear = le_dvx != 0.0 or le_offset != 0.0
+    sr = ws.zeros("bin_sr", (3, grid.n_cells)) if position_sums and not shear else None
+    try:
+        ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell,
+                       m[0], m[1], m[2], nx, nx * ny)
+        ws.k.count_cells(counts, [] if sr is None else list(sr.unbind(0)), cell, r[0], r[1], r[2])
+    except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
+        raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
+                              "(likely cause: NaN velocities from dt too large or an extreme force)") from None
+    le_index = None
+    if shear:
+        # particles whose shifted y lies in the top layer(s) are the images below the box
+        le_index = torch.nonzero(x[1] + shift[1] >= Ly).squeeze(1)
+        if le_index.numel():
+            xs = x[:, le_index] + s3
+            c = torch.minimum(torch.floor(xs).clamp(min=0.0), cmax)
+            xi = xs[0] - le_offset
+            xi = xi - Lx * torch.floor(xi / Lx)
+            cx = torch.floor(xi).clamp(0, Lx - 1)
+            r[0, le_index] = xi - cx
+            moved = (cx + nx * c[1] + nx * ny * c[2]).to(torch.int64)
+            counts.index_add_(0, cell.index_select(0, le_index), torch.ones_like(xi), alpha=-1)
+            counts.index_add_(0, moved, torch.ones_like(xi))
+            cell[le_index] = moved
+            if v is not None and le_dvx != 0.0:
+                v[0, le_index] -= le_dvx
+    grid.fold(counts)
+    if sr is not None:
+        grid.fold(sr)
+    return Binning(cell=cell, r=r, n_cells=grid.n_cells, counts=counts, grid=grid,
+                   le_index=le_index, le_dvx=le_dvx, sr=sr)
+
+

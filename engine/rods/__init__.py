@@ -1,0 +1,1 @@
+"""Squirmer rods: shape, squirmer slip, steric WCA, rigid-body MD, placement, fluid coupling."""

@@ -1,0 +1,414 @@
+"""Coupling of rigid squirmer rods to the MPCD fluid (thesis sec. 3.5, L3209-L3300).
+
+- `RodOccupancy`: which rods may contain a point — a cell list of the rods' bounding boxes on
+  the unit grid (CSR: per cell the rods whose box covers it), vectorised over rods and points.
+- `inside_rods`: for points and candidate rods, the nearest sphere centre on the rod axis
+  decides membership of the union of spheres (exact, one test per point and rod).
+- `bounce_back_rods`: fluid particles that streamed into a rod are reflected at the exact
+  entry point, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s(x)]; the momentum change goes to
+  the rod (force and torque impulse), so fluid + rods conserve linear and angular momentum.
+- `fill_rod_ghosts`: ghost particles at density n0 in the rod parts of the shifted collision
+  cells, eq. (3.16): v = V + w x (x - r) + v_s(nearest surface point) + thermal noise; after
+  the collision their momentum change is handed to the rods (`ghost_momentum_to_rods`).
+- `repair_overlaps`: after the MD substeps, fluid particles that a moving rod now covers are
+  put back on its surface and bounced off it (step 4 of the cycle, thesis L3460), with the
+  momentum change handed to the rod.
+
+Rods are (R, 3) tensors (row per rod), fluid particles (3, N) as in the rest of the engine.
+Positions are periodic in x, y (and z without walls): all rod-relative vectors use the
+minimum image.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from engine.core.errors import SimulationError
+from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
+from engine.rods.squirmer import rod_surface_slip
+from engine.fluid.streaming import gather_columns
+
+
+def _min_image(d, box, periodic):
+    """Minimum image of displacements d (..., 3)."""
+    out = d.clone()
+    for i in range(3):
+        if periodic[i]:
+            out[..., i] -= box[i] * torch.round(d[..., i] / box[i])
+    return out
+
+
+def _columns(x, idx):
+    """x[:, idx].T as (P, 3) (streaming.gather_columns, row by row)."""
+    return gather_columns(x, idx).T
+
+
+class RodOccupancy:
+    """Cell list of rod bounding boxes on the unshifted unit grid of the box.
+
+    `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
+    (index -1 = none) as a (P, K) tensor."""
+
+    MARGIN = 0.5      # default margin: cells listed for a rod cover every point within it
+
+    def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = MARGIN, kernels=None):
+        from engine.core.kernels import eager_kernels
+        self.k = kernels or eager_kernels()          # engine.core.kernels: fused near/inside tests
+        dev = positions.device
+        self.box, self.periodic, self.margin = [float(b) for b in box], periodic, float(margin)
+        self.dims = [int(round(b)) for b in box]
+        Lx, Ly, Lz = self.dims
+        half = 0.5 * shape.length - shape.radius            # end-sphere centres at +-half
+        ext = shape.radius + margin
+        ends = torch.stack((positions - half * axes, positions + half * axes))   # (2, R, 3)
+        lo = torch.floor(ends.min(0).values - ext).to(torch.int64)                 # (R, 3)
+        hi = torch.floor(ends.max(0).values + ext).to(torch.int64)
+        span = (hi - lo + 1)
+        sx, sy, sz = (int(span[:, i].max()) if span.numel() else 1 for i in range(3))
+        R = positions.shape[0]
+        gx = torch.arange(sx, device=dev)
+        gy = torch.arange(sy, device=dev)
+        gz = torch.arange(sz, device=dev)
+        ox, oy, oz = torch.meshgrid(gx, gy, gz, indexing="ij")
+        off = torch.stack((ox.reshape(-1), oy.reshape(-1), oz.reshape(-1)), 1)   # (S, 3)
+        cells = lo.unsqueeze(1) + off.unsqueeze(0)                                 # (R, S, 3)
+        keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)                      # inside each box
+        rod_id = torch.arange(R, device=dev).unsqueeze(1).expand(R, off.shape[0])
+        cells, rod_id = cells[keep], rod_id[keep]
+        # keep only cells whose centre lies within R + sqrt(3)/2 + margin of the rod's axis
+        # segment (a capsule): every point inside the rod, and every point within `margin`
+        # of it, lies in such a cell
+        cap = capsule_distance(cells.to(positions.dtype) + 0.5, rod_id, positions, axes, half)
+        near = cap < shape.radius + 0.8661 + margin
+        cells, rod_id = cells[near], rod_id[near]
+        valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
+        for i, L in enumerate(self.dims):
+            if periodic[i]:
+                cells[:, i] = torch.remainder(cells[:, i], L)
+            else:
+                valid &= (cells[:, i] >= 0) & (cells[:, i] < L)
+        cells, rod_id = cells[valid], rod_id[valid]
+        lin = cells[:, 0] + Lx * (cells[:, 1] + Ly * cells[:, 2])
+        order = torch.argsort(lin)
+        lin, rod_id = lin[order], rod_id[order]
+        n_cells = Lx * Ly * Lz
+        self.count = torch.bincount(lin, minlength=n_cells)
+        self.start = torch.cumsum(self.count, 0) - self.count
+        self.rods = rod_id
+        self.max_per_cell = int(self.count.max()) if self.count.numel() else 0
+
+    def cell_of(self, x):
+        """Linear unshifted cell index of points x (3, P) inside the box [0, L] (x = L, which
+        rounding can give, counts in the last cell)."""
+        Lx, Ly, Lz = self.dims
+        if Lx * Ly * Lz >= 2 ** 24 and x.dtype != torch.float64:
+            x = x.double()              # the float index below must be exact
+        c0 = torch.floor(x[0]).clamp_(0, Lx - 1)
+        c1 = torch.floor(x[1]).clamp_(0, Ly - 1)
+        c2 = torch.floor(x[2]).clamp_(0, Lz - 1)
+        lin = c0.add_(c1, alpha=Lx).add_(c2, alpha=Lx * Ly)
+        return lin.to(torch.int64)
+
+    def near(self, x):
+        """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
+        Lx, Ly, Lz = self.dims
+        try:
+            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.count, Lx, Ly, Lz)
+        except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
+            raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
+                                  "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
+        return torch.nonzero(covered).squeeze(1)
+
+    def candidates(self, x):
+        """(P, K) candidate rods of points x (3, P); -1 pads."""
+        cell = self.cell_of(x)
+        cnt = self.count.index_select(0, cell)
+        st = self.start.index_select(0, cell)
+        K = max(self.max_per_cell, 1)
+        j = torch.arange(K, device=x.device)
+        ok = j.unsqueeze(0) < cnt.unsqueeze(1)
+        idx = (st.unsqueeze(1) + j.unsqueeze(0)).clamp(max=max(self.rods.numel() - 1, 0))
+        cand = self.rods.index_select(0, idx.reshape(-1)).reshape(idx.shape) if self.rods.numel() else \
+            torch.full(idx.shape, -1, dtype=torch.int64, device=x.device)
+        return torch.where(ok, cand, torch.full_like(cand, -1))
+
+
+def capsule_distance(points, rod, positions, axes, half):
+    """Distance of points (P, 3) from the axis segment (centre +- half e) of rods `rod` (P,);
+    points are taken as they are (callers pass unwrapped cell centres near the rod)."""
+    d = points - positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    s = dot3(d, e).clamp(-half, half)
+    return norm3(d - s.unsqueeze(-1) * e)
+
+
+def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodic):
+    """For points (P, 3) and their rod index (P,): the nearest sphere centre (P, 3, minimum
+    image relative to the point, i.e. point - centre is the short vector) and |point - centre|."""
+    r = positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    d = _min_image(points - r, box, periodic)                 # point relative to rod centre
+    s = dot3(d, e)
+    k = nearest_sphere_index(s, shape)
+    sk = (k.to(points.dtype) - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
+    rel = d - sk.unsqueeze(-1) * e                              # point relative to sphere centre
+    return rel, norm3(rel), d
+
+
+def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy,
+                clearance: bool = False):
+    """For points (P, 3): index of the rod whose union of spheres contains the point (-1: none).
+    With `clearance`, also the distance of each point from the nearest candidate rod's surface
+    (min over candidates of |x - nearest sphere centre| - R; negative inside, inf without
+    candidates): a rod that moves less than it cannot cover the point."""
+    pts = points.T
+    rod, clear = inside_rods_rows(pts[0], pts[1], pts[2], positions, axes, shape, box, periodic, occupancy)
+    return (rod, clear) if clearance else rod
+
+
+def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
+    """`inside_rods` of the points with coordinate rows x0, x1, x2, in one fused pass over the
+    points and their cells' candidate rods (kernels.rod_inside_csr). Returns (rod, clearance)."""
+    P = x0.shape[0]
+    rod = torch.full((P,), -1, dtype=torch.int64, device=x0.device)
+    clear = torch.full((P,), float("inf"), dtype=x0.dtype, device=x0.device)
+    if P == 0 or positions.shape[0] == 0 or occupancy.rods.numel() == 0:
+        return rod, clear
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n = shape.n_spheres if shape.spacing else 1
+    try:
+        occupancy.k.rod_inside_csr(clear, rod, x0, x1, x2, occupancy.count, occupancy.start, occupancy.rods,
+                                   list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims,
+                                   float(box[0]), float(box[1]), float(box[2]), *flags,
+                                   float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius),
+                                   max(occupancy.max_per_cell, 1))
+    except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
+        raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
+                              "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
+    return rod, clear
+
+
+def surface_velocity(points, rod, positions, axes, velocity, omega, shape: RodShape, box, periodic):
+    """Velocity of the rod surface at points (P, 3) of rods `rod` (P,): V + w x (x - r) + v_s."""
+    r = positions.index_select(0, rod)
+    d = _min_image(points - r, box, periodic)
+    u = velocity.index_select(0, rod) + torch.linalg.cross(omega.index_select(0, rod), d, dim=-1)
+    return u + rod_surface_slip(d, torch.zeros_like(d), axes.index_select(0, rod), shape)
+
+
+def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, dt):
+    """Time after x_old at which the straight path x_old + v t first enters the union of the
+    rod's spheres (ray-sphere intersections with all N_sq spheres; the rod is at rest during
+    the streaming step). Returns t in [0, dt]."""
+    n = shape.n_spheres
+    offs = shape.offsets(x_old.dtype, x_old.device)                        # (n,)
+    r = positions.index_select(0, rod)
+    e = axes.index_select(0, rod)
+    d0 = _min_image(x_old - r, box, periodic)                              # (P, 3)
+    rel = d0.unsqueeze(1) - offs.view(1, n, 1) * e.unsqueeze(1)            # (P, n, 3)
+    b = dot3(rel, v.unsqueeze(1))
+    a = dot3(v, v).clamp(min=1e-30).unsqueeze(1)
+    c = dot3(rel, rel) - shape.radius ** 2
+    disc = b * b - a * c
+    t = (-b - torch.sqrt(disc.clamp(min=0))) / a                            # first root
+    ok = (disc >= 0) & (t <= dt) & ((t >= 0) | (c <= 0))
+    t = torch.where(ok, t.clamp(min=0), torch.full_like(t, float("inf")))
+    tmin = t.min(1).values
+    return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
+
+
+def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance=False):
+    """Indices of fluid particles (columns of x) inside some rod, their positions (P, 3) and
+    rods, testing the particles `near` (default: all in cells of the occupancy). With
+    `clearance`, also (near, clearance of every near particle) as in `inside_rods`."""
+    if near is None:
+        near = occupancy.near(x)     # a pass over all particles in their cells' candidates was slower
+    empty = near[:0]
+    if near.numel() == 0:
+        none = (near, torch.zeros(0, dtype=x.dtype, device=x.device))
+        return (empty, None, empty, none) if clearance else (empty, None, empty)
+    pts = _columns(x, near)
+    res = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy, clearance=clearance)
+    rod, clear = res if clearance else (res, None)
+    hit = torch.nonzero(rod >= 0).squeeze(1)
+    if clearance:
+        return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit), (near, clear)
+    return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit)
+
+
+def _bounce_at(xs, vp, rod, mass, rods, shape, box, periodic, dP, dL):
+    """Bounce-back at surface points xs, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the
+    momentum change m (v - v') and its torque about the rod centre are added to dP, dL."""
+    us = surface_velocity(xs, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
+                          shape, box, periodic)
+    vn = -vp + 2.0 * us
+    impulse = mass * (vp - vn)                                           # momentum given to the rod
+    arm = _min_image(xs - rods.position.index_select(0, rod), box, periodic)
+    dP.index_add_(0, rod, impulse)
+    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
+    return vn
+
+
+def _store(x, v, idx, xn, vn, box, periodic):
+    """Write moved particles back, folded into the periodic box (clamped into a slit)."""
+    for i in range(3):
+        if periodic[i]:
+            xn[:, i] = torch.remainder(xn[:, i], box[i])
+        else:
+            xn[:, i] = xn[:, i].clamp(0.0, box[i])
+    x[:, idx] = xn.T
+    v[:, idx] = vn.T
+
+
+def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
+    """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
+    streaming step at the exact entry point, eq. (3.15), and stream them for the rest of dt.
+    `near`: indices of the particles to test (default: those in cells of the occupancy).
+    Returns (dP, dL, n, (near, clearance)): the rods' momentum and angular-momentum changes
+    (R, 3), the number of bounced particles, and the tested particles with their distance from
+    the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`."""
+    dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
+    dL = torch.zeros_like(dP)
+    idx, xp, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
+                                                     clearance=True)
+    if idx.numel() == 0:
+        return dP, dL, 0, (near, clear)
+    clear.masked_fill_(clear < 0, 0.0)       # the bounced particles sit next to the surface
+    vp = _columns(v, idx)
+    x_old = xp - vp * dt
+    t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
+    xc = x_old + vp * t.unsqueeze(1)
+    vn = _bounce_at(xc, vp, rod, mass, rods, shape, box, periodic, dP, dL)
+    _store(x, v, idx, xc + vn * (dt - t).unsqueeze(1), vn, box, periodic)
+    return dP, dL, int(idx.numel()), (near, clear)
+
+
+def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
+                    counter_rng=None):
+    """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
+    uniform points in every shifted cell that the rod surface may cut, kept where the rod
+    contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
+    slip at the nearest surface point + Maxwell-Boltzmann noise. Uniform and normal draws come from
+    `counter_rng` when given (fused kernels), else from the torch generator. Returns (x (3, G),
+    v (3, G), rod index (G,))."""
+    Rn = rods.position.shape[0]
+    if Rn == 0:
+        z = torch.zeros(3, 0, dtype=dtype, device=device)
+        return z, z.clone(), torch.zeros(0, dtype=torch.int64, device=device)
+    half = 0.5 * shape.length - shape.radius
+    e = rods.axis
+    ends = torch.stack((rods.position - half * e, rods.position + half * e))
+    s = shift.view(1, 3).to(dtype)
+    lo = torch.floor(ends.min(0).values - shape.radius + s).to(torch.int64)     # shifted cells
+    hi = torch.floor(ends.max(0).values + shape.radius + s).to(torch.int64)
+    span = hi - lo + 1
+    sx, sy, sz = (int(span[:, i].max()) for i in range(3))
+    S = sx * sy * sz
+    from engine.core.kernels import eager_kernels
+    kern = kernels or eager_kernels()
+    # only cells that can intersect the rod: centre within R + sqrt(3)/2 of the axis segment.
+    # Cells entirely inside the rod hold no fluid: their ghosts would only collide among
+    # themselves and add spurious torque noise, so they are skipped. The union of spheres is
+    # at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis.
+    waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))
+    flag = torch.empty(Rn * S, dtype=torch.uint8, device=device)
+    kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
+                         s.view(3), sy, sz, S, float(half), waist - 0.8661, shape.radius + 0.8661)
+    sel = torch.nonzero(flag).squeeze(1)
+    rod_of_cell = sel // S
+    j = sel - rod_of_cell * S
+    off = torch.stack((j // (sy * sz), (j // sz) % sy, j % sz), 1)
+    corner = lo.index_select(0, rod_of_cell) + off                                # (Q, 3) shifted cells
+    lam = torch.full((corner.shape[0],), float(n0), dtype=torch.float32, device=device)
+    k = torch.poisson(lam, generator=gen).to(torch.int64)
+    cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
+    P = int(cell_of_pt.numel())
+    crng = counter_rng
+    u = torch.empty(3, P, dtype=dtype, device=device)
+    if crng is not None:
+        kern.uniform_rows(u[0], u[1], u[2], crng.next_key())
+    else:
+        torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
+    # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);
+    # a point inside two overlapping rods' boxes is generated once per box, so it counts for
+    # each rod that contains it. The kernel gathers its rod's centre and axis through per-cell
+    # tables (Q rows), so no per-candidate rod index is built (an eager gather over all P)
+    pos_q = rods.position.index_select(0, rod_of_cell).T
+    ax_q = e.index_select(0, rod_of_cell).T
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n = shape.n_spheres if shape.spacing else 1
+    pts = torch.empty(3, P, dtype=dtype, device=device)
+    clear = torch.empty(P, dtype=dtype, device=device)
+    ct = corner.to(dtype).T.contiguous()
+    kern.rod_ghost_points(pts[0], pts[1], pts[2], clear, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
+                          cell_of_pt, list(pos_q), list(ax_q), float(box[0]), float(box[1]), float(box[2]),
+                          *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
+    keep = torch.nonzero(clear < 0).squeeze(1)
+    G = int(keep.numel())
+    pts, rod = pts.index_select(1, keep).T, rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
+    # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
+    # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
+    noise = torch.empty(3, G, dtype=dtype, device=device)
+    if crng is not None:
+        kern.normal_rows(noise[0], noise[1], noise[2], crng.next_key(), math.sqrt(kT / mass))
+    else:
+        torch.randn(3, G, generator=gen, dtype=dtype, device=device, out=noise)
+        noise.mul_(math.sqrt(kT / mass))
+    x_g = torch.empty(3, G, dtype=dtype, device=device)
+    v_g = torch.empty(3, G, dtype=dtype, device=device)
+    pbox = tuple(float(box[i]) if periodic[i] else 0.0 for i in range(3))
+    kern.rod_ghost_state(x_g, v_g, pts, rod, rods.position, e, rods.velocity, rods.angular_velocity,
+                         noise.T, pbox, shape)
+    return x_g, v_g, rod
+
+
+def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodic, kernels=None):
+    """Momentum and angular momentum the rod ghosts gained in the collision (eq. 3.16: they are
+    handed to the rods), one fused pass (kernels.rod_ghost_impulse). Returns (dP, dL) (R, 3)."""
+    from engine.core.kernels import eager_kernels
+    kern = kernels or eager_kernels()
+    Rn = rods.position.shape[0]
+    out = torch.zeros(6, Rn, dtype=v_after.dtype, device=v_after.device)
+    flags = [1.0 if p else 0.0 for p in periodic]
+    kern.rod_ghost_impulse(list(out.unbind(0)), x_g[0], x_g[1], x_g[2], v_before[0], v_before[1], v_before[2],
+                           v_after[0], v_after[1], v_after[2], rod, list(rods.position.T.to(x_g.dtype)),
+                           float(mass), float(box[0]), float(box[1]), float(box[2]), *flags)
+    return out[0:3].T.contiguous(), out[3:6].T.contiguous()
+
+
+def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy, eps=1e-4, near=None,
+                    gen=None, passes=3):
+    """Fluid particles inside rods after the MD substeps are moved radially out of their
+    nearest sphere onto the surface (+eps) and bounced off it (eq. 3.15 at that point); the
+    momentum change goes to the rod. `near` as in `bounce_back_rods`.
+
+    Between two rods pressed together (a WCA overlap) the push out of one rod can land inside
+    the other; up to `passes` passes repeat the repair, and a particle still inside after them
+    is moved, with its velocity, to a random point outside all rods (momentum unchanged).
+    Returns (dP, dL, n repaired, n relocated)."""
+    dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
+    dL = torch.zeros_like(dP)
+    total = 0
+    for _ in range(passes):
+        idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+        if idx.numel() == 0:
+            return dP, dL, total, 0
+        near = idx
+        rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
+        xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
+        vn = _bounce_at(xn, _columns(v, idx), rod, mass, rods, shape, box, periodic, dP, dL)
+        _store(x, v, idx, xn, vn, box, periodic)
+        total += int(idx.numel())
+    idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    left = idx
+    for _ in range(100):
+        if left.numel() == 0:
+            break
+        lo = torch.tensor([0.0 if periodic[i] else 1e-6 for i in range(3)], dtype=x.dtype, device=x.device)
+        span = torch.tensor(box, dtype=x.dtype, device=x.device) - 2 * lo
+        new = lo + span * torch.rand(left.numel(), 3, generator=gen, dtype=x.dtype, device=x.device)
+        x[:, left] = new.T
+        ins = inside_rods(new, rods.position, rods.axis, shape, box, periodic, occupancy)
+        left = left[ins >= 0]
+    return dP, dL, total, int(idx.numel())

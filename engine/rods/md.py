@@ -1,0 +1,222 @@
+"""All MD substeps of one MPCD step as one fixed-shape function (fused with torch.compile).
+
+The reference integrator (`engine.rods.rigid_body.RigidRodIntegrator` with `engine.rods.steric.RodWCA`)
+runs each substep as ~60 small torch operations with data-dependent shapes (the pairs within
+the cut-off are selected by `nonzero`), so a step of 10 substeps costs ~6 ms on a CPU core for
+530 spheres, almost all of it per-operation overhead, and would be launch-bound on a GPU.
+
+`FusedRodMD` integrates the same equations with the same formulas:
+- kick-drift(exact free rotation)-kick, eqs. (3.20)-(3.23), thesis L3410-L3452
+  (`rigid_body.rotate_about`);
+- WCA between spheres of different rods, eq. (3.17), thesis L3290 (`steric.wca_energy_force`),
+  and the wall term of `steric`; forces and torques eq. (3.18);
+- the midplane constraint (`rigid_body.MidplaneConstraint`) or harmonic confinement
+  (`rigid_body.MidplaneHarmonic`).
+What differs is the shape of the work: the candidate pairs (all pairs of a small system, or
+the Verlet list of `steric.RodWCA` padded to a fixed capacity) are evaluated with masks
+instead of `nonzero`, per-rod sums are reshapes of the sphere sums, and the K substeps form
+one function that `torch.compile` turns into a few loops (`run.compile`).
+
+The Verlet list (candidates within 2R + skin) stays valid while no sphere moved more than
+skin/2 since it was built. The fused step tracks the largest displacement over its substeps;
+a step that would exceed skin/2 is undone and redone with a list rebuilt at its start, so the
+forces equal the reference ones (tests/rods/test_rod_md.py).
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, rotate_about
+from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _min_image, _periodic_flags, _spheres, wca_energy_force)
+from engine.rods.geometry import dot3
+
+PAIR_BLOCK = 512         # the padded pair list grows in blocks (few distinct compiled shapes)
+
+
+def wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon: float, radius: float, box, periodic,
+                      walls: bool, x_ref):
+    """WCA forces and torques on the rods (R, 3) in the accumulation dtype, energy, the smallest
+    squared distance of an interacting pair, and the largest squared sphere displacement from
+    `x_ref`. Pairs (i, j) with `valid` false are padding."""
+    nrod, nsph = pos.shape[0], offsets.shape[0]
+    rc = 2.0 * radius
+    sigma = rc / 2.0 ** (1.0 / 6.0)                         # σ = 2R/2^{1/6}, thesis L3305
+    lever = offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)            # r_{i,c} = s_i ê
+    xs = pos.to(_ACC).unsqueeze(1) + lever                                  # (R, n, 3)
+    x = xs.reshape(-1, 3)
+    dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
+    r2 = dot3(dx, dx)
+    m = valid & (r2 < rc * rc)
+    r2s = torch.where(m, r2, torch.full_like(r2, rc * rc))
+    v, f = wca_energy_force(r2s, epsilon, sigma)
+    v = torch.where(m, v, torch.zeros_like(v))
+    f = torch.where(m, f, torch.zeros_like(f))
+    fij = f.unsqueeze(-1) * dx                                               # force on i from j
+    fs = torch.zeros_like(x).index_add(0, i, fij).index_add(0, j, -fij)
+    energy = v.sum()
+    r2min = torch.where(m, r2, torch.full_like(r2, float("inf"))).min() if r2.numel() else \
+        torch.tensor(float("inf"), dtype=_ACC, device=pos.device)
+    if walls:
+        Lz = float(box[2])
+        sw = radius / 2.0 ** (1.0 / 6.0)                 # wall contact (cut-off) at h = R
+        fz = torch.zeros_like(x[:, 2])
+        for h, sign in ((x[:, 2], 1.0), (Lz - x[:, 2], -1.0)):
+            mw = h < radius
+            hs = torch.where(mw, h, torch.full_like(h, radius))
+            vw, fw = wca_energy_force(hs * hs, epsilon, sw)
+            energy = energy + torch.where(mw, vw, torch.zeros_like(vw)).sum()
+            fz = fz + torch.where(mw, sign * fw * hs, torch.zeros_like(fw))
+        fs = torch.cat((fs[:, :2], fz.unsqueeze(1)), 1)
+    fr = fs.view(nrod, nsph, 3)
+    force = fr.sum(1)
+    torque = torch.linalg.cross(lever, fr, dim=-1).sum(1)                    # eq. (3.18)
+    d = _min_image(x - x_ref, box, periodic)
+    disp2 = dot3(d, d).max() if x.shape[0] else torch.zeros((), dtype=_ACC, device=pos.device)
+    return force, torque, energy, r2min, disp2
+
+
+def md_substeps(pos, axis, P, L, F, T, offsets, i, j, valid, x_ref, K: int, h: float, mass: float,
+                I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
+                harmonic):
+    """K kick-drift-kick substeps of length h (eqs. (3.20)-(3.23)); F, T: forces at the start.
+    Returns the new (pos, axis, P, L, F, T), the energy, the smallest pair distance² and the
+    largest sphere displacement² from x_ref over the substeps."""
+    dtype = pos.dtype
+    disp2 = torch.zeros((), dtype=_ACC, device=pos.device)
+    energy = r2min = disp2
+    keep_xy = torch.tensor([1.0, 1.0, 0.0], dtype=dtype, device=pos.device)    # constraint masks
+    keep_z = torch.tensor([0.0, 0.0, 1.0], dtype=dtype, device=pos.device)
+    for _ in range(K):
+        P = P + 0.5 * h * F                                                  # eq. (3.20)
+        L = L + 0.5 * h * T
+        pos = pos + (h / mass) * P                                           # eq. (3.21)
+        ang = L.norm(dim=-1) * (h / I_perp)                                  # eq. (3.22)
+        e = rotate_about(axis, L, ang)
+        axis = e / e.norm(dim=-1, keepdim=True)
+        f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon, radius, box,
+                                                    periodic, walls, x_ref)
+        F, T = f.to(dtype), t.to(dtype)
+        if harmonic is not None:
+            fh, th, eh = harmonic(pos, axis)
+            F, T, energy = F + fh, T + th, energy + eh.to(_ACC)
+        if constraint:                          # MidplaneConstraint.project_forces
+            F, T = F * keep_xy, T * keep_z
+        disp2 = torch.maximum(disp2, d2)
+        P = P + 0.5 * h * F                                                  # eq. (3.23)
+        L = L + 0.5 * h * T
+        if constraint:                          # MidplaneConstraint.apply
+            P, L = P * keep_xy, L * keep_z
+            axis = axis * keep_xy
+            axis = axis / axis.norm(dim=-1, keepdim=True)
+    return pos, axis, P, L, F, T, energy, r2min, disp2
+
+
+class FusedRodMD:
+    """One MPCD step of rigid-rod MD (K substeps) with WCA steric forces, slit walls and the
+    midplane confinement, as one fixed-shape function; `compiled`: through torch.compile.
+    Drop-in for `RigidRodIntegrator(dt, K, forces=[RodWCA, (MidplaneHarmonic)], constraint)`."""
+
+    SKIN = 0.5          # Verlet skin in units of R (as steric.RodWCA)
+
+    def __init__(self, shape, epsilon, box, dt, substeps, walls=False, constraint=None, harmonic=None,
+                 compiled=False):
+        _check_box(box, shape, walls)
+        self.shape, self.epsilon, self.box = shape, float(epsilon), tuple(float(b) for b in box)
+        self.walls, self.dt, self.substeps = bool(walls), float(dt), int(substeps)
+        self.constraint = constraint if constraint is not None else None
+        if self.constraint is not None and not isinstance(self.constraint, MidplaneConstraint):
+            raise TypeError("constraint must be a MidplaneConstraint or None")
+        self.harmonic = harmonic
+        if harmonic is not None and not isinstance(harmonic, MidplaneHarmonic):
+            raise TypeError("harmonic must be a MidplaneHarmonic or None")
+        self.periodic = _periodic_flags(box, walls)
+        self.skin = self.SKIN * shape.radius
+        self._pairs = None       # (i, j, valid), padded
+        self._x_ref = None
+        self.builds = 0          # Verlet-list builds
+        self.redone = 0          # steps redone after the list went stale inside them
+        self.last_min_pair_distance = float("inf")
+        self._fn = torch.compile(md_substeps, dynamic=True) if compiled else md_substeps
+
+    @property
+    def md_dt(self):
+        return self.dt / self.substeps
+
+    def _build(self, pos, axis):
+        x, _, rod_id = _spheres(pos, axis, self.shape)
+        S = x.shape[0]
+        if S <= BRUTE_FORCE_SPHERES:
+            i, j = _all_pairs(x, rod_id, pos.shape[0])
+        else:
+            i, j = _cell_list_pairs(x, rod_id, self.box, self.periodic, 2.0 * self.shape.radius + self.skin)
+            order = torch.argsort(i * S + j)          # canonical order (bit-identical resumes)
+            i, j = i.index_select(0, order), j.index_select(0, order)
+        n = i.numel()
+        cap = max(PAIR_BLOCK, PAIR_BLOCK * math.ceil(n / PAIR_BLOCK))
+        pad = cap - n
+        valid = torch.zeros(cap, dtype=torch.bool, device=pos.device)
+        valid[:n] = True
+        z = torch.zeros(pad, dtype=i.dtype, device=i.device)
+        # padding pairs point at two spheres of the same rod (masked out; never interacting)
+        self._pairs = (torch.cat((i, z)), torch.cat((j, z + min(1, S - 1))), valid)
+        self._x_ref = x.clone()
+        self._brute = S <= BRUTE_FORCE_SPHERES
+        self.builds += 1
+
+    def _stale(self, pos, axis) -> bool:
+        if self._pairs is None or self._x_ref.shape[0] != pos.shape[0] * self._nsph():
+            return True
+        if self._brute:
+            return False
+        x = _spheres(pos, axis, self.shape)[0]
+        d = _min_image(x - self._x_ref, self.box, self.periodic)
+        return bool(dot3(d, d).max() > (0.25 * self.skin) ** 2)
+
+    def _nsph(self):
+        return self.shape.interaction_offsets().shape[0]
+
+    def step(self, state):
+        """Advance `state` (engine.rods.rigid_body.RodState) by one MPCD step dt."""
+        if state.position.shape[0] == 0:
+            return state
+        if self.constraint is not None:
+            self.constraint.apply(state)        # momenta handed over by the fluid, paper II L8100
+        if self._stale(state.position, state.axis):
+            self._build(state.position, state.axis)
+        out = self._run(state)
+        if not self._brute and float(out[8]) > (0.5 * self.skin) ** 2:
+            # a sphere left the list's range inside this step: redo it with a fresh list
+            self.redone += 1
+            self._build(state.position, state.axis)
+            out = self._run(state)
+            if float(out[8]) > (0.5 * self.skin) ** 2:
+                from engine.core.errors import SimulationError
+                raise SimulationError(f"a rod sphere moved more than {0.5 * self.skin:.3g} a0 in one step "
+                                      f"(rods far too fast for dt = {self.dt:g})")
+        state.position, state.axis, state.momentum, state.angular_momentum = out[0], out[1], out[2], out[3]
+        state.force, state.torque, state.potential = out[4], out[5], out[6].to(state.position.dtype)
+        self.last_min_pair_distance = float(out[7].sqrt())
+        return state
+
+    def _initial_forces(self, state):
+        offsets = self.shape.interaction_offsets(_ACC, state.position.device)
+        f, t, e, _, _ = wca_forces_masked(state.position, state.axis, offsets, *self._pairs, self.epsilon,
+                                          self.shape.radius, self.box, self.periodic, self.walls, self._x_ref)
+        F, T = f.to(state.position.dtype), t.to(state.position.dtype)
+        if self.harmonic is not None:
+            fh, th, eh = self.harmonic(state.position, state.axis)
+            F, T, e = F + fh, T + th, e + eh.to(_ACC)
+        if self.constraint is not None:
+            F, T = self.constraint.project_forces(F, T)
+        state.force, state.torque, state.potential = F, T, e.to(state.position.dtype)
+
+    def _run(self, state):
+        if state.force is None:
+            self._initial_forces(state)
+        offsets = self.shape.interaction_offsets(_ACC, state.position.device)
+        return self._fn(state.position, state.axis, state.momentum, state.angular_momentum, state.force,
+                        state.torque, offsets, *self._pairs, self._x_ref, self.substeps, self.md_dt,
+                        float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
+                        self.periodic, self.walls, self.constraint is not None, self.harmonic)

@@ -1,0 +1,103 @@
+"""Validation tables of the fluid engine (issue: fluid engine, must-show 2 and 3).
+
+    python studies/validation_table.py viscosity   # eta by Lees-Edwards and Poiseuille, 4 rules
+    python studies/validation_table.py eos         # P/P_id and beta/beta_id vs n0, extended rule
+    python studies/validation_table.py swim        # single-rod swim speed vs aspect ratio
+
+Each case is one `mpcd validate ... --json` run (engine.validate) at its defaults; results go to
+benchmarks/results/<table>.jsonl (one JSON object per case) and a Markdown table <table>.md.
+Runs cases in `--jobs` worker processes with one thread each.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+RESULTS = os.path.join(os.path.dirname(HERE), "benchmarks", "results")
+
+
+def cases(table):
+    if table == "viscosity":
+        for rule in ("srd", "at", "at_a", "extended"):
+            for case in ("shear", "poiseuille"):
+                yield [case, "--rule", rule]
+    elif table == "swim":
+        for alpha in (1.0, 1.75, 2.5, 3.25, 4.0, 4.75):
+            yield ["swim", "--rule", "at", "--aspect-ratio", str(alpha), "--cells", "24", "--steps", "1500"]
+    elif table == "eos":
+        for prob in ("bounded", "linear"):
+            for n0 in (7, 10, 15, 20, 25, 30, 35):
+                yield ["eos", "--rule", "extended", "--n0", str(n0), "--dt", "0.005", "--probability", prob,
+                       "--compressibility", "--cells", "8", "--steps", "3000"]
+
+
+def run_case(args):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "engine.cli", "validate", *args, "--threads", "1", "--json"]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=os.path.dirname(HERE))
+    if r.returncode:
+        return {"args": args, "error": r.stderr.strip()}
+    out = json.loads(r.stdout)
+    out["command"] = "mpcd validate " + " ".join(args) + " --json"
+    return out
+
+
+def markdown(table, rows):
+    if table == "viscosity":
+        lines = ["| rule | n0 | dt | method | eta measured | eta_kin | eta_coll | theory | rel. error | stat. error | wall s |",
+                 "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if "error" in r and "measured" not in r:
+                continue
+            kin = f"{r['eta_kinetic']:.3f} (th {r['eta_kinetic_theory']:.3f})" if "eta_kinetic" in r else ""
+            coll = f"{r['eta_collisional']:.2f} (th {r['eta_collisional_theory']:.2f})" if "eta_collisional" in r else ""
+            lines.append(f"| {r['rule']} | {r['n0']} | {r['dt']} | {r['case']} | {r['measured']:.3f} ± {r['stat_error']:.3f} "
+                         f"| {kin} | {coll} | {r['theory']:.3f} | {100 * r['rel_error']:+.1f} % | "
+                         f"{100 * r['rel_stat_error']:.1f} % | {r['wall_s']:.0f} |")
+    elif table == "swim":
+        lines = ["| alpha | v/v0 measured | eq. (15) estimate | papers | box | steps | wall s |",
+                 "|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if "measured" not in r:
+                continue
+            lines.append(f"| {r['aspect_ratio']:.2f} | {r['measured']:.3f} ± {r['stat_error']:.3f} | {r['theory']:.3f} | "
+                         f"1.1-1.2 | {r['cells']} | {r['steps']} | {r['wall_s']:.0f} |")
+    else:
+        lines = ["| probability | n0 | P/P_id measured | theory | rel. error | beta/beta_id measured | theory |",
+                 "|---|---|---|---|---|---|---|"]
+        for r in rows:
+            if "measured" not in r:
+                continue
+            lines.append(f"| {r['probability']} | {r['n0']:g} | {r['measured']:.4f} ± {r['stat_error']:.4f} | "
+                         f"{r['theory']:.4f} | {100 * r['rel_error']:+.2f} % | {r['beta_ratio']:.3f} ± "
+                         f"{r['beta_ratio_err']:.3f} | {r['beta_ratio_theory']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("table", choices=["viscosity", "eos", "swim"])
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args()
+    os.makedirs(RESULTS, exist_ok=True)
+    todo = list(cases(a.table))
+    with ThreadPoolExecutor(a.jobs) as ex:
+        rows = list(ex.map(run_case, todo))
+    with open(os.path.join(RESULTS, f"{a.table}.jsonl"), "w") as fh:
+        for r in rows:
+            r["machine"] = f"{platform.node()} {os.cpu_count()} cores"
+            fh.write(json.dumps({k: v for k, v in r.items() if k not in ("profile_y", "profile_vx")}) + "\n")
+    md = markdown(a.table, rows)
+    with open(os.path.join(RESULTS, f"{a.table}.md"), "w") as fh:
+        fh.write(md)
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

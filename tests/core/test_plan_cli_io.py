@@ -1,0 +1,239 @@
+"""Step plans contain only what a scene needs; bad input gives one line and exit code 2;
+run directories, checkpoints and resume."""
+import json
+import os
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from engine import Scene, Simulation, compile_plan
+from engine.core import checkpoint
+from engine.cli import main
+
+WALL_WORDS = ("wall", "ghost")
+INERTIA_WORDS = ("inertia",)
+OBS_WORDS = ("measure_", "pre_collision", "record_")
+
+
+def _names_and_buffers(plan):
+    return " ".join(plan.names).lower(), " ".join(plan.buffer_names()).lower()
+
+
+def test_periodic_at_plan_is_minimal():
+    plan = compile_plan(Scene.from_dict({"box": {"cells": [16, 16, 16]}, "fluid": {"rule": "at"}}))
+    names, bufs = _names_and_buffers(plan)
+    assert plan.names == ["stream_periodic", "grid_shift", "bin_cells", "collide_at", "sort_by_cell"]
+    for w in WALL_WORDS + INERTIA_WORDS + OBS_WORDS + ("lees", "force"):
+        assert w not in names and w not in bufs, w
+    # memory: particle state + binning + AT scratch + sorting, nothing else
+    N, C = plan.n_particles, plan.n_cells
+    expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 4 * C) + (3 * N * 4 + 3 * C * 4) + (16 * N + 3 * N * 4)
+    assert plan.memory_bytes() == expected
+
+
+@pytest.mark.parametrize("scene,present,absent", [
+    ({"fluid": {"rule": "at_a"}}, ["collide_at_a", "inertia"], ["wall", "ghost", "measure_"]),
+    ({"fluid": {"rule": "at"}, "boundaries": {"walls": True}},
+     ["bounce_back_walls", "wall_ghosts"], ["inertia", "measure_", "lees"]),
+    ({"fluid": {"rule": "srd"}, "boundaries": {"lees_edwards": {"shear_rate": 0.01}},
+      "observables": {"shear_stress": True}},
+     ["lees_edwards_boundary", "measure_shear_stress", "pre-collision", "lees_edwards_unbin"], ["wall", "inertia"]),
+    ({"fluid": {"rule": "extended", "angular_momentum": False}}, ["collide_extended"], ["inertia", "wall"]),
+    ({"fluid": {"rule": "extended"}}, ["collide_extended", "inertia"], ["wall", "measure_"]),
+    ({"fluid": {"rule": "at"}, "boundaries": {"body_force": {"kind": "double_poiseuille", "g": [0.001, 0, 0]}},
+      "observables": {"profiles": [{"quantity": "vx", "axis": "y"}]}},
+     ["stream_accelerated", "measure_profile_vx_y"], ["wall", "inertia", "pre-collision"]),
+])
+def test_plan_contents(scene, present, absent):
+    d = {"box": {"cells": [8, 8, 8]}}
+    d.update(scene)
+    plan = compile_plan(Scene.from_dict(d))
+    text = plan.describe().lower()
+    for w in present:
+        assert w in text, (w, text)
+    for w in absent:
+        assert w not in text, (w, text)
+
+
+def test_plan_drives_the_simulation():
+    """The operations a simulation runs are exactly the plan's (observers as one operation)."""
+    sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "at"}, "boundaries": {"walls": True}})
+    sim = Simulation(sc)
+    assert [op.__name__[4:] for op in sim._ops] == sim.plan.names
+
+
+def _run_cli(*args):
+    r = subprocess.run([sys.executable, "-m", "engine.cli", *args], capture_output=True, text=True,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return r.returncode, r.stdout, r.stderr
+
+
+BAD = [
+    ({"fluid": {"n0": -1}}, "fluid.n0"),
+    ({"fluid": {"dt": 0}}, "fluid.dt"),
+    ({"fluid": {"dt": -0.1}}, "fluid.dt"),
+    ({"fluid": {"rule": "mpc"}}, "fluid.rule"),
+    ({"box": {"cells": [16, 16.5, 16]}}, "box.cells[1]"),
+    ({"box": {"cells": [16, 16, 1]}, "boundaries": {"walls": True}}, "box.cells[2]"),
+    ({"fluid": {"probability": "quadratic", "rule": "extended"}}, "fluid.probability"),
+    ({"fluid": {"srd_angle": 200}}, "fluid.srd_angle"),
+    ({"fluid": {"viscosity": 3}}, "fluid.viscosity"),
+    ({"run": {"dtype": "float16"}}, "run.dtype"),
+]
+
+
+@pytest.mark.parametrize("scene,field", BAD)
+def test_bad_scene_one_line_exit_2(tmp_path, capsys, scene, field):
+    p = tmp_path / "scene.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    rc = main(["plan", str(p)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = [l for l in err.strip().splitlines() if l]
+    assert len(lines) == 1 and field in lines[0], err
+
+
+def test_bad_command_line_one_line_exit_2(tmp_path, capsys):
+    for args in (["bench", "--rule", "foo"], ["validate", "eos", "--cells", "0"], ["validate", "nothing"],
+                 ["run", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "o")]):
+        try:
+            rc = main(args)
+        except SystemExit as exc:
+            rc = exc.code
+        err = capsys.readouterr().err
+        assert rc == 2 and len(err.strip().splitlines()) == 1, (args, err)
+    # the installed console entry point really exits with status 2
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump({"fluid": {"rule": "mpc"}}))
+    rc, out, err = _run_cli("plan", str(p))
+    assert rc == 2 and err.strip() == "mpcd: error: fluid.rule: must be one of srd, at, at_a, extended (got 'mpc')"
+
+
+def test_run_directory_checkpoint_resume(tmp_path):
+    """A run writes run.json + H5MD observables; a resumed CPU run equals an uninterrupted one."""
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at_a", "n0": 5, "dt": 0.05},
+             "observables": {"every": 2, "temperature": True, "momentum": True},
+             "run": {"steps": 20, "checkpoint_every": 10, "seed": 7, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "full"), "--quiet"]) == 0
+    meta = json.loads((tmp_path / "full" / "run.json").read_text())
+    assert meta["status"] == "complete" and meta["step"] == 20 and meta["particle_steps_per_s"] > 0
+    with h5py.File(tmp_path / "full" / "trajectory.h5") as h5:
+        assert h5["h5md"].attrs["complete"]
+        assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
+        assert h5["observables/temperature/value"].shape == (10, 2)
+        assert h5["parameters"].attrs["fluid.rule"] == "at_a"
+    # interrupted after 10 steps, then resumed
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--steps", "10", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "--quiet"]) == 0
+    a = checkpoint.load(tmp_path / "full" / "checkpoint.pt")
+    b = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+    with h5py.File(tmp_path / "part" / "trajectory.h5") as h5:
+        assert list(h5["observables/temperature/step"][:]) == list(range(2, 21, 2))
+
+
+def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_path, monkeypatch):
+    """A batch system's SIGTERM arriving in the middle of a step: the step is finished, checkpointed,
+    the run is marked failed (exit 128 + 15); `--resume auto` (the workflow's retry) continues
+    and ends bit-identical to an uninterrupted run, observables included. Without a checkpoint,
+    or with one of another scene, --resume auto starts afresh."""
+    import signal
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5, "dt": 0.1},
+             "observables": {"every": 3, "temperature": True},
+             "run": {"steps": 60, "checkpoint_every": 25, "seed": 5, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "full"), "--resume", "auto", "--quiet"]) == 0
+    orig = Simulation._op_grid_shift
+
+    def term_at_37(self):
+        if self.step_count == 37:
+            os.kill(os.getpid(), signal.SIGTERM)
+        orig(self)
+    monkeypatch.setattr(Simulation, "_op_grid_shift", term_at_37)
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--quiet"]) == 128 + signal.SIGTERM
+    monkeypatch.setattr(Simulation, "_op_grid_shift", orig)
+    meta = json.loads((tmp_path / "part" / "run.json").read_text())
+    assert meta["status"] == "failed" and "SIGTERM" in meta["message"] and meta["step"] == 38
+    assert checkpoint.load(tmp_path / "part" / "checkpoint.pt")["step"] == 38
+    # Snakemake removes a failed job's outputs before the retry
+    os.remove(tmp_path / "part" / "trajectory.h5")
+    os.remove(tmp_path / "part" / "run.json")
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
+    a = checkpoint.load(tmp_path / "full" / "checkpoint.pt")
+    b = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
+    assert a["step"] == b["step"] == 60
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+    with h5py.File(tmp_path / "full" / "trajectory.h5") as fa, h5py.File(tmp_path / "part" / "trajectory.h5") as fb:
+        assert fb["h5md"].attrs["complete"]
+        assert list(fb["observables/temperature/step"][:]) == list(range(3, 61, 3))
+        assert np.array_equal(fa["observables/temperature/value"][:], fb["observables/temperature/value"][:])
+    # a checkpoint of another scene (other seed) is not resumed
+    scene["run"]["seed"] = 6
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
+    c = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
+    assert c["step"] == 60 and not torch.equal(c["v"], a["v"])
+    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_failed_run_is_not_marked_complete(tmp_path, monkeypatch):
+    from engine.core.errors import SimulationError
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5},
+             "observables": {"temperature": True, "every": 1}, "run": {"steps": 10}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+
+    def boom(self):
+        if self.step_count == 5:
+            raise SimulationError("step 5: temperature is NaN (test)")
+    monkeypatch.setattr(Simulation, "_op_grid_shift", boom)
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 1
+    meta = json.loads((tmp_path / "r" / "run.json").read_text())
+    assert meta["status"] == "failed" and "temperature" in meta["message"]
+    with h5py.File(tmp_path / "r" / "trajectory.h5") as h5:
+        assert not h5["h5md"].attrs["complete"]
+
+
+def test_field_observable_written(tmp_path):
+    """The 3D field observer averages density and velocity per cell; density averages to n0."""
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 6},
+             "observables": {"every": 1, "fields": True}, "run": {"steps": 10}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    with h5py.File(tmp_path / "r" / "trajectory.h5") as h5:
+        dens = h5["observables/field/density"][:]
+        vel = h5["observables/field/velocity"][:]
+        assert dens.shape == (4, 4, 4) and vel.shape == (3, 4, 4, 4)
+        assert abs(dens.mean() - 6.0) < 1e-12
+        assert h5["observables/field"].attrs["samples"] == 10
+
+
+def test_nan_is_detected_with_step_and_cause(make_scene):
+    from engine.core.errors import SimulationError
+    sc = make_scene("at", run={"check_every": 5})
+    sim = Simulation(sc)
+    sim.run(3)
+    sim.v_fluid[0, 7] = float("nan")
+    with pytest.raises(SimulationError, match=r"step 4: a particle position is NaN/Inf"):
+        sim.run(5)
+
+
+def test_temperature_runaway_is_detected(make_scene):
+    """SRD without thermostat heats up under a strong body force; the health check stops it."""
+    from engine.core.errors import SimulationError
+    sc = make_scene("srd", boundaries={"body_force": {"kind": "uniform", "g": [0.5, 0.0, 0.0]}},
+                    run={"check_every": 10})
+    sc.boundaries.walls.enabled = False
+    sim = Simulation(sc)
+    # a uniform force on a periodic fluid accelerates it; velocities relative to rest grow
+    with pytest.raises(SimulationError, match="temperature run-away"):
+        sim.run(400)

@@ -1,0 +1,112 @@
+"""The counter-based thermal draws (engine.core.random_numbers, run.rng: counter): Gaussian to the
+precision a test of 10^6 numbers resolves, independent between rows, calls and seeds, and
+reproducible across a checkpoint."""
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+from engine import Simulation
+from engine.core.random_numbers import CounterRNG, normal_rows, squares64, uniform_pair
+
+
+def _draw(seed=5, n=400_000, calls=1, dtype=torch.float64):
+    rng = CounterRNG(seed, "cpu")
+    out = []
+    for _ in range(calls):
+        o = torch.empty(3, n, dtype=dtype)
+        normal_rows(o[0], o[1], o[2], rng.next_key(), 1.0)
+        out.append(o)
+    return torch.cat(out, 1).numpy()
+
+
+def test_normal_moments_and_ks():
+    x = _draw().ravel()
+    n = x.size
+    assert abs(x.mean()) < 4 / math.sqrt(n)
+    assert abs(x.var() - 1) < 4 * math.sqrt(2 / n)
+    kurt = (x ** 4).mean()
+    assert abs(kurt - 3) < 4 * math.sqrt(96 / n)          # var of x^4 is 105 - 9 = 96
+    assert stats.kstest(x[:200_000], "norm").pvalue > 1e-3
+
+
+def test_rows_calls_and_seeds_uncorrelated():
+    a = _draw(seed=5, n=200_000, calls=2)
+    b = _draw(seed=6, n=200_000)
+    n = 200_000
+    bound = 5 / math.sqrt(n)                              # correlation coefficient ~ N(0, 1/n)
+    pairs = [(a[0, :n], a[1, :n]), (a[0, :n], a[2, :n]), (a[1, :n], a[2, :n]),
+             (a[0, :n], a[0, n:]),                          # same row, consecutive calls
+             (a[0, :n], b[0]),                              # another seed
+             (a[0, :n - 1], a[0, 1:n])]                     # neighbouring particles
+    for u, w in pairs:
+        assert abs(np.corrcoef(u, w)[0, 1]) < bound
+    # squared values too (Box-Muller pairs share a radius: rows 0 and 1 of a particle)
+    for u, w in pairs[1:]:
+        assert abs(np.corrcoef(u * u, w * w)[0, 1]) < bound
+
+
+def test_squares_bits_uniform():
+    """Each of the 64 output bits is set half of the time (binomial bound)."""
+    n = 100_000
+    x = squares64(torch.arange(n, dtype=torch.int64), CounterRNG(3, "cpu").next_key())
+    bits = torch.stack([(x >> k) & 1 for k in range(64)]).double().mean(1)
+    assert float((bits - 0.5).abs().max()) < 5 * 0.5 / math.sqrt(n)
+
+
+def test_uniform_pair_uniform_and_independent():
+    """The extended rule's two per-cell uniforms (low and high half of one 64-bit draw): each
+    U[0, 1) by Kolmogorov-Smirnov, the pair, neighbouring cells and calls uncorrelated, and the
+    13 plane normals floor(13 u) equally likely (chi-square)."""
+    n = 200_000
+    rng = CounterRNG(7, "cpu")
+    u = torch.empty(4, n, dtype=torch.float64)
+    uniform_pair(u[0], u[1], rng.next_key())
+    uniform_pair(u[2], u[3], rng.next_key())
+    a = u.numpy()
+    assert a.min() >= 0.0 and a.max() < 1.0
+    for row in a:
+        assert stats.kstest(row, "uniform").pvalue > 1e-3
+    bound = 5 / math.sqrt(n)
+    for x, y in ((a[0], a[1]), (a[0], a[2]), (a[1], a[3]), (a[0, :-1], a[0, 1:])):
+        assert abs(np.corrcoef(x, y)[0, 1]) < bound
+    k = np.bincount(np.floor(13 * a[0]).astype(int), minlength=13)
+    assert len(k) == 13 and stats.chisquare(k).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("rule", ["at", "at_a"])
+def test_counter_rng_maxwell_boltzmann_and_momentum(make_scene, rule):
+    sc = make_scene(rule, cells=(8, 8, 8), n0=6, dt=0.05, run={"rng": "counter"})
+    sc.fluid.kT = 1.4
+    sim = Simulation(sc)
+    p0 = sim.total_momentum().clone()
+    sim.run(15)
+    assert torch.allclose(sim.total_momentum(), p0, rtol=0, atol=1e-9)
+    v = sim.v_fluid.numpy().ravel() / math.sqrt(1.4)
+    assert stats.kstest(v, "norm").pvalue > 1e-3
+    assert abs(v.var() - 1) < 4 * math.sqrt(2 / v.size)
+
+
+def test_counter_rng_checkpoint_resume_bit_identical(make_scene):
+    def scene():
+        return make_scene("at", cells=(4, 5, 6), n0=5, run={"rng": "counter", "seed": 11})
+    full = Simulation(scene())
+    full.run(12)
+    part = Simulation(scene())
+    part.run(5)
+    st = part.state_dict()
+    resumed = Simulation(scene(), init=False)
+    resumed.load_state_dict(st)
+    resumed.run(7)
+    assert torch.equal(full.v_fluid, resumed.v_fluid) and torch.equal(full.x_fluid, resumed.x_fluid)
+    other = Simulation(make_scene("at", cells=(4, 5, 6), n0=5, run={"rng": "counter", "seed": 12}))
+    other.run(12)
+    assert not torch.equal(full.v_fluid, other.v_fluid)
+
+
+def test_rng_field_validated(make_scene):
+    from engine import InputError
+    with pytest.raises(InputError, match="run.rng"):
+        make_scene("at", run={"rng": "philox"}).validate()

@@ -1,0 +1,182 @@
+"""Conservation laws of the four collision rules, cell by cell, to round-off (float64)."""
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from engine import Simulation
+from engine.fluid.collision import cross
+
+RULES = ["srd", "at", "at_a", "extended"]
+
+
+def _prepare(sim):
+    """Run every plan operation up to (not including) the collision; return the collide op."""
+    ops = sim._ops
+    k = next(i for i, op in enumerate(ops) if op.__name__.startswith("_op_collide"))
+    for op in ops[:k]:
+        op()
+    return ops[k]
+
+
+def _cell_sums(sim, v):
+    b = sim.bins
+    mom = b.cell_sum(v.clone())
+    rc = b.r - b.gather(b.cell_sum(b.r.clone()) / b.counts.clamp(min=1).to(v.dtype))
+    ang = b.cell_sum(cross(rc, v))
+    energy = b.cell_sum((v * v).sum(0, keepdim=True))[0]
+    return mom, ang, energy
+
+
+def _sums_around_collision(sim):
+    """Per-cell (momentum, angular momentum, energy) just before and just after the collision."""
+    collide = _prepare(sim)
+    before = _cell_sums(sim, sim.v_all)
+    collide()
+    return before, _cell_sums(sim, sim.v_all)
+
+
+def scene_for(make_scene, rule, **kw):
+    # extended: a large c makes most cells collide, so the tests exercise the collision branch
+    sc = make_scene(rule, **kw)
+    if rule == "extended":
+        sc.fluid.c = 0.5
+    return sc
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_cell_momentum_conserved(make_scene, rule):
+    sim = Simulation(scene_for(make_scene, rule))
+    sim.run(3)
+    (m0, _, _), (m1, _, _) = _sums_around_collision(sim)
+    assert torch.allclose(m0, m1, rtol=0, atol=1e-11 * float(m0.abs().max()) + 1e-12)
+    # and the velocities did change
+    assert sim.v_fluid.abs().sum() > 0
+
+
+@pytest.mark.parametrize("rule,conserves", [("at_a", True), ("extended", True), ("at", False), ("srd", False)])
+def test_cell_angular_momentum(make_scene, rule, conserves):
+    sim = Simulation(scene_for(make_scene, rule))
+    sim.run(2)
+    (_, L0, _), (_, L1, _) = _sums_around_collision(sim)
+    err = float((L1 - L0).abs().max())
+    if conserves:
+        assert err < 1e-10 * max(1.0, float(L0.abs().max()))
+    else:
+        assert err > 1e-3   # the rule does not conserve it: the check can fail
+
+
+def test_at_a_no_nan_in_sparse_cells(make_scene):
+    """Cells with 0, 1, 2 particles (singular inertia tensors) must not produce NaN."""
+    sim = Simulation(make_scene("at_a", n0=1.0, cells=(8, 8, 8)))
+    for _ in range(5):
+        collide = _prepare(sim)
+        counts = sim.bins.counts
+        assert (counts == 1).any() and (counts == 2).any()
+        _, L0, _ = _cell_sums(sim, sim.v_all)
+        collide()
+        _, L1, _ = _cell_sums(sim, sim.v_all)
+        assert torch.isfinite(sim.v_all).all()
+        assert float((L1 - L0).abs().max()) < 1e-10
+        for op in sim._ops[[o.__name__ for o in sim._ops].index("_op_collide_at_a") + 1:]:
+            op()
+        sim.step_count += 1
+
+
+def test_extended_sparse_cells_finite(make_scene):
+    sc = scene_for(make_scene, "extended", n0=1.5, cells=(8, 8, 8))
+    sim = Simulation(sc)
+    sim.run(20)
+    assert torch.isfinite(sim.v_fluid).all()
+
+
+def test_srd_conserves_energy(make_scene):
+    sim = Simulation(make_scene("srd", n0=8))
+    e0 = sim.kinetic_energy()
+    sim.run(10)
+    assert abs(sim.kinetic_energy() - e0) < 1e-11 * e0
+
+
+def test_srd_cell_energy_conserved_and_thermostat_changes_it(make_scene):
+    sim = Simulation(make_scene("srd"))
+    collide = _prepare(sim)
+    _, _, e0 = _cell_sums(sim, sim.v_all)
+    collide()
+    _, _, e1 = _cell_sums(sim, sim.v_all)
+    assert torch.allclose(e0, e1, rtol=1e-12, atol=1e-12)
+    sc = make_scene("srd")
+    sc.fluid.srd_thermostat = True
+    sim = Simulation(sc)
+    collide = _prepare(sim)
+    m0, _, e0 = _cell_sums(sim, sim.v_all)
+    collide()
+    m1, _, e1 = _cell_sums(sim, sim.v_all)
+    assert torch.allclose(m0, m1, atol=1e-11)
+    assert float((e1 - e0).abs().max()) > 1e-3
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_total_momentum_periodic(make_scene, rule):
+    sim = Simulation(scene_for(make_scene, rule))
+    p0 = sim.total_momentum()
+    sim.run(25)
+    assert float((sim.total_momentum() - p0).abs().max()) < 1e-10
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_lees_edwards_momentum_balance(make_scene, rule):
+    """Under Lees-Edwards shear, p_y and p_z are conserved and p_x changes only by the
+    momentum the boundary hands over to particles crossing it."""
+    sc = scene_for(make_scene, rule, boundaries={"lees_edwards": {"shear_rate": 0.05}})
+    sim = Simulation(sc)
+    p0 = sim.total_momentum()
+    sim.run(30)
+    p1 = sim.total_momentum()
+    assert abs(float(p1[1] - p0[1])) < 1e-10 and abs(float(p1[2] - p0[2])) < 1e-10
+    assert sim.le_momentum != 0.0
+    assert abs(float(p1[0] - p0[0]) - sim.le_momentum) < 1e-9
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_collision_with_wall_ghosts_conserves_momentum(make_scene, rule):
+    """In a slit, the collision conserves the momentum of fluid + ghost particles per cell;
+    the ghosts are present in the cut layers only."""
+    sc = scene_for(make_scene, rule, cells=(6, 6, 5), boundaries={"walls": True})
+    sim = Simulation(sc)
+    sim.run(2)
+    collide = _prepare(sim)
+    assert sim.n_ghost > 0
+    z_ghost = sim.x_all[2, sim.n_fluid:]
+    assert bool(((z_ghost < 0) | (z_ghost > 5)).all())
+    m0, _, _ = _cell_sums(sim, sim.v_all)
+    collide()
+    m1, _, _ = _cell_sums(sim, sim.v_all)
+    assert torch.allclose(m0, m1, atol=1e-11)
+
+
+def test_walls_keep_particles_inside(make_scene):
+    sim = Simulation(make_scene("at", cells=(5, 5, 4), boundaries={"walls": True}))
+    for _ in range(30):
+        sim.step()
+        z = sim.x_fluid[2]
+        assert float(z.min()) >= 0.0 and float(z.max()) <= 4.0
+
+
+@pytest.mark.parametrize("walls", [False, True])
+@pytest.mark.parametrize("compiled", [False, True])
+def test_binning_counts_and_position_sums(make_scene, walls, compiled):
+    """The binning's per-cell counts and sums of r (used by the extended rule for the centre
+    of mass its plane goes through) equal direct index_add_ sums over the binned particles,
+    folded over the periodic images."""
+    sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": compiled})
+    sim = Simulation(sc)
+    sim.run(2)
+    _prepare(sim)
+    b = sim.bins
+    assert b.sr is not None
+    M = b.cell.shape[0]
+    counts = b.cell_sum(torch.ones(1, M, dtype=b.r.dtype))[0]
+    assert torch.equal(b.counts, counts)
+    assert int(counts[b.grid.physical_mask(counts.device)].sum()) == M
+    assert torch.allclose(b.sr, b.cell_sum(b.r.clone()), rtol=0, atol=1e-12)
