@@ -102,11 +102,13 @@ def rods():
     sim = Simulation(sc)
     sim.run(25)
 
+    ops = {op.name: op for op in sim.plan.ops}
+
     def ghosts():
-        sim._op_rod_ghosts()
+        ops["rod_ghosts"](sim)
         sim._rod_ghost, sim.n_ghost = None, 0
 
-    print(f"rod MD (18 rods, 3 substeps) {per_call_ms(sim._op_rod_md):.2f} ms per step; "
+    print(f"rod MD (18 rods, 3 substeps) {per_call_ms(lambda: ops['rod_md'](sim)):.2f} ms per step; "
           f"rod ghosts {per_call_ms(ghosts):.2f} ms per step (slit 60 x 60 x 18, n0 = 20)")
 
 

@@ -9,7 +9,6 @@ import errno
 import json
 import os
 import sys
-import time
 
 from engine.core.errors import InputError, SimulationError
 from engine.core.scene import RULES

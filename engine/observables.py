@@ -12,6 +12,7 @@ import numpy as np
 import torch
 
 from engine.stats import block_error
+from engine.core.operation import Operation
 
 
 class Observer:
@@ -378,3 +379,50 @@ def make_observers(scene):
         if o.flow_field:
             obs.append(FlowField(o.flow_field, scene.box.cells))
     return obs
+
+
+# ---------------------------------------------------------------- plan operations
+class RecordPreCollision(Operation):
+    """RecordPreCollision (plan operation 'record_pre_collision')"""
+    name = "record_pre_collision"
+
+    def what(self):
+        return "velocities before the collision for the collisional momentum flux"
+
+    def buffers(self):
+        return {"pre-collision velocities (3, N+G)": 3 * self.s.M * self.s.isz}
+
+    def when(self):
+        return f"every {self.scene.observables.every} steps"
+
+    def __call__(self, sim):
+        if sim._sampling():
+            sim._pre = sim.v_all.clone()
+
+
+class Measure(Operation):
+    """Sample one observer (engine.observables) after the collision, every `observables.every`
+    steps after the equilibration; the last measurement of a step drops the pre-collision copy."""
+
+    def __init__(self, scene, sizes, index: int, observer, last: bool):
+        super().__init__(scene, sizes)
+        self.index, self.last = index, last
+        self.name = f"measure_{observer.name}"
+        self._what = (observer.__doc__ or "").strip().split("\n")[0]
+        self._buffers = observer.buffer_bytes(sizes.M, sizes.C, sizes.isz)
+
+    def what(self):
+        return self._what
+
+    def buffers(self):
+        return self._buffers
+
+    def when(self):
+        return f"every {self.scene.observables.every} steps after {self.scene.run.equilibration} equilibration steps"
+
+    def __call__(self, sim):
+        o = sim.observers[self.index]
+        if sim._sampling(o.every):
+            o.record(sim.step_count + 1, o.measure(sim, sim._pre))
+        if self.last:
+            sim._pre = None

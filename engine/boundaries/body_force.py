@@ -4,6 +4,7 @@ x += v dt + g dt^2/2, v += g dt."""
 from __future__ import annotations
 
 import torch
+from engine.core.operation import Operation
 
 
 def body_force_acceleration(x, kind: str, g, Ly: float):
@@ -26,3 +27,22 @@ def stream_accelerated(x, v, dt: float, kind: str, g, Ly: float):
     x.add_(v, alpha=dt)
     x[0].add_(ax, alpha=0.5 * dt * dt)
     v[0].add_(ax, alpha=dt)
+
+
+# ---------------------------------------------------------------- plan operations
+class StreamAccelerated(Operation):
+    """StreamAccelerated (plan operation 'stream_accelerated')"""
+    name = "stream_accelerated"
+
+    def what(self):
+        return f"free flight under body force ({self.scene.boundaries.body_force.kind}), x += v dt + g dt^2/2, v += g dt"
+
+    def buffers(self):
+        return self.state_buffers()
+
+    def __call__(self, sim):
+        bf = sim.scene.boundaries.body_force
+        if sim._walls:  # bounce-back needs the acceleration of this step
+            sim._accel_x = (bf.g[0] if bf.kind == "uniform" else
+                             body_force_acceleration(sim.x_fluid, bf.kind, bf.g, sim.cells[1]))
+        stream_accelerated(sim.x_fluid, sim.v_fluid, sim.scene.fluid.dt, bf.kind, bf.g, sim.cells[1])

@@ -4,9 +4,12 @@ binning, images of the top layer carry the velocity jump, which the collision st
 (`unbin_lees_edwards`)."""
 from __future__ import annotations
 
+import math
+
 import torch
 
 from engine.fluid.streaming import wrap_periodic
+from engine.core.operation import Operation
 
 
 def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):
@@ -31,6 +34,35 @@ def lees_edwards_wrap(x, v, cells, offset: float, shear_rate: float):
     return dp
 
 
-def unbin_lees_edwards(v: torch.Tensor, b: Binning):
+def unbin_lees_edwards(v: torch.Tensor, b):
+    """Remove the velocity jump of the Lees-Edwards image particles of binning `b` (fluid.grid.Binning)."""
     if b.le_index is not None and b.le_index.numel() and b.le_dvx != 0.0:
         v[0, b.le_index] += b.le_dvx
+
+
+# ---------------------------------------------------------------- plan operations
+class LeesEdwardsBoundary(Operation):
+    """LeesEdwardsBoundary (plan operation 'lees_edwards_boundary')"""
+    name = "lees_edwards_boundary"
+
+    def what(self):
+        return "Lees-Edwards images in y, x -= offset, v_x -= rate Ly (thesis L6907); periodic x, z"
+
+    def __call__(self, sim):
+        t = sim.time + sim.scene.fluid.dt
+        Lx, Ly, _ = sim.cells
+        sim.le_offset = math.fmod(sim._le_rate * Ly * t, Lx)
+        sim.le_momentum += lees_edwards_wrap(sim.x_fluid, sim.v_fluid, sim.cells, sim.le_offset, sim._le_rate)
+
+
+class LeesEdwardsUnbin(Operation):
+    """LeesEdwardsUnbin (plan operation 'lees_edwards_unbin')"""
+    name = "lees_edwards_unbin"
+
+    def what(self):
+        return "restore v_x of the Lees-Edwards image particles"
+
+    def __call__(self, sim):
+        unbin_lees_edwards(sim.v_all, sim.bins)
+        if sim._pre is not None:      # keep pre-collision velocities in the same frame
+            unbin_lees_edwards(sim._pre, sim.bins)

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import torch
 
+from engine.core.errors import SimulationError
 from engine.fluid.streaming import gather_columns
+from engine.core.operation import Operation
 
 
 def wall_ghost_layers(cells, shift_z: float):
@@ -85,3 +87,39 @@ def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     x[:, out] = xn
     v[:, out] = vn
     return out
+
+
+# ---------------------------------------------------------------- plan operations
+class BounceBackWalls(Operation):
+    """BounceBackWalls (plan operation 'bounce_back_walls')"""
+    name = "bounce_back_walls"
+
+    def what(self):
+        return "no-slip bounce-back at z = 0, Lz at the crossing point (thesis L3225)"
+
+    def __call__(self, sim):
+        accel = getattr(sim, "_accel_x", None)
+        bounce_back_walls(sim.x_fluid, sim.v_fluid, float(sim.cells[2]), sim.scene.fluid.dt, accel, ws=sim.ws)
+
+
+class WallGhosts(Operation):
+    """WallGhosts (plan operation 'wall_ghosts')"""
+    name = "wall_ghosts"
+
+    def what(self):
+        return "ghost particles in the wall parts of cut cells, eq. (3.16) thesis L3260"
+
+    def buffers(self):
+        return {"ghost random numbers (6, G)": 6 * self.s.G * self.s.isz}
+
+    def __call__(self, sim):
+        f = sim.scene.fluid
+        gx, gv = fill_wall_ghosts(sim.cells, sim._shift.tolist(), f.n0, f.kT, f.mass, sim.gen,
+                                  sim.dtype, sim.device)
+        ng = gx.shape[1]
+        cap = sim._x.shape[1] - sim.n_fluid
+        if ng > cap:
+            raise SimulationError(f"step {sim.step_count}: {ng} ghost particles exceed the buffer of {cap}")
+        sim.n_ghost = ng
+        sim._x[:, sim.n_fluid:sim.n_fluid + ng] = gx
+        sim._v[:, sim.n_fluid:sim.n_fluid + ng] = gv

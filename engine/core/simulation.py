@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import sys
 import time
 import warnings
@@ -21,18 +20,11 @@ import warnings
 import torch
 
 from engine.core import checkpoint
-from engine.fluid.collision import collide_at, collide_at_a, collide_extended, collide_srd
 from engine.core.errors import InputError, SimulationError
 from engine.fluid.grid import Grid, bin_particles
-from engine.boundaries.walls import fill_wall_ghosts
-from engine.boundaries.lees_edwards import unbin_lees_edwards
 from engine.core.workspace import Workspace
 from engine.observables import make_observers
 from engine.core.plan import compile_plan
-from engine.boundaries.body_force import body_force_acceleration, stream_accelerated
-from engine.boundaries.walls import bounce_back_walls
-from engine.fluid.streaming import gather_columns, stream, wrap_box
-from engine.boundaries.lees_edwards import lees_edwards_wrap
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
@@ -67,14 +59,7 @@ class Simulation:
         self.last_chi = None
         self._pre = None
         self.observers = make_observers(scene) if (scene.observables.any() or scene.rods.enabled) else []
-        # all measure_* operations of the plan run as one `observe` operation at their place
-        self._ops = []
-        for op in self.plan.ops:
-            if op.name.startswith("measure_"):
-                if self._op_observe not in self._ops:
-                    self._ops.append(self._op_observe)
-            else:
-                self._ops.append(getattr(self, "_op_" + op.name))
+        self._ops = list(self.plan.ops)     # engine.core.operation: each applies itself to this state
         self._sort_interval = scene.sort_interval()
         self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
         self._walls = scene.boundaries.walls.enabled
@@ -182,69 +167,6 @@ class Simulation:
         """Farthest any rod sphere centre moved since the occupancy was built."""
         return self._rod_motion(self._rod_occ_pos, self._rod_occ_axis)
 
-    def _op_bounce_back_rods(self):
-        from engine.rods.coupling import bounce_back_rods
-        # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
-        # moved by more than half its margin since it was built: it then still covers every
-        # point within 0.25 a0 of every rod.
-        if getattr(self, "_rod_occ", None) is None or self._rod_reach() > 0.5 * self._rod_occ.margin:
-            self._rod_occ = self._rod_occupancy()
-            self._rod_occ_pos, self._rod_occ_axis = self.rods.position.clone(), self.rods.axis.clone()
-        reach = self._rod_reach()
-        cap = self._rod_occ.margin - reach      # farther than this from every rod not listed in its cell
-        self._rod_bb_ref = (self.rods.position.clone(), self.rods.axis.clone())
-        # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
-        # distance from the rod surfaces; a step lowers it by the particle's path and the rods'
-        # motion (kernels.rod_skin). Only particles whose bound falls below the rods' predicted
-        # motion in this step's MD are tested (exact clearance, bounce-back); the others can be
-        # neither inside a rod now nor covered by one after the MD (checked in the repair).
-        # The skin pays where a particle's path per step is small against the margin (extended
-        # and AT+a time steps); at dt = 0.1 nearly every bound would run out every step.
-        N, dt = self.n_fluid, self.scene.fluid.dt
-        cl = getattr(self, "_rod_cl", None)
-        if not self._rod_skin_on or cl is None or cl.shape[0] != N:
-            near, self._rod_skin = None, cap            # all particles in cells of the occupancy
-        else:
-            D = 2.0 * self._rod_md_motion + 1e-3
-            par = torch.tensor([dt, self._rod_pending + self._accel_bound * dt * dt, D], dtype=self.dtype,
-                               device=self.device)
-            flag = self.ws.get("rod_flag", (N,), dtype=torch.uint8)
-            v = self.v_fluid
-            self.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
-            low = torch.nonzero(flag).squeeze(1)
-            x = self.x_fluid
-            covered = self._rod_occ.near(gather_columns(x, low))
-            cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
-            near, self._rod_skin = low.index_select(0, covered), min(D, cap)
-        dP, dL, n, self._rod_near = bounce_back_rods(self.x_fluid, self.v_fluid, self.scene.fluid.mass,
-                                                     dt, self.rods, self.rod_shape,
-                                                     self.rod_box, self.rod_periodic, self._rod_occ, near=near)
-        tested, clear = self._rod_near
-        if not self._rod_skin_on:
-            self._rod_cl = None
-        else:
-            if near is None:
-                self._rod_cl = torch.full((N,), cap, dtype=self.dtype, device=self.device)
-            self._rod_cl.index_copy_(0, tested, torch.clamp(clear, max=cap))
-        self._rod_pending = 0.0
-        self._rod_dP += dP
-        self._rod_dL += dL
-        self.rod_stats["bounced"] += n
-        self.rod_stats["tested"] = self.rod_stats.get("tested", 0) + int(tested.numel())
-
-    def _op_rod_ghosts(self):
-        from engine.rods.coupling import fill_rod_ghosts
-        f = self.scene.fluid
-        gx, gv, rod = fill_rod_ghosts(self._shift, f.n0, f.kT, f.mass, self.rods, self.rod_shape, self.rod_box,
-                                      self.rod_periodic, self.gen, self.dtype, self.device, kernels=self.ws.k,
-                                      counter_rng=self.ws.counter_rng)
-        start = self.n_fluid + self.n_ghost
-        self._ensure_capacity(start + gx.shape[1])
-        self._x[:, start:start + gx.shape[1]] = gx
-        self._v[:, start:start + gx.shape[1]] = gv
-        self.n_ghost += gx.shape[1]
-        self._rod_ghost = (start, gx, gv, rod)
-
     def _ensure_capacity(self, n):
         cap = self._x.shape[1]
         if n <= cap:
@@ -255,64 +177,6 @@ class Simulation:
             t = torch.zeros(3, new, dtype=old.dtype, device=old.device)
             t[:, :cap] = old
             setattr(self, name, t)
-
-    def _op_rod_ghost_momentum(self):
-        from engine.rods.coupling import ghost_momentum_to_rods
-        start, gx, gv, rod = self._rod_ghost
-        if gx.shape[1]:
-            v_after = self._v[:, start:start + gx.shape[1]]
-            dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, self.scene.fluid.mass, self.rods,
-                                            self.rod_box, self.rod_periodic, kernels=self.ws.k)
-            self._rod_dP += dP
-            self._rod_dL += dL
-        self._rod_ghost = None
-
-    def _op_rod_md(self):
-        """Fluid impulses of this step to the rods, then the MD substeps (thesis L3340-L3460)."""
-        st = self.rods
-        st.momentum = st.momentum + self._rod_dP
-        st.angular_momentum = st.angular_momentum + self._rod_dL
-        self._rod_dP.zero_()
-        self._rod_dL.zero_()
-        # The MD works on a few hundred spheres: on CPU its small ops are faster on one thread
-        # (4.7 against 7.0 ms per step for 18 rods, 3 substeps, measured); no effect on CUDA.
-        threads = torch.get_num_threads()
-        if self.device.type == "cpu" and threads > 1:
-            torch.set_num_threads(1)
-        try:
-            self.rod_integrator.step(st)
-        finally:
-            if torch.get_num_threads() != threads:
-                torch.set_num_threads(threads)
-        for i in range(3):
-            if self.rod_periodic[i]:
-                st.position[:, i] = torch.remainder(st.position[:, i], self.rod_box[i])
-
-    def _op_repair_overlaps(self):
-        from engine.rods.coupling import repair_overlaps
-        moved = self._rod_motion(*self._rod_bb_ref)    # sphere-centre motion in the MD
-        if self._rod_reach() < 0.4 and moved <= self._rod_skin:
-            # only particles tested at the bounce-back and closer to a rod surface than the rods
-            # moved can now be covered (fluid positions have not changed since; the others are
-            # farther than the skin)
-            near_idx, clear = self._rod_near
-            near, occ = near_idx[clear < moved + 1e-6], self._rod_occ
-        else:               # search all particles again
-            self._rod_occ, self._rod_cl = None, None
-            near, occ = None, self._rod_occupancy()
-        dP, dL, n, relocated = repair_overlaps(self.x_fluid, self.v_fluid, self.scene.fluid.mass, self.rods,
-                                               self.rod_shape, self.rod_box, self.rod_periodic,
-                                               occ, near=near, gen=self.gen)
-        self.rod_stats["relocated"] = self.rod_stats.get("relocated", 0) + relocated
-        self.rods.momentum = self.rods.momentum + dP
-        self.rods.angular_momentum = self.rods.angular_momentum + dL
-        if self.rod_integrator.constraint is not None:
-            self.rod_integrator.constraint.apply(self.rods)
-        self.rod_stats["repaired"] += n
-        if self._rod_cl is not None:
-            self._rod_cl.index_fill_(0, near, 0.0)   # repaired (or relocated) particles: retest
-            self._rod_pending = moved
-        self._rod_md_motion = moved
 
     # ---------------------------------------------------------------- views
     @property
@@ -360,64 +224,6 @@ class Simulation:
         self.v_fluid.copy_(v)
 
     # ---------------------------------------------------------------- operations
-    def _op_stream(self):
-        stream(self.x_fluid, self.v_fluid, self.scene.fluid.dt)
-
-    def _op_stream_periodic(self):
-        x, v = self.x_fluid, self.v_fluid
-        Lx, Ly, Lz = (float(c) for c in self.cells)
-        self.ws.k.stream_wrap(x[0], x[1], x[2], v[0], v[1], v[2], self.scene.fluid.dt, Lx, Ly, Lz)
-
-    def _op_stream_accelerated(self):
-        bf = self.scene.boundaries.body_force
-        if self._walls:  # bounce-back needs the acceleration of this step
-            self._accel_x = (bf.g[0] if bf.kind == "uniform" else
-                             body_force_acceleration(self.x_fluid, bf.kind, bf.g, self.cells[1]))
-        stream_accelerated(self.x_fluid, self.v_fluid, self.scene.fluid.dt, bf.kind, bf.g, self.cells[1])
-
-    def _op_wrap_periodic(self):
-        x = self.x_fluid
-        if self._walls:
-            self.ws.k.wrap_xy(x[0], x[1], float(self.cells[0]), float(self.cells[1]))
-            return
-        wrap_box(x, self._L, self._inv_L, self.ws.get("wrap_tmp", x.shape))
-
-    def _op_lees_edwards_boundary(self):
-        t = self.time + self.scene.fluid.dt
-        Lx, Ly, _ = self.cells
-        self.le_offset = math.fmod(self._le_rate * Ly * t, Lx)
-        self.le_momentum += lees_edwards_wrap(self.x_fluid, self.v_fluid, self.cells, self.le_offset, self._le_rate)
-
-    def _op_bounce_back_walls(self):
-        accel = getattr(self, "_accel_x", None)
-        bounce_back_walls(self.x_fluid, self.v_fluid, float(self.cells[2]), self.scene.fluid.dt, accel, ws=self.ws)
-
-    def _op_grid_shift(self):
-        self._shift = torch.rand(3, generator=self.gen, dtype=self.dtype, device=self.device)
-
-    def _op_wall_ghosts(self):
-        f = self.scene.fluid
-        gx, gv = fill_wall_ghosts(self.cells, self._shift.tolist(), f.n0, f.kT, f.mass, self.gen,
-                                  self.dtype, self.device)
-        ng = gx.shape[1]
-        cap = self._x.shape[1] - self.n_fluid
-        if ng > cap:
-            raise SimulationError(f"step {self.step_count}: {ng} ghost particles exceed the buffer of {cap}")
-        self.n_ghost = ng
-        self._x[:, self.n_fluid:self.n_fluid + ng] = gx
-        self._v[:, self.n_fluid:self.n_fluid + ng] = gv
-
-    def _op_bin_cells(self):
-        try:
-            self._bin()
-        except SimulationError as exc:
-            if self.rods is not None and not all(bool(torch.isfinite(t).all()) for t in (
-                    self.rods.position, self.rods.momentum, self.rods.angular_momentum)):
-                raise SimulationError(
-                    f"step {self.step_count + 1}: the rod state is NaN/Inf (and has spread to the fluid) "
-                    f"(likely cause: too few rods.substeps for rods.epsilon = {self.scene.rods.epsilon:g}, "
-                    f"or dt too large)") from None
-            raise SimulationError(f"step {self.step_count + 1}: {exc}") from None
 
     def _bin(self):
         self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
@@ -430,51 +236,10 @@ class Simulation:
         eq = self.scene.run.equilibration
         return s > eq and (s - eq) % (every or self.scene.observables.every) == 0
 
-    def _op_record_pre_collision(self):
-        if self._sampling():
-            self._pre = self.v_all.clone()
-
-    def _op_collide_srd(self):
-        f = self.scene.fluid
-        collide_srd(self.v_all, self.bins, self.gen, self.ws, f.srd_angle, f.srd_thermostat, **self._rule_kw)
-
-    def _op_collide_at(self):
-        collide_at(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
-
-    def _op_collide_at_a(self):
-        collide_at_a(self.v_all, self.bins, self.gen, self.ws, **self._rule_kw)
-
-    def _op_collide_extended(self):
-        f = self.scene.fluid
-        self.last_chi = collide_extended(self.v_all, self.bins, self.gen, self.ws, f.c, f.probability,
-                                         f.angular_momentum, **self._rule_kw)
-
-    def _op_observe(self):
-        for o in self.observers:
-            if self._sampling(o.every):
-                o.record(self.step_count + 1, o.measure(self, self._pre))
-        self._pre = None
-
-    def _op_lees_edwards_unbin(self):
-        unbin_lees_edwards(self.v_all, self.bins)
-        if self._pre is not None:      # keep pre-collision velocities in the same frame
-            unbin_lees_edwards(self._pre, self.bins)
-
-    def _op_sort_by_cell(self):
-        # from the first step on (the initial placement is random), then every sort_interval steps
-        if self.step_count % self._sort_interval:
-            return
-        perm = torch.sort(self.bins.cell[:self.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
-        for t in (self.x_fluid, self.v_fluid):
-            for i in range(3):        # row by row: the fluid rows are views of a larger buffer
-                t[i].copy_(t[i].index_select(0, perm))
-        if getattr(self, "_rod_cl", None) is not None:
-            self._rod_cl = self._rod_cl.index_select(0, perm)
-
     # ---------------------------------------------------------------- driving
     def step(self):
         for op in self._ops:
-            op()
+            op(self)
         self.n_ghost = 0
         self.step_count += 1
         self.time += self.scene.fluid.dt
@@ -484,9 +249,9 @@ class Simulation:
         sync = torch.cuda.synchronize if self.device.type == "cuda" else (lambda: None)
         for op in self._ops:
             t0 = time.perf_counter()
-            op()
+            op(self)
             sync()
-            name = op.__name__[4:]
+            name = op.name
             timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
         self.n_ghost = 0
         self.step_count += 1

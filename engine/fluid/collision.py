@@ -15,6 +15,7 @@ import torch
 
 from engine.fluid.grid import Binning
 from engine.core.workspace import Workspace
+from engine.core.operation import Operation
 
 
 def cross(a: torch.Tensor, b: torch.Tensor, out: torch.Tensor | None = None) -> torch.Tensor:
@@ -309,3 +310,84 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         table += omega + xc
     ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
     return collides
+
+
+# ---------------------------------------------------------------- plan operations
+class CollideSRD(Operation):
+    """CollideSRD (plan operation 'collide_srd')"""
+    name = "collide_srd"
+
+    def what(self):
+        f = self.scene.fluid
+        return "SRD rotation of relative velocities, eq. (3.2) thesis L2712" + (
+            " + cell thermostat (thesis L2751)" if f.srd_thermostat else "")
+
+    def buffers(self):
+        s, f = self.s, self.scene.fluid
+        out = {"cell mean velocity + axis (6, C)": 6 * s.C * s.isz}
+        if f.srd_thermostat:
+            out["gathered u, axis, relative velocities (9, N+G)"] = 9 * s.M * s.isz
+            out["cell energies and Gamma draws (3, C)"] = 3 * s.C * s.isz
+        return out
+
+    def __call__(self, sim):
+        f = sim.scene.fluid
+        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, **sim._rule_kw)
+
+
+class CollideAT(Operation):
+    """CollideAT (plan operation 'collide_at')"""
+    name = "collide_at"
+
+    def what(self):
+        return "MPCD-AT, eq. (3.3) thesis L2790"
+
+    def buffers(self):   # per-particle gathers and sums are fused (engine.core.kernels): per-cell tables only
+        s = self.s
+        return {"thermal draws (3, N+G)": 3 * s.M * s.isz, "cell means (3, C)": 3 * s.C * s.isz}
+
+    def __call__(self, sim):
+        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)
+
+
+class CollideATa(Operation):
+    """CollideATa (plan operation 'collide_at_a')"""
+    name = "collide_at_a"
+
+    def what(self):
+        return "MPCD-AT+a with angular-momentum conservation, thesis L2797"
+
+    def buffers(self):
+        s = self.s
+        return {"thermal draws (3, N+G)": 3 * s.M * s.isz,
+                "cell sums incl. inertia tensors (15, C)": 15 * s.C * s.isz,
+                "cell mean, omega, centre (9, C)": 9 * s.C * s.isz}
+
+    def __call__(self, sim):
+        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)
+
+
+class CollideExtended(Operation):
+    """CollideExtended (plan operation 'collide_extended')"""
+    name = "collide_extended"
+
+    def what(self):
+        f = self.scene.fluid
+        return ("extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090" + f", {f.probability} probability"
+                + (", angular-momentum correction" if f.angular_momentum else ""))
+
+    def buffers(self):
+        # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
+        s = self.s
+        out = {"half flags, normal velocities (2, N+G)": 2 * s.M * s.isz, "colliding flags (N+G) uint8": s.M,
+               "cell draws, normals, half sums (9, C)": 9 * s.C * s.isz, "cell slots (C) int64": 8 * s.C}
+        if self.scene.fluid.angular_momentum:
+            # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
+            # (<chi> = 0.05 measured at the papers' c = 0.01; sized for up to C/10)
+            out["colliding-cell sums incl. inertia tensors (28, C/10)"] = 28 * s.C * s.isz // 10
+        return out
+
+    def __call__(self, sim):
+        f = sim.scene.fluid
+        sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
+                                         f.angular_momentum, **sim._rule_kw)

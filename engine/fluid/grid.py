@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import torch
 
 from engine.core.errors import SimulationError
+from engine.core.operation import Operation
 
 
 class Grid:
@@ -169,3 +170,65 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
                    le_index=le_index, le_dvx=le_dvx, sr=sr)
 
 
+# ---------------------------------------------------------------- plan operations
+class GridShift(Operation):
+    """GridShift (plan operation 'grid_shift')"""
+    name = "grid_shift"
+
+    def what(self):
+        return "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"
+
+    def __call__(self, sim):
+        sim._shift = torch.rand(3, generator=sim.gen, dtype=sim.dtype, device=sim.device)
+
+
+class BinCells(Operation):
+    """BinCells (plan operation 'bin_cells')"""
+    name = "bin_cells"
+
+    def what(self):
+        return "cell index and position inside the cell" + (", Lees-Edwards images" if self.s.le else "")
+
+    def buffers(self):
+        s = self.s
+        out = {"cell index (N+G) int64": 8 * s.M, "position in cell (3, N+G)": 3 * s.M * s.isz,
+               "cell counts (C)": s.C * s.isz}
+        if self.scene.fluid.rule == "extended" and not s.le:
+            out["sums of r (3, C)"] = 3 * s.C * s.isz
+        return out
+
+    def __call__(self, sim):
+        try:
+            sim._bin()
+        except SimulationError as exc:
+            if sim.rods is not None and not all(bool(torch.isfinite(t).all()) for t in (
+                    sim.rods.position, sim.rods.momentum, sim.rods.angular_momentum)):
+                raise SimulationError(
+                    f"step {sim.step_count + 1}: the rod state is NaN/Inf (and has spread to the fluid) "
+                    f"(likely cause: too few rods.substeps for rods.epsilon = {sim.scene.rods.epsilon:g}, "
+                    f"or dt too large)") from None
+            raise SimulationError(f"step {sim.step_count + 1}: {exc}") from None
+
+
+class SortByCell(Operation):
+    """SortByCell (plan operation 'sort_by_cell')"""
+    name = "sort_by_cell"
+
+    def what(self):
+        return "reorder particles by cell for memory locality"
+
+    def buffers(self):
+        return {"sorted keys and permutation (2, N) int64": 16 * self.s.N, "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
+
+    def when(self):
+        return f"first step, then every {self.scene.sort_interval()} steps"
+
+    def __call__(self, sim):
+        if sim.step_count % sim._sort_interval:
+            return
+        perm = torch.sort(sim.bins.cell[:sim.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
+        for t in (sim.x_fluid, sim.v_fluid):
+            for i in range(3):        # row by row: the fluid rows are views of a larger buffer
+                t[i].copy_(t[i].index_select(0, perm))
+        if getattr(sim, "_rod_cl", None) is not None:
+            sim._rod_cl = sim._rod_cl.index_select(0, perm)

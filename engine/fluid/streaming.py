@@ -3,6 +3,7 @@ shear boundaries and no-slip bounce-back at slit walls (physics.md sec. 1 and 3)
 from __future__ import annotations
 
 import torch
+from engine.core.operation import Operation
 
 
 def stream(x, v, dt: float):
@@ -31,3 +32,47 @@ def gather_columns(x, idx):
     return torch.stack([x[i].index_select(0, idx) for i in range(3)])
 
 
+# ---------------------------------------------------------------- plan operations
+class Stream(Operation):
+    """Stream (plan operation 'stream')"""
+    name = "stream"
+
+    def what(self):
+        return "free flight x += v dt, eq. (1) paper I"
+
+    def buffers(self):
+        return self.state_buffers()
+
+    def __call__(self, sim):
+        stream(sim.x_fluid, sim.v_fluid, sim.scene.fluid.dt)
+
+
+class StreamPeriodic(Operation):
+    """StreamPeriodic (plan operation 'stream_periodic')"""
+    name = "stream_periodic"
+
+    def what(self):
+        return "free flight x += v dt, eq. (1) paper I, folded into the periodic box"
+
+    def buffers(self):
+        return self.state_buffers()
+
+    def __call__(self, sim):
+        x, v = sim.x_fluid, sim.v_fluid
+        Lx, Ly, Lz = (float(c) for c in sim.cells)
+        sim.ws.k.stream_wrap(x[0], x[1], x[2], v[0], v[1], v[2], sim.scene.fluid.dt, Lx, Ly, Lz)
+
+
+class WrapPeriodic(Operation):
+    """WrapPeriodic (plan operation 'wrap_periodic')"""
+    name = "wrap_periodic"
+
+    def what(self):
+        return "fold into the periodic box" + (" (x, y)" if self.scene.boundaries.walls.enabled else " (x, y, z)")
+
+    def __call__(self, sim):
+        x = sim.x_fluid
+        if sim._walls:
+            sim.ws.k.wrap_xy(x[0], x[1], float(sim.cells[0]), float(sim.cells[1]))
+            return
+        wrap_box(x, sim._L, sim._inv_L, sim.ws.get("wrap_tmp", x.shape))

@@ -31,6 +31,7 @@ import torch
 from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, rotate_about
 from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _min_image, _periodic_flags, _spheres, wca_energy_force)
 from engine.rods.geometry import dot3
+from engine.core.operation import Operation
 
 PAIR_BLOCK = 512         # the padded pair list grows in blocks (few distinct compiled shapes)
 
@@ -220,3 +221,40 @@ class FusedRodMD:
                         state.torque, offsets, *self._pairs, self._x_ref, self.substeps, self.md_dt,
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
                         self.periodic, self.walls, self.constraint is not None, self.harmonic)
+
+
+# ---------------------------------------------------------------- plan operations
+class RodMD(Operation):
+    """Fluid impulses of this step to the rods, then the MD substeps (thesis L3340-L3460)."""
+    name = "rod_md"
+
+    def what(self):
+        sc = self.scene
+        conf = {"none": "", "constraint": ", midplane constraint (paper II L8100)",
+                "harmonic": ", harmonic midplane potential (paper 4 L9425)"}[sc.rods.confinement]
+        return (f"{sc.rods.md_substeps(sc.fluid)} MD substeps: WCA eps = {sc.rods.epsilon:g} kBT"
+                f"{' + walls' if sc.boundaries.walls.enabled else ''}, symplectic rigid-body integrator "
+                f"eqs. (3.20)-(3.23){conf}")
+
+    def buffers(self):
+        return {"rod state (12, R) float64": 12 * 8 * self.s.R}
+
+    def __call__(self, sim):
+        st = sim.rods
+        st.momentum = st.momentum + sim._rod_dP
+        st.angular_momentum = st.angular_momentum + sim._rod_dL
+        sim._rod_dP.zero_()
+        sim._rod_dL.zero_()
+        # The MD works on a few hundred spheres: on CPU its small ops are faster on one thread
+        # (4.7 against 7.0 ms per step for 18 rods, 3 substeps, measured); no effect on CUDA.
+        threads = torch.get_num_threads()
+        if sim.device.type == "cpu" and threads > 1:
+            torch.set_num_threads(1)
+        try:
+            sim.rod_integrator.step(st)
+        finally:
+            if torch.get_num_threads() != threads:
+                torch.set_num_threads(threads)
+        for i in range(3):
+            if sim.rod_periodic[i]:
+                st.position[:, i] = torch.remainder(st.position[:, i], sim.rod_box[i])

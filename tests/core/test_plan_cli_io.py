@@ -64,7 +64,7 @@ def test_plan_drives_the_simulation():
     """The operations a simulation runs are exactly the plan's (observers as one operation)."""
     sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "at"}, "boundaries": {"walls": True}})
     sim = Simulation(sc)
-    assert [op.__name__[4:] for op in sim._ops] == sim.plan.names
+    assert [op.name for op in sim._ops] == sim.plan.names and all(callable(op) for op in sim._ops)
 
 
 def _run_cli(*args):
@@ -151,15 +151,16 @@ def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_pa
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(scene))
     assert main(["run", str(p), "--out", str(tmp_path / "full"), "--resume", "auto", "--quiet"]) == 0
-    orig = Simulation._op_grid_shift
+    from engine.fluid.grid import GridShift
+    orig = GridShift.__call__
 
-    def term_at_37(self):
-        if self.step_count == 37:
+    def term_at_37(self, sim):
+        if sim.step_count == 37:
             os.kill(os.getpid(), signal.SIGTERM)
-        orig(self)
-    monkeypatch.setattr(Simulation, "_op_grid_shift", term_at_37)
+        orig(self, sim)
+    monkeypatch.setattr(GridShift, "__call__", term_at_37)
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--quiet"]) == 128 + signal.SIGTERM
-    monkeypatch.setattr(Simulation, "_op_grid_shift", orig)
+    monkeypatch.setattr(GridShift, "__call__", orig)
     meta = json.loads((tmp_path / "part" / "run.json").read_text())
     assert meta["status"] == "failed" and "SIGTERM" in meta["message"] and meta["step"] == 38
     assert checkpoint.load(tmp_path / "part" / "checkpoint.pt")["step"] == 38
@@ -191,10 +192,12 @@ def test_failed_run_is_not_marked_complete(tmp_path, monkeypatch):
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(scene))
 
-    def boom(self):
-        if self.step_count == 5:
+    from engine.fluid.grid import GridShift
+
+    def boom(self, sim):
+        if sim.step_count == 5:
             raise SimulationError("step 5: temperature is NaN (test)")
-    monkeypatch.setattr(Simulation, "_op_grid_shift", boom)
+    monkeypatch.setattr(GridShift, "__call__", boom)
     assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 1
     meta = json.loads((tmp_path / "r" / "run.json").read_text())
     assert meta["status"] == "failed" and "temperature" in meta["message"]

@@ -14,10 +14,10 @@ RULES = ["srd", "at", "at_a", "extended"]
 def _prepare(sim):
     """Run every plan operation up to (not including) the collision; return the collide op."""
     ops = sim._ops
-    k = next(i for i, op in enumerate(ops) if op.__name__.startswith("_op_collide"))
+    k = next(i for i, op in enumerate(ops) if op.name.startswith("collide"))
     for op in ops[:k]:
-        op()
-    return ops[k]
+        op(sim)
+    return lambda: ops[k](sim)
 
 
 def _cell_sums(sim, v):
@@ -79,8 +79,8 @@ def test_at_a_no_nan_in_sparse_cells(make_scene):
         _, L1, _ = _cell_sums(sim, sim.v_all)
         assert torch.isfinite(sim.v_all).all()
         assert float((L1 - L0).abs().max()) < 1e-10
-        for op in sim._ops[[o.__name__ for o in sim._ops].index("_op_collide_at_a") + 1:]:
-            op()
+        for op in sim._ops[[o.name for o in sim._ops].index("collide_at_a") + 1:]:
+            op(sim)
         sim.step_count += 1
 
 
