@@ -111,8 +111,12 @@ def load(path) -> dict:
     except IsADirectoryError:
         raise CheckpointError(path, "is a directory, not a checkpoint")
     except Exception as exc:                    # truncated, garbage, planted code, flipped bytes
-        first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(path, f"unreadable checkpoint ({type(exc).__name__}: {first})") from None
+        if type(exc).__name__ == "UnpicklingError":
+            why = "not a checkpoint of plain tensors and containers (weights_only=True refuses anything else)"
+        else:
+            first = str(exc).strip().splitlines()[0][:100] if str(exc).strip() else ""
+            why = f"{type(exc).__name__}{': ' + first if first else ''}"
+        raise CheckpointError(path, f"unreadable checkpoint, truncated or corrupt ({why})") from None
     if not isinstance(state, dict) or "checksum" not in state:
         raise CheckpointError(path, "not a squirmer-mpcd checkpoint (no checksum)")
     if checksum(state) != state["checksum"]:
