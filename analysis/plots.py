@@ -56,6 +56,7 @@ def plot_phi_loc_distribution(bin_centers, distribution, label=None, ax=None):
     """P(φ_loc) against φ_loc (paper II fig. 7a)."""
     ax = _axes(ax)
     ax.plot(bin_centers, distribution, label=label)
+    ax.set_xlim(0.0, 1.0)                  # φ_loc = A_rod / A_cell lies in (0, 1]
     ax.set_xlabel("local area fraction φ_loc")
     ax.set_ylabel("P(φ_loc)")
     if label is not None:
@@ -76,20 +77,25 @@ def plot_velocity_correlation(r, c_v_normalized, rod_length, label=None, ax=None
 
 
 def plot_power_spectrum(spectrum, label=None, ax=None):
-    """E(k) against k / k_c on log-log axes with the fitted power laws (paper 4 fig. 6)."""
+    """E(k) against k / k_c on log-log axes over the whole k range, with the fitted power laws
+    (paper 4 fig. 6). Negative values (finite runs) are drawn as |E| with open markers."""
     ax = _axes(ax)
     k, e = spectrum.k / spectrum.k_c, spectrum.spectrum
-    positive = e > 0
-    ax.loglog(k[positive], e[positive], label=label)
+    positive, negative = e > 0, e < 0
+    ax.loglog(k[positive], e[positive], label=label or "E(k)")
+    if negative.any():
+        ax.loglog(k[negative], -e[negative], "o", mfc="none", ms=3, color="0.5", label="|E(k)|, E < 0")
     for fit, style in ((spectrum.low_k_fit, "--"), (spectrum.high_k_fit, ":")):
         if np.isfinite(fit.exponent):
             kk = np.geomspace(fit.x_min, fit.x_max, 20)
             ax.loglog(kk / spectrum.k_c, fit.amplitude * kk ** fit.exponent, style, color="k",
-                      label=f"k^{fit.exponent:.2f}")
+                      label=f"fit k^{fit.exponent:.2f} (R² {fit.r_squared:.2f})")
     ax.axvline(1.0, color="0.7", lw=0.8)
-    ax.set_xlabel("k / k_c")
+    ax.axvline(0.2, color="0.85", lw=0.8, ls="--")
+    ax.set_xlim(k.min(), k.max())
+    ax.set_xlabel("k / k_c   (k_c = 2π / l_S)")
     ax.set_ylabel("E(k)")
-    ax.legend(frameon=False, fontsize="small")
+    ax.legend(frameon=False, fontsize="x-small")
     return ax
 
 
@@ -111,6 +117,8 @@ def plot_snapshot(box, positions, orientations, geometry: RodGeometry, ax=None, 
     ax.set_xlim(-0.5 * box.Lx, 0.5 * box.Lx)
     ax.set_ylim(-0.5 * box.Ly, 0.5 * box.Ly)
     ax.set_aspect("equal")
+    ax.set_xlabel("x / a0")
+    ax.set_ylabel("y / a0")
     fig.colorbar(lines, ax=ax, label="orientation angle φ")
     return ax
 
