@@ -64,17 +64,16 @@ def write_rod_trajectory(path, box_edges, positions, orientations, velocities,
         angular_velocities = np.zeros_like(positions)
     data = dict(position=positions, orientation=orientations, velocity=velocities,
                 angular_velocity=angular_velocities)
+    from engine.core import h5md
     with h5py.File(path, "w") as f:
-        f.create_group("h5md").attrs["version"] = np.array([1, 1], dtype=np.int32)
-        box = f.create_group(f"{ROD_GROUP}/box")
-        box.attrs["dimension"] = 3
-        box.attrs["boundary"] = np.array(["periodic", "periodic", "none"], dtype=h5py.string_dtype())
-        box.create_dataset("edges", data=np.asarray(box_edges, dtype=np.float64))
+        h5md.write_header(f, "squirmer-mpcd analysis", "test writer")
+        h5md.write_box(f.require_group(ROD_GROUP), box_edges, ["periodic", "periodic", "none"])
         for name, value in data.items():
             g = f.create_group(f"{ROD_GROUP}/{name}")
             g.create_dataset("step", data=steps)
             g.create_dataset("time", data=np.asarray(times, dtype=np.float64))
             g.create_dataset("value", data=np.asarray(value, dtype=np.float64))
+            h5md.set_units(g, name)
         p = f.create_group("parameters")
         for key, value in parameters.items():
             p.attrs[key] = value
@@ -190,7 +189,14 @@ def read_rod_trajectory(path, check_area_fraction=True) -> RodTrajectory:
         box_name = f"{ROD_GROUP}/box"
         if box_name not in f:
             raise TrajectoryError(path, box_name, "missing")
-        edges = _dataset(f, path, f"{box_name}/edges", 1).astype(np.float64)
+        if isinstance(f.get(f"{box_name}/edges"), h5py.Group):      # time-dependent box (H5MD allows it)
+            series = _dataset(f, path, f"{box_name}/edges/value", 2).astype(np.float64)
+            if series.shape[0] == 0 or not np.allclose(series, series[:1]):
+                raise TrajectoryError(path, f"{box_name}/edges/value",
+                                      "a time-dependent box whose edges change (the analysis needs a fixed box)")
+            edges = series[0]
+        else:
+            edges = _dataset(f, path, f"{box_name}/edges", 1).astype(np.float64)
         dim = int(f[box_name].attrs.get("dimension", edges.size))
         if edges.size != dim or dim != 3:
             raise TrajectoryError(path, f"{box_name}/edges",

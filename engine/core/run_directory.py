@@ -27,7 +27,9 @@ import h5py
 import numpy as np
 import torch
 
-VERSION = "0.1.0"
+from engine.core import h5md
+
+from engine.core.provenance import VERSION, provenance  # noqa: E402
 
 
 def atomic_write_json(path, data):
@@ -152,7 +154,7 @@ class RunDirectory:
                                       "python": platform.python_version(), "h5py": h5py.__version__},
                          "device": str(sim.device), "dtype": sim.scene.run.dtype,
                          "host": platform.node(), "threads": torch.get_num_threads(),
-                         "started": _now(), "plan": sim.plan.names}
+                         "started": _now(), "plan": sim.plan.names, "provenance": provenance(sim)}
             if getattr(sim, "swimmer_numbers", None):
                 self.meta["swimmer_numbers"] = sim.swimmer_numbers
         self.meta["status"] = "running"
@@ -166,21 +168,26 @@ class RunDirectory:
         atomic_write_json(self.meta_path, self.meta)
         with h5:
             if mode == "w":
-                g = h5.create_group("h5md")
-                g.attrs["version"] = np.array([1, 1])
-                g.attrs["creator"] = "squirmer-mpcd"
-                g.attrs["creator_version"] = VERSION
+                h5md.write_header(h5, "squirmer-mpcd", VERSION)
                 p = h5.create_group("parameters")
+                for k, v in provenance(sim).items():
+                    p.attrs[f"provenance.{k}"] = v
                 for k, v in _flatten(sim.scene.to_dict()).items():
                     if v is None or (isinstance(v, (list, tuple)) and len(v) == 0):
                         v = "none"
                     p.attrs[k] = v if not isinstance(v, (list, tuple)) else np.asarray(v)
             if sim.rods is not None and "particles/rods/box" not in h5:
-                box = h5.create_group("particles/rods/box")
-                box.attrs["dimension"] = 3
-                box.attrs["boundary"] = np.array(["periodic", "periodic", "none" if sim._walls else "periodic"],
-                                                 dtype=h5py.string_dtype())
-                box.create_dataset("edges", data=np.asarray(sim.cells, dtype=np.float64))
+                boundary = ["periodic", "periodic", "none" if sim._walls else "periodic"]
+                h5md.write_box(h5.require_group("particles/rods"), sim.cells, boundary)
+                # the initial configuration (step 0, time-independent H5MD elements)
+                init = h5.require_group("particles/rods_initial")
+                h5md.write_box(init, sim.cells, boundary)
+                st = sim.rods
+                for fld, t in (("position", st.position), ("orientation", st.axis), ("velocity", st.velocity),
+                               ("angular_velocity", st.angular_velocity)):
+                    ds = init.create_dataset(fld, data=t.double().cpu().numpy())
+                    if h5md.UNITS.get(fld):
+                        ds.attrs["unit"] = h5md.fixed(h5md.UNITS[fld])
                 # plain parameter names read by the analysis (analysis.io)
                 sh, sc = sim.rod_shape, sim.scene
                 A = sh.midplane_area
@@ -263,6 +270,8 @@ class RunDirectory:
                              ("value", vals[have:, i])):
                 g[ds].resize(n, axis=0)
                 g[ds][have:n] = data
+            if "unit" not in g["value"].attrs:
+                h5md.set_units(g, fld)
 
     def checkpoint(self, sim):
         """Flush the observables, keep the last checkpoint as checkpoint.prev.pt, write the new one."""

@@ -62,3 +62,30 @@ def test_clusters_unchanged_by_translation_across_the_boundary(geometry):
 def test_cutoff_must_fit_the_box(geometry):
     with pytest.raises(ValueError, match="half the box"):
         RodClusters(geometry, cutoff=60).compute([L, L], rods((0, 0)), axes([0.0]))
+
+
+def test_freud_sphere_clusters_equal_the_rod_graph():
+    """freud.cluster.Cluster on the sphere centres gives the partition of the rod graph of
+    sphere contacts (brute force over all sphere pairs, periodic minimum image)."""
+    import numpy as np
+    from scipy.sparse.csgraph import connected_components
+
+    from analysis.clusters import RodClusters
+    from analysis.geometry import in_plane_unit
+    from analysis.synthetic import synthetic_trajectory
+    for state in ("dynamic swarms", "disordered"):
+        tr = synthetic_trajectory(state, n_frames=2)
+        g, (Lx, Ly) = tr.geometry, tr.box_edges[:2]
+        c = RodClusters(g).compute(tr.box, tr.positions[1], tr.orientations[1], tr.velocities[1])
+        axes = np.zeros_like(tr.positions[1])
+        axes[:, :2] = in_plane_unit(tr.orientations[1])
+        s = g.sphere_positions(tr.positions[1], axes)[:, :2]
+        d = s[:, None, :] - s[None, :, :]
+        d -= np.array([Lx, Ly]) * np.round(d / np.array([Lx, Ly]))
+        close = (d ** 2).sum(-1) < c.cutoff ** 2
+        n, k = tr.n_rods, g.n_spheres
+        rod_graph = close.reshape(n, k, n, k).any(axis=(1, 3))
+        _, labels = connected_components(rod_graph, directed=False)
+        ours = {tuple(np.flatnonzero(c.cluster_idx == i)) for i in range(c.num_clusters)}
+        ref = {tuple(np.flatnonzero(labels == i)) for i in np.unique(labels)}
+        assert ours == ref

@@ -15,6 +15,15 @@ run = RunAnalysis(start=p["start"], n_blocks=p["blocks"], bin_width=p["bin_width
                   cluster_cutoff=p["cluster_cutoff_diameters"] * 2 * trajectory.geometry.radius)
 run.compute(trajectory)
 row = run.summary_row()
+# provenance of the simulation (run.json): wall time and throughput next to the code version,
+# scene hash, seed, device, dtype and torch version that /parameters carries
+import json  # noqa: E402
+
+with open(os.path.join(os.path.dirname(snakemake.input.trajectory), "run.json")) as fh:
+    meta = json.load(fh)
+row["provenance.wall_s"] = meta.get("wall_s")
+row["provenance.particle_steps_per_s"] = meta.get("particle_steps_per_s")
+row["provenance.threads"] = meta.get("threads")
 row.insert(0, "seed", int(snakemake.wildcards.seed))
 row.insert(0, "point", snakemake.wildcards.point)
 for i, (key, value) in enumerate(snakemake.params.grid.items()):
