@@ -100,26 +100,32 @@ def plot_power_spectrum(spectrum, label=None, ax=None):
 
 
 def plot_snapshot(box, positions, orientations, geometry: RodGeometry, ax=None, cmap="hsv"):
-    """Rods as thick segments coloured by their in-plane angle φ of ê (paper 4 fig. 4a)."""
+    """Rods as their union of spheres, in data units (so overlaps are real), each rod coloured
+    by the in-plane angle of ê (paper 4 fig. 4a); periodic images at the box edges."""
+    from matplotlib.collections import EllipseCollection
     ax = _axes(ax)
     box = midplane_box(box)
-    p = in_plane(box, positions)[:, :2]
     e = in_plane_unit(orientations)
-    half = 0.5 * (geometry.length - 2 * geometry.radius) * e
-    segments = np.stack([p - half, p + half], axis=1)
-    angle = np.mod(np.arctan2(e[:, 1], e[:, 0]), 2 * np.pi)
-    # linewidth in points so that the segment is about one diameter wide
-    fig = ax.figure
-    width_pt = 2 * geometry.radius / box.Lx * fig.get_size_inches()[0] * 72 * 0.8
-    lines = LineCollection(segments, array=angle, cmap=cmap, norm=plt.Normalize(0, 2 * np.pi),
-                           linewidths=max(width_pt, 0.5), capstyle="round")
-    ax.add_collection(lines)
+    axes3 = np.zeros((e.shape[0], 3))
+    axes3[:, :2] = e
+    centres = in_plane(box, geometry.sphere_positions(np.asarray(positions, dtype=np.float64), axes3))[:, :2]
+    angle = np.repeat(np.mod(np.arctan2(e[:, 1], e[:, 0]), 2 * np.pi), geometry.n_spheres)
+    L = np.array([box.Lx, box.Ly])
+    shifts = [np.array([i, j]) * L for i in (-1, 0, 1) for j in (-1, 0, 1)]
+    pts = np.concatenate([centres + s for s in shifts])
+    ang = np.tile(angle, len(shifts))
+    keep = np.all(np.abs(pts) < 0.5 * L + geometry.radius, axis=1)
+    d = 2 * geometry.radius
+    circles = EllipseCollection(np.full(keep.sum(), d), np.full(keep.sum(), d), np.zeros(keep.sum()), units="xy",
+                                offsets=pts[keep], offset_transform=ax.transData, array=ang[keep], cmap=cmap,
+                                norm=plt.Normalize(0, 2 * np.pi), linewidths=0)
+    ax.add_collection(circles)
     ax.set_xlim(-0.5 * box.Lx, 0.5 * box.Lx)
     ax.set_ylim(-0.5 * box.Ly, 0.5 * box.Ly)
     ax.set_aspect("equal")
     ax.set_xlabel("x / a0")
     ax.set_ylabel("y / a0")
-    fig.colorbar(lines, ax=ax, label="orientation angle φ")
+    ax.figure.colorbar(circles, ax=ax, label="orientation angle of ê")
     return ax
 
 

@@ -164,7 +164,7 @@ def figures(df, runs, out):
     if len(pending):
         ax.plot(pending["phi"], pending["aspect_ratio"], "o", mfc="none", mec="0.6", ms=9, ls="none")
         for _, r in pending.iterrows():
-            ax.annotate("running", (r["phi"], r["aspect_ratio"]), textcoords="offset points", xytext=(6, -10),
+            ax.annotate(r["status"], (r["phi"], r["aspect_ratio"]), textcoords="offset points", xytext=(6, -10),
                         fontsize="x-small", color="0.5")
     for _, r in done.iterrows():
         paper = PAPERS.get((round(r["aspect_ratio"], 2), round(r["phi"], 2)))
@@ -205,6 +205,13 @@ def main(argv=None):
     cfg = yaml.safe_load(open(a.config))
     analysis = {"start": 0, "blocks": 5, "bin_width": 1.0, "cluster_cutoff_diameters": 1.02, **cfg.get("analysis", {})}
     df, runs = analyse(a.runs_dir, analysis)
+    # grid points of the config without a run directory yet
+    blocks = cfg["grid"] if isinstance(cfg["grid"], list) else [cfg["grid"]]
+    have = {(round(r.alpha, 2), round(r.phi, 2)) for r in df.itertuples()}
+    missing = [dict(point=f"alpha~{al:.2f}_phi~{ph:.2f}_chi~0.00", seed=1, alpha=al, phi=ph, status="not started",
+                    steps=0, wall_s=None)
+               for b in blocks for al in b["alpha"] for ph in b["phi"] if (round(al, 2), round(ph, 2)) not in have]
+    df = pd.concat([df, pd.DataFrame(missing)], ignore_index=True) if missing else df
     table = points_table(df)
     os.makedirs(a.out, exist_ok=True)
     df.to_csv(os.path.join(a.out, "reduced_study_runs.csv"), index=False)
