@@ -247,7 +247,9 @@ def _one_line(exc) -> str:
 
 
 def cmd_validate(args):
+    from engine import validate
     from engine.validate import CASES
+    validate.PROGRESS = not args.quiet
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
                                          "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz")}
@@ -393,6 +395,7 @@ def build_parser():
     v.add_argument("--compressibility", action="store_true", help="eos: also beta/beta_id from n0 +- 2")
     v.add_argument("--compile", action="store_true", help="swim, multipoles: fused kernels (run.compile)")
     v.add_argument("--json", action="store_true", help="the result as one JSON line")
+    v.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     v.set_defaults(func=cmd_validate)
 
     b = sub.add_parser("bench", help="throughput in particle-steps per second", formatter_class=_Help)

@@ -15,6 +15,9 @@ import time
 import numpy as np
 
 from engine import theory
+
+#: progress lines (steps, rate, time left) on stderr; `mpcd validate` switches them on
+PROGRESS = False
 from engine.core.scene import Scene
 from engine.core.simulation import Simulation
 from engine.stats import block_error
@@ -73,7 +76,7 @@ def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, ce
         sc = _scene(ff, (L, L, L), steps, eq, seed, device, dtype,
                     observables={"every": 1, "pressure": True})
         sim = Simulation(sc)
-        sim.run(eq + steps)
+        sim.run(eq + steps, progress=PROGRESS)
         s = sim.summary()
         return sim, s["P"], s["P_err"]
 
@@ -123,7 +126,7 @@ def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=
                 observables={"every": 1, "shear_stress": True})
     t0 = time.perf_counter()
     sim = Simulation(sc)
-    sim.run(eq + steps)
+    sim.run(eq + steps, progress=PROGRESS)
     a = sim.observers[0].series()
     kin, ekin = block_error(a[:, 0])
     coll, ecoll = block_error(a[:, 1])
@@ -174,7 +177,7 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
     prof0 = poiseuille_profile(sim.x_fluid[1].double().cpu().numpy(), L, f["n0"], g, eta_th)
     import torch
     sim.v_fluid[0] += torch.as_tensor(prof0, dtype=sim.dtype, device=sim.device)
-    sim.run(eq + steps, callback=callback, callback_every=callback_every)
+    sim.run(eq + steps, progress=PROGRESS, callback=callback, callback_every=callback_every)
     prof = sim.observers[0].series()                     # (T, 2L)
     shape = poiseuille_profile(y, L, f["n0"], g, 1.0)     # profile for eta = 1
     # v = shape / eta  ->  least squares for 1/eta per sample, then block errors over time
@@ -212,7 +215,7 @@ def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=N
     sc = _scene(f, (Lx, W, W), steps, eq, seed, device, dtype, compile=compile, rods=rods)
     t0 = time.perf_counter()
     sim = Simulation(sc)
-    sim.run(eq + steps)
+    sim.run(eq + steps, progress=PROGRESS)
     traj = np.asarray(sim.observers[0].values)             # (T, 4, 1, 3)
     v_along = (traj[:, 2, 0, :] * traj[:, 1, 0, :]).sum(-1)
     v0 = 2.0 / 3.0 * B1
@@ -260,7 +263,7 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
                 observables={"every": 2, "flow_field": {"kind": kind, "r_max": 0.5 * W, "bins_r": 48}})
     t0 = time.perf_counter()
     sim = Simulation(sc)
-    sim.run(eq + steps, callback=callback, callback_every=callback_every)
+    sim.run(eq + steps, progress=PROGRESS, callback=callback, callback_every=callback_every)
     ff = next(o for o in sim.observers if o.name == "flow_field").arrays()
     proj = (BulkMultipoles if kind == "bulk" else SlitMultipoles)(n_max=3).compute(ff["radius"], ff["angle"],
                                                                                   np.nan_to_num(ff["u"]))
@@ -320,13 +323,13 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
         sc = _scene(f, (W, W, W), steps, eq, seed, device, dtype, compile=compile, rods=rods,
                     observables={"every": 2, "flow_field": {"kind": "bulk", "r_max": 0.5 * W, "bins_r": 40}})
         sim = Simulation(sc)
-        sim.run(eq)                                          # observers sample after equilibration
+        sim.run(eq, progress=PROGRESS)                                          # observers sample after equilibration
         ff = next(o for o in sim.observers if o.name == "flow_field")
         a2 = []
         for _b in range(int(blocks)):
             ff.arrays()                                      # moves the device sums into ff.sums
             s0, c0 = ff.sums.copy(), ff.counts.copy()
-            sim.run(block)
+            sim.run(block, progress=PROGRESS)
             a = ff.arrays()
             with np.errstate(invalid="ignore", divide="ignore"):
                 u = np.where(ff.counts > c0, (ff.sums - s0) / np.maximum(ff.counts - c0, 1), np.nan)

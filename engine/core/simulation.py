@@ -323,7 +323,10 @@ class Simulation:
                 if now - last > 5.0 or i + 1 == steps:
                     rate = (i + 1) / (now - t0)
                     left = (steps - i - 1) / rate
-                    print(f"step {self.step_count} ({i + 1}/{steps}) {rate:.1f} steps/s, "
+                    eq, prod = self.scene.run.equilibration, self.scene.run.steps
+                    phase = (f"equilibration {self.step_count}/{eq}" if self.step_count <= eq
+                             else f"production {self.step_count - eq}/{prod}")
+                    print(f"step {self.step_count} ({phase}; this call {i + 1}/{steps}) {rate:.1f} steps/s, "
                           f"{rate * self.n_fluid:.3g} particle-steps/s, {left:.0f} s left",
                           file=sys.stderr, flush=True)
                     last = now
