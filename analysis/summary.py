@@ -226,20 +226,35 @@ class RunAnalysis:
         traj, g = self.trajectory, self.geometry
         row = dict(path=str(traj.path), n_rods=traj.n_rods, n_snapshots=len(self._frames),
                    Lx=float(traj.box_edges[0]), Ly=float(traj.box_edges[1]))
-        for key, value in traj.parameters.items():
-            row[key] = value.tolist() if isinstance(value, np.ndarray) else value
-        row.setdefault("aspect_ratio", g.aspect_ratio)
+        params = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in traj.parameters.items()}
+        for key, value in params.items():
+            # a plain name that repeats a scene field (B1 = rods.B1, dt = fluid.dt, ...) is left out
+            twins = [k for k in params if "." in k and k.rsplit(".", 1)[1] == key]
+            if any(_same(params[t], value) for t in twins):
+                continue
+            row[key] = value
+        row["aspect_ratio"] = g.aspect_ratio
         row.update(rod_length=g.length, rod_area=g.area, v0=self.v0,
                    phi_box=traj.n_rods * g.area / (traj.box_edges[0] * traj.box_edges[1]))
         for name in SNAPSHOT_MEASURES:
             row[name], row[name + "_err"] = block_mean_error(self.series[name].to_numpy(), self.n_blocks)
+        counts = ("n_rods", "n_snapshots", "box_lengths")       # in the row already (n_rods, n_snapshots, Lx / l_S)
         for key, value in self.features.as_dict().items():
-            row["feature_" + key] = value
+            if key not in counts:
+                row["feature_" + key] = value
         for key, value in self.feature_errors.items():
-            row["feature_" + key + "_err"] = value
+            if key not in counts and key != "ek_peak_interior":
+                row["feature_" + key + "_err"] = value
         row.update(state=self.state, confidence=self.confidence, block_agreement=self.block_agreement,
                    undecided_reason=self.decision.undecided_reason, state_reason=self.decision.reason)
         return pd.DataFrame([row])
+
+
+def _same(a, b) -> bool:
+    try:
+        return bool(np.all(np.asarray(a) == np.asarray(b)))
+    except (TypeError, ValueError):
+        return a == b
 
 
 def summary_table(paths, **kwargs) -> pd.DataFrame:

@@ -47,6 +47,20 @@ def test_run_table_has_one_row_per_run_with_a_state(ci_run):
     assert list(csv["state"]) == list(runs["state"])
 
 
+def test_column_dictionary_provenance_and_html_tables(ci_run):
+    columns = pd.read_csv(ci_run / "results/tables/ci_columns.csv")
+    assert columns["meaning"].notna().all() and {"column", "meaning", "unit", "source"} <= set(columns.columns)
+    runs = pd.read_parquet(ci_run / "results/tables/ci_runs.parquet")
+    for c in ("provenance.commit", "provenance.dirty", "provenance.scene_hash", "provenance.device",
+              "provenance.dtype", "provenance.torch", "provenance.wall_s", "provenance.particle_steps_per_s"):
+        assert c in runs.columns and runs[c].notna().all(), c
+    assert runs["provenance.scene_hash"].nunique() == 4            # 2 points x 2 seeds
+    points = pd.read_parquet(ci_run / "results/tables/ci_points.parquet")
+    assert "Lx" in points.columns and "Lx_std" not in points.columns   # constant columns carry no statistics
+    html = (ci_run / "results/tables/ci_tables.html").read_text()
+    assert "column dictionary" in html and "<table" in html
+
+
 def test_point_table_has_seed_statistics(ci_run):
     runs = pd.read_parquet(ci_run / "results/tables/ci_runs.parquet")
     points = pd.read_parquet(ci_run / "results/tables/ci_points.parquet")

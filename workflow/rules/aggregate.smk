@@ -10,6 +10,8 @@ rule aggregate:
         runs_csv=report(f"{TABLES}/{STUDY}_runs.csv", caption="../report/runs_table.rst", category="Tables"),
         points_parquet=f"{TABLES}/{STUDY}_points.parquet",
         points_csv=report(f"{TABLES}/{STUDY}_points.csv", caption="../report/points_table.rst", category="Tables"),
+        columns_csv=f"{TABLES}/{STUDY}_columns.csv",
+        tables_html=report(f"{TABLES}/{STUDY}_tables.html", caption="../report/tables_html.rst", category="Tables"),
     log:
         f"results/logs/{STUDY}/aggregate.log",
     conda:

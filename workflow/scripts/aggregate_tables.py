@@ -28,10 +28,21 @@ def reduce(group):
     for c in measures:
         values = group[c].to_numpy(dtype=float)
         good = values[np.isfinite(values)]
+        if c in constant:                      # the same in every run (a scene field, the box): no statistics
+            out[c] = good[0] if good.size else np.nan
+            continue
         out[c + "_mean"] = good.mean() if good.size else np.nan
         out[c + "_std"] = good.std(ddof=1) if good.size > 1 else np.nan
         out[c + "_sem"] = good.std(ddof=1) / np.sqrt(good.size) if good.size > 1 else np.nan
     return pd.Series(out)
+
+
+def _constant(column):
+    v = runs[column].to_numpy(dtype=float)
+    return bool(np.all(v == v[0]) or np.all(np.isnan(v)))
+
+
+constant = {c for c in measures if _constant(c)}
 
 
 points = pd.DataFrame([reduce(g).rename(p) for p, g in runs.groupby("point", sort=True)])
@@ -41,5 +52,31 @@ for table, parquet, csv in ((runs, snakemake.output.runs_parquet, snakemake.outp
                             (points, snakemake.output.points_parquet, snakemake.output.points_csv)):
     table.to_parquet(parquet, index=False)
     table.to_csv(csv, index=False)
+
+# the column dictionary (analysis.columns) of both tables, and the tables rendered as HTML
+from analysis.columns import dictionary  # noqa: E402
+
+columns = dictionary(list(dict.fromkeys(list(runs.columns) + list(points.columns))))
+columns.to_csv(snakemake.output.columns_csv, index=False)
+KEY = [c for c in ["point", "seed", *grid_columns, "n_rods", "state", "confidence", "undecided_reason",
+                   "swim_speed", "swim_speed_err", "largest_cluster_fraction", "phi_loc_std",
+                   "provenance.commit", "provenance.scene_hash", "provenance.wall_s"] if c in runs.columns]
+
+
+def _html(table, title):
+    heads = "".join(f'<th title="{dictionary([c]).iloc[0].meaning} [{dictionary([c]).iloc[0].unit}]">{c}</th>'
+                    for c in table.columns)
+    body = table.to_html(index=False, border=0, float_format=lambda x: f"{x:.4g}", na_rep="")
+    body = body.split("<tbody>", 1)[1] if "<tbody>" in body else body
+    return f"<h2>{title}</h2><table><thead><tr>{heads}</tr></thead><tbody>{body}"
+
+
+with open(snakemake.output.tables_html, "w") as fh:
+    fh.write("<html><head><meta charset='utf-8'><style>table{border-collapse:collapse;font:12px sans-serif}"
+             "td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>")
+    fh.write(_html(points, f"{snakemake.config['study']}: grid points (hover a heading for its meaning and unit)"))
+    fh.write(_html(runs[KEY], "runs (key columns; all columns in the CSV)"))
+    fh.write(_html(columns, "column dictionary"))
+    fh.write("</body></html>")
 print(f"{len(runs)} runs, {len(points)} grid points; states per point:")
 print(points[["point", "state", "states"]].to_string(index=False))

@@ -14,7 +14,9 @@ from analysis.plots import plot_state_diagram  # noqa: E402
 sys.stderr = sys.stdout = open(snakemake.log[0], "w")
 NAMES = {"alpha": "aspect_ratio", "phi": "phi", "chi": "chi"}    # labels known to analysis.plots
 points = pd.read_parquet(snakemake.input.points)
-points = points.rename(columns={f"grid.{k}": v for k, v in NAMES.items()})
+for k, v in NAMES.items():          # the grid values (a constant measure of the same name is replaced)
+    if f"grid.{k}" in points:
+        points[v] = points[f"grid.{k}"]
 x, y = NAMES[snakemake.params.x], NAMES[snakemake.params.y]
 variants = sorted(points["grid.variant"].unique()) if "grid.variant" in points else [None]
 fig, axes = plt.subplots(1, len(variants), figsize=(4.8 * len(variants), 3.8), constrained_layout=True, squeeze=False)
