@@ -246,6 +246,40 @@ def _one_line(exc) -> str:
     return f"{type(exc).__name__}: {text[0][:200]}" if text else type(exc).__name__
 
 
+def cmd_choose(args):
+    """`mpcd choose`: targets (a YAML mapping or key=value pairs) -> a scene, with the achieved
+    groups, the warnings and the predicted cost."""
+    import yaml
+
+    from engine.choose import choose_scene
+    from engine.core.scene import read_scene_file
+    targets = read_scene_file(args.targets) if args.targets and os.path.exists(args.targets) else {}
+    for kv in args.set or []:
+        if "=" not in kv:
+            raise InputError("--set", "key=value pairs, e.g. --set peclet=180", kv)
+        k, v = kv.split("=", 1)
+        targets[k] = yaml.safe_load(v)
+    choice = choose_scene(targets)
+    text = yaml.safe_dump(choice.scene, sort_keys=False, default_flow_style=None)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(text)
+    if args.json:
+        print(json.dumps({"scene": choice.scene, "achieved": choice.achieved, "warnings": choice.warnings,
+                          "cost": choice.cost}, default=str))
+        return 0
+    if not args.out:
+        print(text)
+    print(choice.table())
+    for w in choice.warnings:
+        print(f"warning: {w}")
+    c = choice.cost
+    walls = ", ".join(f"{k}: {v:.3g} h" if isinstance(v, float) else f"{k}: {v}" for k, v in c["wall_h"].items())
+    print(f"cost: {c['particles']:.3g} fluid particles, {c['memory_GiB']:.3g} GiB (plan estimate), "
+          f"{c['steps']} steps; wall time {walls}")
+    return 0
+
+
 def cmd_validate(args):
     from engine import validate
     from engine.validate import CASES
@@ -369,6 +403,14 @@ def build_parser():
     pl.add_argument("scene", help="scene YAML file")
     pl.add_argument("--json", action="store_true", help="the plan as JSON")
     pl.set_defaults(func=cmd_plan)
+
+    ch = sub.add_parser("choose", help="a scene from physical targets (Pe, Ma, Re, Sc, compressibility, box, run length)",
+                        formatter_class=_Help)
+    ch.add_argument("targets", nargs="?", help="YAML mapping of targets (docs/choose.md); optional with --set")
+    ch.add_argument("--set", action="append", metavar="KEY=VALUE", help="a target, e.g. --set peclet=180 (repeatable)")
+    ch.add_argument("--out", help="write the scene YAML here (default: print it)")
+    ch.add_argument("--json", action="store_true", help="scene, achieved groups, warnings and cost as JSON")
+    ch.set_defaults(func=cmd_choose)
 
     v = sub.add_parser("validate", help="one validation case against theory", formatter_class=_Help)
     v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles", "dipole"],

@@ -118,6 +118,17 @@ def at_viscosity(n, dt, kT=1.0, m=1.0):
             "total": _as_float(kin + coll)}
 
 
+def at_self_diffusion(n, dt, kT=1.0, m=1.0):
+    """Self-diffusion coefficient of MPCD-AT in molecular chaos (approximation):
+    D = (kT dt / m) [n / (n - 1 + e^-n) - 1/2] (Gompper, Ihle, Kroll, Winkler, Adv. Polym. Sci.
+    221, 1 (2009)). Used for the Schmidt number Sc = eta / (rho D) of `engine.choose`."""
+    n = np.asarray(n, dtype=float)
+    return _as_float(kT * dt / m * (n / (n - 1.0 + np.exp(-n)) - 0.5))
+
+
+__all__ += ["at_self_diffusion"]
+
+
 def at_a_viscosity(n, dt, kT=1.0, m=1.0, d=3):
     """Shear viscosity of MPCD-AT+a (angular-momentum conserving), large-n form.
 
