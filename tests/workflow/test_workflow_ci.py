@@ -74,6 +74,8 @@ def test_point_table_has_seed_statistics(ci_run):
 
 def test_figures_and_rerun_does_nothing(ci_run):
     assert (ci_run / "results/figures/ci_state_diagram.png").stat().st_size > 10_000
+    for ext in ("pdf", "svg"):                                 # paper formats
+        assert (ci_run / f"results/figures/ci_state_diagram.{ext}").stat().st_size > 5_000
     assert len(list((ci_run / "results/figures/ci").glob("*_seed~*.png"))) == 4
     result = snakemake(ci_run, "-n")
     assert result.returncode == 0 and "Nothing to be done" in result.stdout + result.stderr

@@ -5,7 +5,9 @@ rule state_diagram:
     input:
         points=f"{TABLES}/{STUDY}_points.parquet",
     output:
-        report(f"{FIGURES}/{STUDY}_state_diagram.png", caption="../report/state_diagram.rst", category="State diagram"),
+        png=report(f"{FIGURES}/{STUDY}_state_diagram.png", caption="../report/state_diagram.rst", category="State diagram"),
+        pdf=f"{FIGURES}/{STUDY}_state_diagram.pdf",
+        svg=f"{FIGURES}/{STUDY}_state_diagram.svg",
     log:
         f"results/logs/{STUDY}/state_diagram.log",
     conda:

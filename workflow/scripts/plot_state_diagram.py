@@ -19,10 +19,10 @@ for k, v in NAMES.items():          # the grid values (a constant measure of the
         points[v] = points[f"grid.{k}"]
 x, y = NAMES[snakemake.params.x], NAMES[snakemake.params.y]
 variants = sorted(points["grid.variant"].unique()) if "grid.variant" in points else [None]
-fig, axes = plt.subplots(1, len(variants), figsize=(4.8 * len(variants), 3.8), constrained_layout=True, squeeze=False)
+fig, axes = plt.subplots(1, len(variants), figsize=(6.4 * len(variants), 3.9), constrained_layout=True, squeeze=False)
 for ax, variant in zip(axes[0], variants):
     table = points if variant is None else points[points["grid.variant"] == variant]
-    plot_state_diagram(table, x=x, y=y, ax=ax)
+    plot_state_diagram(table, x=x, y=y, ax=ax, confidence="confidence_mean")   # opacity: mean confidence over seeds
     split = table[table["state_agreement"] < 1]
     ax.plot(split[x], split[y], "o", mfc="none", mec="0.5", ms=15, ls="none")
     for _, row in split.iterrows():
@@ -33,5 +33,6 @@ for ax, variant in zip(axes[0], variants):
     seeds = int(table["n_seeds"].max())
     ax.set_title(f"{snakemake.params.study}{'' if variant is None else ' — ' + variant} "
                  f"({seeds} seed{'s' * (seeds > 1)} per point)", fontsize="medium")
-fig.savefig(snakemake.output[0], dpi=150)
+for path in (snakemake.output.png, snakemake.output.pdf, snakemake.output.svg):
+    fig.savefig(path, dpi=200)
 print(points[["point", "state", "states"]].to_string(index=False))
