@@ -21,6 +21,11 @@ import torch
 
 from engine.core.random_numbers import normal_row, normal_rows, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
 from engine.rods.squirmer import rod_surface_slip
+from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.at import at_sums, at_finish  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.at_a import at_a_sums, at_a_finish  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.extended import extended_planes, extended_sides, extended_side_sums, extended_cell, extended_gather, extended_sums, extended_kicks, extended_torque, extended_finish  # noqa: F401,E402  (kernels of the rule)
 
 
 def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
@@ -77,174 +82,6 @@ def gather_rows(out, cell, table):
     """out[k] = table[k][cell] (lists of 1-D tensors)."""
     for o, t in zip(out, table):
         o.copy_(t.index_select(0, cell))
-
-
-def unit_rows(a0, a1, a2):
-    """Normalise per-cell random vectors in place (SRD rotation axes)."""
-    inv = torch.rsqrt((a0 * a0 + a1 * a1 + a2 * a2).clamp(min=1e-30))
-    a0.mul_(inv)
-    a1.mul_(inv)
-    a2.mul_(inv)
-
-
-def srd_rotate(v0, v1, v2, cell, u, n, cos_a: float, sin_a: float):
-    """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula; u (mean velocity) and
-    n (rotation axis) are per-cell tables (3 row lists), gathered by cell."""
-    u0, u1, u2 = (t.index_select(0, cell) for t in u)
-    n0, n1, n2 = (t.index_select(0, cell) for t in n)
-    w0, w1, w2 = v0 - u0, v1 - u1, v2 - u2
-    d = (n0 * w0 + n1 * w1 + n2 * w2) * (1.0 - cos_a)
-    v0.copy_(u0 + w0 * cos_a + (n1 * w2 - n2 * w1) * sin_a + n0 * d)
-    v1.copy_(u1 + w1 * cos_a + (n2 * w0 - n0 * w2) * sin_a + n1 * d)
-    v2.copy_(u2 + w2 * cos_a + (n0 * w1 - n1 * w0) * sin_a + n2 * d)
-
-
-def at_sums(out, cell, v0, v1, v2, d0, d1, d2):
-    """MPCD-AT: per-cell sums of w = v - dv into out (3 row list)."""
-    for o, val in zip(out, (v0 - d0, v1 - d1, v2 - d2)):
-        o.index_add_(0, cell, val)
-
-
-def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
-    """MPCD-AT: v <- dv + <v - dv>_cell, mean a per-cell table (3 row list)."""
-    v0.copy_(d0 + mean[0].index_select(0, cell))
-    v1.copy_(d1 + mean[1].index_select(0, cell))
-    v2.copy_(d2 + mean[2].index_select(0, cell))
-
-
-def at_a_sums(out, cell, r0, r1, r2, v0, v1, v2, d0, d1, d2):
-    """MPCD-AT+a: per-cell sums of [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
-    r x w (3)] into out (15 row list). Fused, the rows are never written to memory."""
-    w0, w1, w2 = v0 - d0, v1 - d1, v2 - d2
-    vals = (r0, r1, r2, r0 * r0, r1 * r1, r2 * r2, r0 * r1, r0 * r2, r1 * r2, w0, w1, w2,
-            r1 * w2 - r2 * w1, r2 * w0 - r0 * w2, r0 * w1 - r1 * w0)
-    for o, val in zip(out, vals):
-        o.index_add_(0, cell, val)
-
-
-def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
-    """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g = per-cell table [W, omega, x_xi]
-    (9 row list), gathered by cell."""
-    W0, W1, W2, o0, o1, o2, x0, x1, x2 = (t.index_select(0, cell) for t in g)
-    c0, c1, c2 = r0 - x0, r1 - x1, r2 - x2
-    v0.copy_(d0 + W0 + (o1 * c2 - o2 * c1))
-    v1.copy_(d1 + W1 + (o2 * c0 - o0 * c2))
-    v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
-
-
-def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
-    """Per cell the collision plane of the extended rule: the normal e = d[kf] out of the 13
-    directions d, kf = floor(13 u) for the cell's uniform draw u, and xcn = e . x_xi, the plane's
-    offset through the centre of mass x_xi = (sum r) / n (s: sums of r, n: particles per cell)."""
-    k = (u * 13.0).floor().clamp(max=12.0).to(torch.int64)
-    a0, a1, a2 = d0.index_select(0, k), d1.index_select(0, k), d2.index_select(0, k)
-    e0.copy_(a0)
-    e1.copy_(a1)
-    e2.copy_(a2)
-    xcn.copy_((a0 * s0 + a1 * s1 + a2 * s2) / n.clamp(min=1.0))
-
-
-def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
-    """Per particle the normal velocity w_n = n . v and the half relative to the plane through
-    the cell's centre of mass: inA = 1.0 where n . r > n . x_xi (half A), else 0.0 (a float flag:
-    a bool output made the compiled loop scalar). n (plane normal, 3 row list) and xcn = n . x_xi
-    are per-cell tables gathered by cell (three float rows: a lookup of the direction number in
-    the 13 normals inside the loop was 2.5x slower, measured)."""
-    n0, n1, n2 = (t.index_select(0, cell) for t in n)
-    p = n0 * r0 + n1 * r1 + n2 * r2
-    inA.copy_(torch.where(p > xcn.index_select(0, cell), 1.0, 0.0).to(p.dtype))
-    wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
-
-
-def extended_side_sums(out, cell, inA, wn):
-    """Per-cell sums of [inA, inA w_n, w_n] (particles and normal momentum of half A, and of the
-    cell). Kept apart from extended_sides: a compiled loop with gathers and scatter sums ran
-    1.5x slower than the two loops (measured)."""
-    out[0].index_add_(0, cell, inA)
-    out[1].index_add_(0, cell, inA * wn)
-    out[2].index_add_(0, cell, wn)
-
-
-def extended_cell(n, nA, WA, W, u, phys, c: float, bounded: bool):
-    """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
-    un = n.u (W = sum w_n), relative mean normal velocities vA, vB of the halves, collision
-    probability p(du = vB - vA) (eq. (5): bounded 1 - exp(-c du nA nB), or linear), chi = u < p
-    for the uniform draw u, and the normal velocity a particle of half h takes before its own
-    draw: un + (nB/nA) vB in A, un + (nA/nB) vA in B (eq. (7)). chi as uint8, and chi of the
-    physical cells only (phys: uint8 mask), which get the slots of the colliding cells (a uint8
-    output keeps the loop vectorised; a bool output made compiled loops scalar)."""
-    nn = n.clamp(min=1.0)
-    nB = n - nA
-    un = W / nn
-    vA = torch.where(nA > 0, WA / nA.clamp(min=1.0) - un, torch.zeros_like(un))
-    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
-    rate = c * (vB - vA).clamp(min=0.0) * nA * nB
-    p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
-    chi = torch.where(u < p, 1, 0).to(torch.uint8)
-    return chi, chi * phys, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
-
-
-def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r1, r2):
-    """The particles of colliding cells (indices idx): their cell's slot in the list of colliding
-    cells, half flag, w_n and r."""
-    cs.copy_(slot.index_select(0, cell.index_select(0, idx)))
-    ins.copy_(inA.index_select(0, idx))
-    wns.copy_(wn.index_select(0, idx))
-    rs0.copy_(r0.index_select(0, idx))
-    rs1.copy_(r1.index_select(0, idx))
-    rs2.copy_(r2.index_select(0, idx))
-
-
-def extended_sums(out, cs, ins, wns, mb, rs0, rs1, rs2, angular: bool):
-    """Per-cell sums over the particles of colliding cells: [dv_MB over half A, dv_MB] (eq. (8))
-    and, for the angular-momentum correction, [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), r over
-    half A (3), r (dv_MB - w_n) (3)] (17 rows in all)."""
-    vals = (ins * mb, mb)
-    if angular:
-        q = mb - wns
-        vals = vals + (rs0, rs1, rs2, rs0 * rs0, rs1 * rs1, rs2 * rs2, rs0 * rs1, rs0 * rs2, rs1 * rs2,
-                       ins * rs0, ins * rs1, ins * rs2, rs0 * q, rs1 * q, rs2 * q)
-    for o, val in zip(out, vals):
-        o.index_add_(0, cs, val)
-
-
-def extended_kicks(gA, gB, n, nA, MA, M):
-    """New normal velocity of half h without the particle's own draw (eqs. (7)-(8)):
-    h = g_h - <dv_MB>_h."""
-    nB = n - nA
-    return gA - MA / nA.clamp(min=1.0), gB - (M - MA) / nB.clamp(min=1.0)
-
-
-def extended_torque(hA, hB, nA, n, sr0, sr1, sr2, sa0, sa1, sa2, rq0, rq1, rq2, W, M, e0, e1, e2):
-    """Angular momentum of the normal kicks of a colliding cell about the cell corner (second line
-    of eq. (2), paper I): dw_i = h_half + dv_MB,i - w_n,i, so S = sum r dw = hA sum_A r + hB sum_B r
-    + sum r (dv_MB - w_n) and D = sum dw (zero up to round-off); l = S x e, w = D e (e the plane
-    normal) for kernels.cell_rotation, which takes L about the centre of mass as l - x_xi x w."""
-    s0 = hA * sa0 + hB * (sr0 - sa0) + rq0
-    s1 = hA * sa1 + hB * (sr1 - sa1) + rq1
-    s2 = hA * sa2 + hB * (sr2 - sa2) + rq2
-    D = hA * nA + hB * (n - nA) + (M - W)
-    return (s1 * e2 - s2 * e1, s2 * e0 - s0 * e2, s0 * e1 - s1 * e0, D * e0, D * e1, D * e2)
-
-
-def extended_finish(v0, v1, v2, idx, cs, ins, wns, mb, rs0, rs1, rs2, g, angular: bool):
-    """Extended rule, the particles idx of colliding cells: v += e dw - omega x (r - x_xi) with
-    dw = h_half + dv_MB - w_n (eqs. (7)-(8) and the angular-momentum correction of eq. (2));
-    g = per-cell table [e (3), hA, hB] + [omega (3), x_xi (3)] with the correction."""
-    e0, e1, e2, hA, hB = (t.index_select(0, cs) for t in g[:5])
-    dw = torch.where(ins > 0.5, hA, hB) + mb - wns
-    d0, d1, d2 = e0 * dw, e1 * dw, e2 * dw
-    if angular:
-        o0, o1, o2, x0, x1, x2 = (t.index_select(0, cs) for t in g[5:11])
-        c0, c1, c2 = rs0 - x0, rs1 - x1, rs2 - x2
-        d0 = d0 - (o1 * c2 - o2 * c1)
-        d1 = d1 - (o2 * c0 - o0 * c2)
-        d2 = d2 - (o0 * c1 - o1 * c0)
-    # idx holds each particle once: a gather and a plain store, which inductor runs on every
-    # thread (index_add_ would be a serial scatter)
-    v0.index_put_((idx,), v0.index_select(0, idx) + d0)
-    v1.index_put_((idx,), v1.index_select(0, idx) + d1)
-    v2.index_put_((idx,), v2.index_select(0, idx) + d2)
 
 
 def rod_skin(cl, flag, v0, v1, v2, par):
@@ -422,37 +259,6 @@ def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: f
     vals = (p0, p1, p2, d1 * p2 - d2 * p1, d2 * p0 - d0 * p2, d0 * p1 - d1 * p0)
     for o, val in zip(out, vals):
         o.index_add_(0, rod, val)
-
-
-def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
-    """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
-
-    n: particles per cell; sr = sum r, q = sums (xx, yy, zz, xy, xz, yz) about the cell corner;
-    l = sum r x w and w = sum w, so that L about the centre of mass is l - x_xi x w (pass zeros
-    for w when l is already about the centre). I = sum(|r|^2 - r r) - n(|x_xi|^2 - x_xi x_xi).
-    Closed-form adjugate inverse; `good` is False where det(I) <= tiny trace(I)^3 (n < 3 or
-    collinear particles): the caller treats those cells with a pseudo-inverse.
-    Returns omega (3), good, x_xi (3)."""
-    nn = n.clamp(min=1.0)
-    x0, x1, x2 = sr0 / nn, sr1 / nn, sr2 / nn
-    cxx = q0 - nn * x0 * x0
-    cyy = q1 - nn * x1 * x1
-    czz = q2 - nn * x2 * x2
-    a, b, c = cyy + czz, cxx + czz, cxx + cyy
-    d, e, f = nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5
-    L0 = l0 - (x1 * w2 - x2 * w1)
-    L1 = l1 - (x2 * w0 - x0 * w2)
-    L2 = l2 - (x0 * w1 - x1 * w0)
-    A00, A01, A02 = b * c - f * f, e * f - d * c, d * f - b * e
-    A11, A12, A22 = a * c - e * e, d * e - a * f, a * b - d * d
-    det = a * A00 + d * A01 + e * A02
-    tr = a + b + c
-    good = det > tiny * tr * tr * tr
-    inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
-    o0 = (A00 * L0 + A01 * L1 + A02 * L2) * inv_det
-    o1 = (A01 * L0 + A11 * L1 + A12 * L2) * inv_det
-    o2 = (A02 * L0 + A12 * L1 + A22 * L2) * inv_det
-    return o0, o1, o2, good, x0, x1, x2
 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",

@@ -81,7 +81,10 @@ def compile_plan(scene) -> Plan:
     from engine.boundaries.body_force import StreamAccelerated
     from engine.boundaries.lees_edwards import LeesEdwardsBoundary, LeesEdwardsUnbin
     from engine.boundaries.walls import BounceBackWalls, WallGhosts
-    from engine.fluid.collision import CollideAT, CollideATa, CollideExtended, CollideSRD
+    from engine.fluid.at import CollideAT
+    from engine.fluid.at_a import CollideATa
+    from engine.fluid.extended import CollideExtended
+    from engine.fluid.srd import CollideSRD
     from engine.fluid.grid import BinCells, GridShift, SortByCell
     from engine.fluid.streaming import Stream, StreamPeriodic, WrapPeriodic
     from engine.observables import Measure, RecordPreCollision

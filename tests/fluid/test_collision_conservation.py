@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from engine import Simulation
-from engine.fluid.collision import cross
+from engine.fluid.cells import cross
 
 RULES = ["srd", "at", "at_a", "extended"]
 

@@ -1,0 +1,50 @@
+"""MPCD-AT: v_i' = u_xi + dv_i - <dv>_xi with Gaussian thermal draws (thesis eq. (3.3), L2790).
+The collision, its fused kernels and its plan operation."""
+from __future__ import annotations
+
+from engine.core.operation import Operation
+from engine.core.workspace import Workspace
+from engine.fluid.grid import Binning
+from engine.fluid.cells import (_inv_counts, thermal_draws)
+
+
+def at_sums(out, cell, v0, v1, v2, d0, d1, d2):
+    """MPCD-AT: per-cell sums of w = v - dv into out (3 row list)."""
+    for o, val in zip(out, (v0 - d0, v1 - d1, v2 - d2)):
+        o.index_add_(0, cell, val)
+
+
+def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
+    """MPCD-AT: v <- dv + <v - dv>_cell, mean a per-cell table (3 row list)."""
+    v0.copy_(d0 + mean[0].index_select(0, cell))
+    v1.copy_(d1 + mean[1].index_select(0, cell))
+    v2.copy_(d2 + mean[2].index_select(0, cell))
+
+
+def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
+    """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
+    Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
+    C, M = b.n_cells, v.shape[1]
+    dv = thermal_draws(ws, gen, M, kT, mass)
+    mean = ws.zeros("at_mean", (3, C))
+    rows = list(mean.unbind(0))
+    ws.k.at_sums(rows, b.cell, v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    b.grid.fold(mean)
+    mean.mul_(_inv_counts(b, v.dtype))
+    ws.k.at_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], b.cell, rows)
+    return None
+
+
+class CollideAT(Operation):
+    """CollideAT (plan operation 'collide_at')"""
+    name = "collide_at"
+
+    def what(self):
+        return "MPCD-AT, eq. (3.3) thesis L2790"
+
+    def buffers(self):   # per-particle gathers and sums are fused (engine.core.kernels): per-cell tables only
+        s = self.s
+        return {"thermal draws (3, N+G)": 3 * s.M * s.isz, "cell means (3, C)": 3 * s.C * s.isz}
+
+    def __call__(self, sim):
+        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)

@@ -1,0 +1,62 @@
+"""MPCD-AT+a: MPCD-AT plus the rigid rotation that restores the cell's angular momentum about its
+centre of mass (thesis L2797). The collision, its fused kernels and its plan operation."""
+from __future__ import annotations
+
+from engine.core.operation import Operation
+from engine.core.workspace import Workspace
+from engine.fluid.grid import Binning
+from engine.fluid.cells import (_inv_counts, cell_angular_velocity, thermal_draws)
+
+
+def at_a_sums(out, cell, r0, r1, r2, v0, v1, v2, d0, d1, d2):
+    """MPCD-AT+a: per-cell sums of [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
+    r x w (3)] into out (15 row list). Fused, the rows are never written to memory."""
+    w0, w1, w2 = v0 - d0, v1 - d1, v2 - d2
+    vals = (r0, r1, r2, r0 * r0, r1 * r1, r2 * r2, r0 * r1, r0 * r2, r1 * r2, w0, w1, w2,
+            r1 * w2 - r2 * w1, r2 * w0 - r0 * w2, r0 * w1 - r1 * w0)
+    for o, val in zip(out, vals):
+        o.index_add_(0, cell, val)
+
+
+def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
+    """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g = per-cell table [W, omega, x_xi]
+    (9 row list), gathered by cell."""
+    W0, W1, W2, o0, o1, o2, x0, x1, x2 = (t.index_select(0, cell) for t in g)
+    c0, c1, c2 = r0 - x0, r1 - x1, r2 - x2
+    v0.copy_(d0 + W0 + (o1 * c2 - o2 * c1))
+    v1.copy_(d1 + W1 + (o2 * c0 - o0 * c2))
+    v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
+
+
+def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
+    """MPCD-AT+a, thesis L2797: v' = u + dv - <dv> + omega x x_c with
+    I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged)."""
+    C, M = b.n_cells, v.shape[1]
+    dv = thermal_draws(ws, gen, M, kT, mass)
+    r = b.r
+    s = ws.zeros("ata_sums", (15, C))
+    ws.k.at_a_sums(list(s.unbind(0)), b.cell, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    b.grid.fold(s)
+    cnt = b.counts.to(v.dtype)
+    # L about the centre of mass: sum (r - xc) x (v - dv) = sum r x w - xc x sum w
+    omega, xc = cell_angular_velocity(ws, cnt, s[0:3], s[3:9], s[12:15], s[9:12])
+    W = s[9:12].mul_(_inv_counts(b, v.dtype))
+    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, list(W.unbind(0)) + omega + xc)
+    return None
+
+
+class CollideATa(Operation):
+    """CollideATa (plan operation 'collide_at_a')"""
+    name = "collide_at_a"
+
+    def what(self):
+        return "MPCD-AT+a with angular-momentum conservation, thesis L2797"
+
+    def buffers(self):
+        s = self.s
+        return {"thermal draws (3, N+G)": 3 * s.M * s.isz,
+                "cell sums incl. inertia tensors (15, C)": 15 * s.C * s.isz,
+                "cell mean, omega, centre (9, C)": 9 * s.C * s.isz}
+
+    def __call__(self, sim):
+        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)

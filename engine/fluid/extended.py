@@ -1,0 +1,262 @@
+"""Extended MPCD with a non-ideal equation of state (paper I, eqs. (2)-(9); thesis L6042-L6200):
+per cell a plane through the centre of mass along one of 13 lattice directions splits it into
+halves that exchange their mean normal momenta with the probability of eq. (5) or (6); thermal
+noise along the normal; the angular-momentum correction of eq. (2). The collision, its fused
+kernels and its plan operation."""
+from __future__ import annotations
+
+import functools
+import math
+
+import torch
+
+from engine.core.operation import Operation
+from engine.core.workspace import Workspace
+from engine.fluid.grid import Binning
+from engine.fluid.cells import cell_angular_velocity
+
+
+def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
+    """Per cell the collision plane of the extended rule: the normal e = d[kf] out of the 13
+    directions d, kf = floor(13 u) for the cell's uniform draw u, and xcn = e . x_xi, the plane's
+    offset through the centre of mass x_xi = (sum r) / n (s: sums of r, n: particles per cell)."""
+    k = (u * 13.0).floor().clamp(max=12.0).to(torch.int64)
+    a0, a1, a2 = d0.index_select(0, k), d1.index_select(0, k), d2.index_select(0, k)
+    e0.copy_(a0)
+    e1.copy_(a1)
+    e2.copy_(a2)
+    xcn.copy_((a0 * s0 + a1 * s1 + a2 * s2) / n.clamp(min=1.0))
+
+
+def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
+    """Per particle the normal velocity w_n = n . v and the half relative to the plane through
+    the cell's centre of mass: inA = 1.0 where n . r > n . x_xi (half A), else 0.0 (a float flag:
+    a bool output made the compiled loop scalar). n (plane normal, 3 row list) and xcn = n . x_xi
+    are per-cell tables gathered by cell (three float rows: a lookup of the direction number in
+    the 13 normals inside the loop was 2.5x slower, measured)."""
+    n0, n1, n2 = (t.index_select(0, cell) for t in n)
+    p = n0 * r0 + n1 * r1 + n2 * r2
+    inA.copy_(torch.where(p > xcn.index_select(0, cell), 1.0, 0.0).to(p.dtype))
+    wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
+
+
+def extended_side_sums(out, cell, inA, wn):
+    """Per-cell sums of [inA, inA w_n, w_n] (particles and normal momentum of half A, and of the
+    cell). Kept apart from extended_sides: a compiled loop with gathers and scatter sums ran
+    1.5x slower than the two loops (measured)."""
+    out[0].index_add_(0, cell, inA)
+    out[1].index_add_(0, cell, inA * wn)
+    out[2].index_add_(0, cell, wn)
+
+
+def extended_cell(n, nA, WA, W, u, phys, c: float, bounded: bool):
+    """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
+    un = n.u (W = sum w_n), relative mean normal velocities vA, vB of the halves, collision
+    probability p(du = vB - vA) (eq. (5): bounded 1 - exp(-c du nA nB), or linear), chi = u < p
+    for the uniform draw u, and the normal velocity a particle of half h takes before its own
+    draw: un + (nB/nA) vB in A, un + (nA/nB) vA in B (eq. (7)). chi as uint8, and chi of the
+    physical cells only (phys: uint8 mask), which get the slots of the colliding cells (a uint8
+    output keeps the loop vectorised; a bool output made compiled loops scalar)."""
+    nn = n.clamp(min=1.0)
+    nB = n - nA
+    un = W / nn
+    vA = torch.where(nA > 0, WA / nA.clamp(min=1.0) - un, torch.zeros_like(un))
+    vB = torch.where(nB > 0, (W - WA) / nB.clamp(min=1.0) - un, torch.zeros_like(un))
+    rate = c * (vB - vA).clamp(min=0.0) * nA * nB
+    p = -torch.expm1(-rate) if bounded else rate.clamp(max=1.0)
+    chi = torch.where(u < p, 1, 0).to(torch.uint8)
+    return chi, chi * phys, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
+
+
+def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r1, r2):
+    """The particles of colliding cells (indices idx): their cell's slot in the list of colliding
+    cells, half flag, w_n and r."""
+    cs.copy_(slot.index_select(0, cell.index_select(0, idx)))
+    ins.copy_(inA.index_select(0, idx))
+    wns.copy_(wn.index_select(0, idx))
+    rs0.copy_(r0.index_select(0, idx))
+    rs1.copy_(r1.index_select(0, idx))
+    rs2.copy_(r2.index_select(0, idx))
+
+
+def extended_sums(out, cs, ins, wns, mb, rs0, rs1, rs2, angular: bool):
+    """Per-cell sums over the particles of colliding cells: [dv_MB over half A, dv_MB] (eq. (8))
+    and, for the angular-momentum correction, [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), r over
+    half A (3), r (dv_MB - w_n) (3)] (17 rows in all)."""
+    vals = (ins * mb, mb)
+    if angular:
+        q = mb - wns
+        vals = vals + (rs0, rs1, rs2, rs0 * rs0, rs1 * rs1, rs2 * rs2, rs0 * rs1, rs0 * rs2, rs1 * rs2,
+                       ins * rs0, ins * rs1, ins * rs2, rs0 * q, rs1 * q, rs2 * q)
+    for o, val in zip(out, vals):
+        o.index_add_(0, cs, val)
+
+
+def extended_kicks(gA, gB, n, nA, MA, M):
+    """New normal velocity of half h without the particle's own draw (eqs. (7)-(8)):
+    h = g_h - <dv_MB>_h."""
+    nB = n - nA
+    return gA - MA / nA.clamp(min=1.0), gB - (M - MA) / nB.clamp(min=1.0)
+
+
+def extended_torque(hA, hB, nA, n, sr0, sr1, sr2, sa0, sa1, sa2, rq0, rq1, rq2, W, M, e0, e1, e2):
+    """Angular momentum of the normal kicks of a colliding cell about the cell corner (second line
+    of eq. (2), paper I): dw_i = h_half + dv_MB,i - w_n,i, so S = sum r dw = hA sum_A r + hB sum_B r
+    + sum r (dv_MB - w_n) and D = sum dw (zero up to round-off); l = S x e, w = D e (e the plane
+    normal) for kernels.cell_rotation, which takes L about the centre of mass as l - x_xi x w."""
+    s0 = hA * sa0 + hB * (sr0 - sa0) + rq0
+    s1 = hA * sa1 + hB * (sr1 - sa1) + rq1
+    s2 = hA * sa2 + hB * (sr2 - sa2) + rq2
+    D = hA * nA + hB * (n - nA) + (M - W)
+    return (s1 * e2 - s2 * e1, s2 * e0 - s0 * e2, s0 * e1 - s1 * e0, D * e0, D * e1, D * e2)
+
+
+def extended_finish(v0, v1, v2, idx, cs, ins, wns, mb, rs0, rs1, rs2, g, angular: bool):
+    """Extended rule, the particles idx of colliding cells: v += e dw - omega x (r - x_xi) with
+    dw = h_half + dv_MB - w_n (eqs. (7)-(8) and the angular-momentum correction of eq. (2));
+    g = per-cell table [e (3), hA, hB] + [omega (3), x_xi (3)] with the correction."""
+    e0, e1, e2, hA, hB = (t.index_select(0, cs) for t in g[:5])
+    dw = torch.where(ins > 0.5, hA, hB) + mb - wns
+    d0, d1, d2 = e0 * dw, e1 * dw, e2 * dw
+    if angular:
+        o0, o1, o2, x0, x1, x2 = (t.index_select(0, cs) for t in g[5:11])
+        c0, c1, c2 = rs0 - x0, rs1 - x1, rs2 - x2
+        d0 = d0 - (o1 * c2 - o2 * c1)
+        d1 = d1 - (o2 * c0 - o0 * c2)
+        d2 = d2 - (o0 * c1 - o1 * c0)
+    # idx holds each particle once: a gather and a plain store, which inductor runs on every
+    # thread (index_add_ would be a serial scatter)
+    v0.index_put_((idx,), v0.index_select(0, idx) + d0)
+    v1.index_put_((idx,), v1.index_select(0, idx) + d1)
+    v2.index_put_((idx,), v2.index_select(0, idx) + d2)
+
+
+# 13 collision-plane normals of the extended rule: 3 faces, 6 edges, 4 corners (paper I fig. 1b, L6115)
+def _extended_directions():
+    d = [(1, 0, 0), (0, 1, 0), (0, 0, 1),
+         (1, 1, 0), (1, -1, 0), (1, 0, 1), (1, 0, -1), (0, 1, 1), (0, 1, -1),
+         (1, 1, 1), (1, 1, -1), (1, -1, 1), (1, -1, -1)]
+    t = torch.tensor(d, dtype=torch.float64)
+    return (t / t.norm(dim=1, keepdim=True)).T.contiguous()   # (3, 13)
+
+
+EXTENDED_DIRECTIONS = _extended_directions()
+
+
+@functools.lru_cache(maxsize=8)
+def _directions_rows(dtype, device):
+    """EXTENDED_DIRECTIONS as 3 rows on the run's device and dtype, made once (not per step)."""
+    return tuple(EXTENDED_DIRECTIONS.to(dtype=dtype, device=device).unbind(0))
+
+
+def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
+                     angular_momentum: bool = True, kT: float = 1.0, mass: float = 1.0):
+    """Extended MPCD with a non-ideal equation of state, eq. (2)-(9) of paper I (thesis L6090-L6185).
+
+    Per cell: a random normal n out of 13, plane through the centre of mass, halves A (n points
+    into A) and B. Mean normal velocities relative to n.u: vA, vB; du = vB - vA (eq. 3). With
+    probability p(du) the cell collides: A takes over B's normal momentum and vice versa (eq. 7),
+    plus Maxwell-Boltzmann noise with its mean per half removed (eqs. 8-9), then the
+    angular-momentum correction (second line of eq. 2). Tangential components are untouched.
+    Returns chi (n_cells,) bool, the cells that collided."""
+    C, M = b.n_cells, v.shape[1]
+    dtype, dev = v.dtype, v.device
+    d = _directions_rows(dtype, dev)                                 # the 13 normals, 3 rows
+    # per cell two uniforms: the plane normal (direction number floor(13 u0)) and the draw of chi
+    u = ws.get("ext_u", (2, C))
+    if ws.counter_rng is not None:
+        ws.k.uniform_pair(u[0], u[1], ws.counter_rng.next_key())
+    else:
+        torch.rand(2, C, generator=gen, dtype=dtype, device=dev, out=u)
+    b.grid.mirror(u)
+    cnt = b.counts.to(dtype)
+    r = b.r
+    # the plane through the centre of mass: sum r (from the counting loop of the binning where it
+    # was asked for), then the normal e and xcn = e . x_xi in one per-cell pass
+    s1 = b.sr
+    if s1 is None:
+        s1 = ws.zeros("ext_s1", (3, C))
+        ws.k.scatter_rows(list(s1.unbind(0)), b.cell, [r[0], r[1], r[2]])
+        b.grid.fold(s1)
+    e4 = ws.get("ext_e", (4, C))
+    ws.k.extended_planes(e4[0], e4[1], e4[2], e4[3], u[0], d[0], d[1], d[2], s1[0], s1[1], s1[2], cnt)
+    e, xcn = list(e4[:3].unbind(0)), e4[3]
+    # per particle: w_n = n . v and the half, A where n . (x - x_xi) > 0; then the sums of the
+    # particles and the normal momentum of half A, and of w_n
+    inA = ws.get("ext_inA", (M,))
+    wn = ws.get("ext_wn", (M,))
+    ws.k.extended_sides(inA, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e, xcn)
+    s2 = ws.zeros("ext_s2", (3, C))
+    ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
+    b.grid.fold(s2)
+    nA, WA, W = s2.unbind(0)
+    chi, chi_phys, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], b.grid.physical_mask(dev).view(torch.uint8),
+                                               float(c), probability == "bounded")
+    collides = chi.view(torch.bool)
+    # only the particles of colliding cells change (a small fraction of all at the papers' c)
+    # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
+    # compiled float-to-flag loop and a float nonzero; measured)
+    flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
+    torch.index_select(chi, 0, b.cell, out=flag)
+    idx = torch.nonzero(flag).squeeze(1)
+    m = idx.numel()
+    if m == 0:
+        return collides
+    # the colliding cells get slots 0..K-1 (a periodic image shares its cell's slot), so that
+    # the per-cell work below runs over K ~ <chi> C cells and needs no fold
+    cells = torch.nonzero(chi_phys).squeeze(1)
+    K = cells.numel()
+    slot = ws.get("ext_slot", (C,), dtype=torch.int64)
+    slot.index_copy_(0, cells, torch.arange(K, device=dev))
+    b.grid.mirror(slot)
+    cs = torch.empty(m, dtype=torch.int64, device=dev)
+    ins, wns, mb = (torch.empty(m, dtype=dtype, device=dev) for _ in range(3))
+    rs = torch.empty(3, m, dtype=dtype, device=dev)
+    ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, slot, inA, wn, r[0], r[1], r[2])
+    # eq. (8): Maxwell-Boltzmann normal draws for the colliding particles
+    if ws.counter_rng is not None:
+        ws.k.normal_row(mb, ws.counter_rng.next_key(), math.sqrt(kT / mass))
+    else:
+        torch.randn(m, generator=gen, out=mb)
+        if kT != mass:
+            mb.mul_(math.sqrt(kT / mass))
+    s3 = torch.zeros(17 if angular_momentum else 2, K, dtype=dtype, device=dev)
+    ws.k.extended_sums(list(s3.unbind(0)), cs, ins, wns, mb, rs[0], rs[1], rs[2], angular_momentum)
+    nK, nAK = cnt.index_select(0, cells), nA.index_select(0, cells)
+    hA, hB = ws.k.extended_kicks(gA.index_select(0, cells), gB.index_select(0, cells), nK, nAK, s3[0], s3[1])
+    eK = [t.index_select(0, cells) for t in e]
+    table = eK + [hA, hB]
+    if angular_momentum:
+        # second line of eq. (2): remove the angular momentum of the normal kicks, (I^-1 dL) x x_c
+        tq = ws.k.extended_torque(hA, hB, nAK, nK, s3[2], s3[3], s3[4], s3[11], s3[12], s3[13],
+                                  s3[14], s3[15], s3[16], W.index_select(0, cells), s3[1], eK[0], eK[1], eK[2])
+        omega, xc = cell_angular_velocity(ws, nK, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
+        table += omega + xc
+    ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
+    return collides
+
+
+class CollideExtended(Operation):
+    """CollideExtended (plan operation 'collide_extended')"""
+    name = "collide_extended"
+
+    def what(self):
+        f = self.scene.fluid
+        return ("extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090" + f", {f.probability} probability"
+                + (", angular-momentum correction" if f.angular_momentum else ""))
+
+    def buffers(self):
+        # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
+        s = self.s
+        out = {"half flags, normal velocities (2, N+G)": 2 * s.M * s.isz, "colliding flags (N+G) uint8": s.M,
+               "cell draws, normals, half sums (9, C)": 9 * s.C * s.isz, "cell slots (C) int64": 8 * s.C}
+        if self.scene.fluid.angular_momentum:
+            # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
+            # (<chi> = 0.05 measured at the papers' c = 0.01; sized for up to C/10)
+            out["colliding-cell sums incl. inertia tensors (28, C/10)"] = 28 * s.C * s.isz // 10
+        return out
+
+    def __call__(self, sim):
+        f = sim.scene.fluid
+        sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
+                                         f.angular_momentum, **sim._rule_kw)

@@ -1,0 +1,104 @@
+"""SRD: rotate the velocities relative to the cell mean by a fixed angle about a random axis
+(thesis eq. (3.2), L2712), with the optional cell thermostat (Gamma-distributed relative
+energy, thesis L2751). The collision, its fused kernels and its plan operation."""
+from __future__ import annotations
+
+import math
+
+import torch
+
+from engine.core.operation import Operation
+from engine.core.workspace import Workspace
+from engine.fluid.grid import Binning
+from engine.fluid.cells import (_inv_counts, cross)
+
+
+def unit_rows(a0, a1, a2):
+    """Normalise per-cell random vectors in place (SRD rotation axes)."""
+    inv = torch.rsqrt((a0 * a0 + a1 * a1 + a2 * a2).clamp(min=1e-30))
+    a0.mul_(inv)
+    a1.mul_(inv)
+    a2.mul_(inv)
+
+
+def srd_rotate(v0, v1, v2, cell, u, n, cos_a: float, sin_a: float):
+    """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula; u (mean velocity) and
+    n (rotation axis) are per-cell tables (3 row lists), gathered by cell."""
+    u0, u1, u2 = (t.index_select(0, cell) for t in u)
+    n0, n1, n2 = (t.index_select(0, cell) for t in n)
+    w0, w1, w2 = v0 - u0, v1 - u1, v2 - u2
+    d = (n0 * w0 + n1 * w1 + n2 * w2) * (1.0 - cos_a)
+    v0.copy_(u0 + w0 * cos_a + (n1 * w2 - n2 * w1) * sin_a + n0 * d)
+    v1.copy_(u1 + w1 * cos_a + (n2 * w0 - n0 * w2) * sin_a + n1 * d)
+    v2.copy_(u2 + w2 * cos_a + (n0 * w1 - n1 * w0) * sin_a + n2 * d)
+
+
+def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat: bool = False,
+                kT: float = 1.0, mass: float = 1.0):
+    """Stochastic rotation dynamics, eq. (3.2), thesis L2712: v' = u + R(n, alpha)(v - u),
+    random axis n per cell. With `thermostat`, the relative velocities of each cell are rescaled
+    to a kinetic energy drawn from the Gamma distribution of 3(n-1) degrees of freedom (L2751)."""
+    C, M = b.n_cells, v.shape[1]
+    dt_, dev = v.dtype, v.device
+    u = ws.zeros("srd_u", (3, C))
+    ws.k.scatter_rows(list(u.unbind(0)), b.cell, list(v.unbind(0)))
+    b.grid.fold(u)
+    u.mul_(_inv_counts(b, dt_))
+    axis = ws.get("srd_axis", (3, C))
+    if ws.counter_rng is not None:
+        ws.k.normal_rows(axis[0], axis[1], axis[2], ws.counter_rng.next_key(), 1.0)
+    else:
+        torch.randn(3, C, generator=gen, out=axis)
+    ws.k.unit_rows(axis[0], axis[1], axis[2])    # (a strided norm over dim 0 cost 60 ms at L = 64)
+    b.grid.mirror(axis)
+    ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    if not thermostat:
+        ws.k.srd_rotate(v[0], v[1], v[2], b.cell, list(u.unbind(0)), list(axis.unbind(0)), ca, sa)
+        return None
+    uu = b.gather(u, out=ws.get("srd_uu", (3, M)))
+    nn = b.gather(axis, out=ws.get("srd_nn", (3, M)))
+    w = ws.get("srd_w", (3, M))
+    torch.sub(v, uu, out=w)
+    tmp = ws.get("srd_tmp", (3, M))
+    ndw = ws.get("srd_ndw", (M,))
+    torch.mul(nn, w, out=tmp)
+    torch.sum(tmp, 0, out=ndw)
+    cr = cross(nn, w, out=tmp)
+    # Rodrigues: R w = w cos + (n x w) sin + n (n.w)(1 - cos), stored back into w
+    w.mul_(ca).add_(cr, alpha=sa).addcmul_(nn, ndw.expand(3, M), value=1.0 - ca)
+    # cell thermostat (thesis L2751): rescale to an energy drawn from Gamma(3(n-1)/2, kT)
+    cnt = b.counts.to(dt_)
+    torch.mul(w, w, out=tmp)
+    torch.sum(tmp, 0, out=ndw)
+    e_old = b.cell_sum(ndw.view(1, M))[0] * (0.5 * mass)
+    dof_half = 1.5 * (cnt - 1.0)
+    ok = dof_half > 0
+    e_new = torch._standard_gamma(torch.where(ok, dof_half, torch.ones_like(dof_half)), generator=gen) * kT
+    b.grid.mirror(e_new)
+    scale = torch.where(ok & (e_old > 0), torch.sqrt(e_new / e_old.clamp(min=1e-30)), torch.ones_like(e_old))
+    w.mul_(b.gather(scale.view(1, C), out=ndw.view(1, M)))
+    torch.add(uu, w, out=v)
+    return None
+
+
+# ---------------------------------------------------------------- plan operations
+class CollideSRD(Operation):
+    """CollideSRD (plan operation 'collide_srd')"""
+    name = "collide_srd"
+
+    def what(self):
+        f = self.scene.fluid
+        return "SRD rotation of relative velocities, eq. (3.2) thesis L2712" + (
+            " + cell thermostat (thesis L2751)" if f.srd_thermostat else "")
+
+    def buffers(self):
+        s, f = self.s, self.scene.fluid
+        out = {"cell mean velocity + axis (6, C)": 6 * s.C * s.isz}
+        if f.srd_thermostat:
+            out["gathered u, axis, relative velocities (9, N+G)"] = 9 * s.M * s.isz
+            out["cell energies and Gamma draws (3, C)"] = 3 * s.C * s.isz
+        return out
+
+    def __call__(self, sim):
+        f = sim.scene.fluid
+        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, **sim._rule_kw)
