@@ -16,7 +16,7 @@ scene:
   rods: {n_spheres: 10, radius: 3.0, B1: 0.1, beta: 0.0, substeps: 10, confinement: constraint,
          trajectory_every: 2500}     # snapshots every 2500 steps
   observables: {every: 2500, fields: true}
-  run: {steps: 10000000, device: cuda, dtype: float32, checkpoint_every: 100000}
+  run: {steps: 10000000, device: cuda, dtype: float32, checkpoint_every: 100000, compile: true}   # fused kernels (3-6x faster)
 threads_per_run: 1
 analysis: {start: 400, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
 resources:
