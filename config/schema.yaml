@@ -119,7 +119,7 @@ $defs:
           checkpoint_every: {type: integer, minimum: 0}
           write_every: {type: integer, minimum: 0}
           sort_every: {oneOf: [{const: auto}, {type: integer, minimum: 0}]}
-          compile: {type: boolean}
+          compile: {oneOf: [{type: boolean}, {const: auto}]}
           rng: {enum: [auto, torch, counter]}
           check_every: {type: integer, minimum: 0}
           max_temperature_ratio: {type: number, exclusiveMinimum: 1}

@@ -162,7 +162,8 @@ def _run(args, stopped):
         if have is not None and need > have:
             raise InputError("scene", f"a run that fits in memory: the plan needs {need / 2**30:.3g} GiB, "
                                       f"{have / 2**30:.3g} GiB are available (mpcd plan shows the buffers)")
-        sim = Simulation(scene)
+        keep = state.get("compiled") if state is not None and scene.run.compile == "auto" else None
+        sim = Simulation(scene, compiled=keep)
         if state is not None:
             sim.load_state_dict(state)
             del state

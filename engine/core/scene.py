@@ -246,6 +246,9 @@ class Observables:
 
 
 RNG_KINDS = ("auto", "torch", "counter")
+#: run.compile auto compiles runs of at least this many steps: the largest measured break-even
+#: of benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves)
+COMPILE_AUTO_STEPS = 12000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
@@ -263,16 +266,26 @@ class Run:
     # reorder particles by cell every N steps (0 = never; auto: Scene.sort_interval): the per-cell
     # gathers and sums of a sorted fluid are ~10x faster (cache locality)
     sort_every: int | str = field(default="auto", metadata={"auto_or_int": True})
-    compile: bool = False         # fuse the per-particle kernels with torch.compile (engine.core.kernels)
+    # fuse the per-particle kernels with torch.compile (engine.core.kernels): true, false, or auto =
+    # compile when the run is long enough to pay back the compilation (COMPILE_AUTO_STEPS)
+    compile: bool | str = field(default="auto", metadata={"auto_or_bool": True})
     rng: str = "auto"             # thermal draws: torch (torch.Generator), counter (engine.core.random_numbers,
                                   # fused), auto = counter when compiled, else torch
     check_every: int = 100        # health check (NaN/Inf, temperature run-away) every N steps (0 = off)
     max_temperature_ratio: float = 3.0   # stop when the measured kT exceeds this multiple of fluid.kT
 
-    def rng_kind(self) -> str:
-        """The generator of the thermal draws: "counter" or "torch" (auto resolved)."""
+    def compiled(self) -> bool:
+        """Whether the kernels are compiled: run.compile, with auto resolved from the run length
+        (equilibration + steps >= COMPILE_AUTO_STEPS)."""
+        if self.compile == "auto":
+            return self.equilibration + self.steps >= COMPILE_AUTO_STEPS
+        return bool(self.compile)
+
+    def rng_kind(self, compiled: bool | None = None) -> str:
+        """The generator of the thermal draws: "counter" or "torch"; auto = counter when the kernels
+        are compiled (`compiled`, default: this run's decision), else torch."""
         if self.rng == "auto":
-            return "counter" if self.compile else "torch"
+            return "counter" if (self.compiled() if compiled is None else compiled) else "torch"
         return self.rng
 
     def validate(self):
@@ -287,6 +300,8 @@ class Run:
             val = getattr(self, name)
             if isinstance(val, bool) or not isinstance(val, int) or val < 0:
                 raise InputError(f"run.{name}", "an integer >= 0", val)
+        if self.compile not in (True, False, "auto"):
+            raise InputError("run.compile", "true, false or auto", self.compile)
         if self.rng not in RNG_KINDS:
             raise InputError("run.rng", "one of " + ", ".join(RNG_KINDS), self.rng)
         if self.dtype not in DTYPES:
@@ -486,6 +501,10 @@ def _coerce(f, val, name):
         if isinstance(val, bool) or not isinstance(val, (int, float)):
             raise InputError(name, "a number", val)
         return float(val)
+    if f.metadata.get("auto_or_bool"):
+        if val == "auto" or isinstance(val, bool):
+            return val
+        raise InputError(name, "true, false or auto", val)
     if f.metadata.get("auto_or_int"):
         if val == "auto":
             return val

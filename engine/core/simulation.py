@@ -36,7 +36,9 @@ def resolve_device(name: str) -> torch.device:
 
 
 class Simulation:
-    def __init__(self, scene, init: bool = True):
+    def __init__(self, scene, init: bool = True, compiled: bool | None = None):
+        """`compiled` overrides run.compile: auto (a resumed run keeps the decision of its start,
+        so that its random stream and kernels do not change when its length does)."""
         self.scene = scene.validate()
         self.plan = compile_plan(scene)
         self.device = resolve_device(scene.run.device)
@@ -67,8 +69,9 @@ class Simulation:
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
         self.grid = Grid(self.cells, self._walls)
         from engine.core.kernels import make_kernels
-        self.ws = Workspace(self.device, self.dtype, make_kernels(scene.run.compile))
-        if scene.run.rng_kind() == "counter":
+        self.compiled = scene.run.compiled() if compiled is None else bool(compiled)
+        self.ws = Workspace(self.device, self.dtype, make_kernels(self.compiled))
+        if scene.run.rng_kind(self.compiled) == "counter":
             from engine.core.random_numbers import CounterRNG
             self.ws.counter_rng = CounterRNG(scene.run.seed, self.device)
         self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
@@ -121,7 +124,7 @@ class Simulation:
             from engine.rods.md import FusedRodMD
             self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=self._walls,
                                              constraint=constraint, harmonic=harmonic,
-                                             compiled=self.scene.run.compile)
+                                             compiled=self.compiled)
         else:                       # one free rod: no steric forces
             self.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=[harmonic] if harmonic else [],
                                                      constraint=constraint)
@@ -360,7 +363,7 @@ class Simulation:
                 "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
                 "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
-                "wall_s": self.wall_s,
+                "wall_s": self.wall_s, "compiled": self.compiled,
                 "rods": None if self.rods is None else {
                     k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}
 

@@ -240,3 +240,24 @@ def test_temperature_runaway_is_detected(make_scene):
     # a uniform force on a periodic fluid accelerates it; velocities relative to rest grow
     with pytest.raises(SimulationError, match="temperature run-away"):
         sim.run(400)
+
+
+def test_compile_auto_resolves_from_the_run_length_and_a_resume_keeps_it(tmp_path, monkeypatch):
+    """run.compile: auto (the default) compiles runs of at least COMPILE_AUTO_STEPS steps; a
+    resumed run keeps its start's decision (and so its random stream) when its length changes."""
+    import engine.core.scene as scene_module
+    from engine import Scene
+    assert Scene.from_dict({}).run.compile == "auto"
+    short = Scene.from_dict({"run": {"steps": 100}})
+    long = Scene.from_dict({"run": {"steps": scene_module.COMPILE_AUTO_STEPS}})
+    assert not short.run.compiled() and long.run.compiled()
+    assert short.run.rng_kind() == "torch" and long.run.rng_kind() == "counter"
+    monkeypatch.setattr(scene_module, "COMPILE_AUTO_STEPS", 30)
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 3}, "run": {"steps": 20, "seed": 1}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert checkpoint.load(tmp_path / "r" / "checkpoint.pt")["compiled"] is False
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "40", "--resume", "--quiet"]) == 0
+    st = checkpoint.load(tmp_path / "r" / "checkpoint.pt")
+    assert st["step"] == 40 and st["compiled"] is False and st["counter_rng"] is None
