@@ -83,19 +83,27 @@ def test_a_complete_run_is_not_overwritten_without_force(tmp_path, capsys):
 
 
 def test_two_runs_on_one_directory(tmp_path):
-    """The second `mpcd run` on a locked directory exits 2 with one line; the first completes."""
-    p, out = _scene(tmp_path, steps=3000, checkpoint_every=0), tmp_path / "r"
+    """The second `mpcd run` on a locked directory exits 2 with one line, whatever the first is
+    doing; the first run is unaffected (here stopped by SIGTERM, which checkpoints its step)."""
+    import signal
+    p, out = _scene(tmp_path, steps=10 ** 7, checkpoint_every=0), tmp_path / "r"
     cmd = [sys.executable, "-m", "engine.cli", "run", str(p), "--out", str(out), "--quiet"]
     first = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
-    for _ in range(200):
-        if (out / "run.json").exists():
-            break
-        time.sleep(0.05)
-    second = subprocess.run(cmd, capture_output=True, text=True)
-    assert second.returncode == 2 and len(second.stderr.strip().splitlines()) == 1
-    assert "in use by another `mpcd run`" in second.stderr
-    assert first.wait(timeout=300) == 0
-    assert _meta(out)["status"] == "complete" and _meta(out)["step"] == 3000
+    try:
+        for _ in range(600):
+            if (out / "run.json").exists():
+                break
+            time.sleep(0.05)
+        second = subprocess.run(cmd, capture_output=True, text=True)
+        assert second.returncode == 2 and len(second.stderr.strip().splitlines()) == 1
+        assert "in use by another `mpcd run`" in second.stderr
+        assert first.poll() is None                     # the first is still running
+    finally:
+        first.send_signal(signal.SIGTERM)
+    assert first.wait(timeout=300) == 128 + signal.SIGTERM
+    meta = _meta(out)
+    assert meta["status"] == "failed" and "SIGTERM" in meta["message"]
+    assert checkpoint.load(out / "checkpoint.pt")["step"] == meta["step"] > 0
 
 
 def test_disk_full_is_one_line_and_the_run_is_failed(tmp_path, capsys, monkeypatch):
