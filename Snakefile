@@ -7,6 +7,11 @@ from snakemake.utils import min_version, validate
 min_version("8.0")
 
 
+# the jobs find `mpcd` and `python` on PATH (workflow/rules/common.smk)
+envvars:
+    "PATH",
+
+
 if not config:  # no --configfile / --config given: the default study
 
     configfile: "config/config.yaml"

@@ -52,5 +52,7 @@ def test_simulate_resumes_and_drops_checkpoints_only_when_asked(tmp_path, keep):
     assert result.returncode == 0, result.stderr[-2000:]
     cmds = [line for line in result.stdout.splitlines() if " run " in line and "--resume auto" in line]
     assert cmds, result.stdout[-2000:]
+    # mpcd comes from the job's environment, never from an absolute path of this checkout
+    assert all(" mpcd run " in c and "/bin/mpcd" not in c for c in cmds), cmds[:2]
     for c in cmds:
         assert ("&& rm -f" in c and c.endswith("/checkpoint.prev.pt") and "/checkpoint.pt " in c) != keep

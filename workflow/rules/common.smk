@@ -12,8 +12,14 @@ from snakemake.utils import Paramspace
 FLOAT_FORMAT = "{:.2f}"
 #: grid key -> scene field it sets
 GRID_KEYS = {"alpha": ("rods", "aspect_ratio"), "phi": ("rods", "phi"), "chi": ("rods", "chi")}
-#: the mpcd console script of the Python that runs Snakemake (the project's .venv)
-MPCD = shutil.which("mpcd", path=os.path.dirname(sys.executable)) or "mpcd"
+#: the rules call `mpcd` and `python` from the job's environment (the local .venv, a conda env of
+#: `--sdm conda`, or a cluster node's), never an absolute path. When Snakemake itself runs from a
+#: virtual environment that is not on PATH (`.venv/bin/snakemake ...`), its bin folder is put in
+#: front of PATH here, so that local jobs, and Slurm jobs (sbatch exports the environment), find it.
+MPCD = "mpcd"
+_bin = os.path.dirname(sys.executable)
+if shutil.which("mpcd") is None and os.path.exists(os.path.join(_bin, "mpcd")):
+    os.environ["PATH"] = _bin + os.pathsep + os.environ.get("PATH", "")
 
 STUDY = config["study"]
 RUN_DIR = f"runs/{STUDY}/{{point}}/seed~{{seed}}"

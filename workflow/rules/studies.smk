@@ -9,8 +9,8 @@ ERROR_GROUPS = ["shear", "eos", "poiseuille", "swim", "multipoles", "collective"
 STABILITY_CASES = ["wca_substeps", "dense_start", "half_passive", "largest_aspect_ratio", "dt_edges",
                    "small_n0", "precision", "fast_swimmers", "failure_detection"]
 STUDIES = "results/studies"
-#: the Python that runs Snakemake (the project's .venv)
-PYTHON = sys.executable
+#: the job environment's Python (see MPCD in common.smk)
+PYTHON = "python"
 
 
 rule error_vs_runtime_group:
