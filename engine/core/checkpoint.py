@@ -68,14 +68,21 @@ def checksum(state: dict) -> str:
 
 def save(state: dict, path) -> None:
     """Write `state` (plain tensors and containers) atomically, with its checksum."""
-    path = str(path)
-    folder = os.path.dirname(os.path.abspath(path))
     state = dict(state, format=FORMAT)
     state["checksum"] = checksum(state)
+    atomic_write(path, lambda fh: torch.save(state, fh), binary=True)
+
+
+def atomic_write(path, write, binary=False):
+    """Write a file atomically: `write(fh)` into a unique temporary file in the same folder,
+    flush and fsync it, rename it over `path`, fsync the folder. A crash leaves the old file or
+    the new one; the temporary file is removed on any failure. Used for checkpoints and run.json."""
+    path = str(path)
+    folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            torch.save(state, fh)
+        with os.fdopen(fd, "wb" if binary else "w") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

@@ -21,33 +21,20 @@ import json
 import os
 import platform
 import shutil
-import tempfile
 
 import h5py
 import numpy as np
 import torch
 
 from engine.core import h5md
+from engine.core.checkpoint import atomic_write
 
 from engine.core.provenance import VERSION, provenance  # noqa: E402
 
 
 def atomic_write_json(path, data):
-    """Write JSON to a unique temporary file in the same folder, fsync, rename over `path`."""
-    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(str(path)) + ".", suffix=".tmp",
-                               dir=os.path.dirname(os.path.abspath(str(path))))
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, default=_json_default)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """run.json and friends: engine.core.checkpoint.atomic_write of the JSON text."""
+    atomic_write(path, lambda fh: json.dump(data, fh, indent=2, default=_json_default))
 
 
 class RunDirectoryBusy(OSError):
