@@ -85,6 +85,18 @@ def _bisect(f, lo, hi, target, increasing, tol=1e-10, it=200):
     return math.sqrt(lo * hi)
 
 
+def _solve_dt(f, lo, hi, target, increasing, what, where, warn):
+    """dt in [lo, hi] with f(dt) = target (f monotone), rounded to 2 significant digits; a target
+    outside f's range is replaced by the nearest reachable value, with a warning."""
+    a, b = sorted((f(lo), f(hi)))
+    if not a <= target <= b:
+        near = min(max(target, a), b)
+        warn.append(f"{what} is out of reach for {where} (dt in [{lo:g}, {hi:g}] gives {a:.3g} ... {b:.3g}); "
+                    f"nearest {near:.3g}")
+        target = near
+    return _round_sig(_bisect(f, lo, hi, target, increasing=increasing), 2)
+
+
 def choose_scene(targets: dict) -> Choice:
     """The scene that meets `targets` (see the module docstring)."""
     unknown = sorted(set(targets) - set(TARGET_KEYS))
@@ -104,14 +116,7 @@ def choose_scene(targets: dict) -> Choice:
             dt = float(t["dt"])
         else:
             f = lambda x: theory.extended_compressibility_ratio(n0, x, c)   # increases with dt
-            lo, hi = 1e-4, 1.0
-            b_lo, b_hi = f(lo), f(hi)
-            if not b_lo <= beta <= b_hi:
-                near = min(max(beta, b_lo), b_hi)
-                warn.append(f"compressibility {beta:g} is out of reach for n0 = {n0:g}, c = {c:g} "
-                            f"(dt in [{lo:g}, {hi:g}] gives {b_lo:.3g} ... {b_hi:.3g}); nearest {near:.3g}")
-                beta = near
-            dt = _round_sig(_bisect(f, lo, hi, beta, increasing=True), 2)
+            dt = _solve_dt(f, 1e-4, 1.0, beta, True, f"compressibility {beta:g}", f"n0 = {n0:g}, c = {c:g}", warn)
         eta = theory.extended_viscosity(n0, dt, c)["total"]
         beta_got = theory.extended_compressibility_ratio(n0, dt, c)
         fluid.update(n0=n0, dt=dt, c=c, probability="bounded")
@@ -124,15 +129,8 @@ def choose_scene(targets: dict) -> Choice:
             dt = float(t["dt"])
         elif "schmidt" in t and rule == "at":
             sc_of = lambda x: theory.at_viscosity(n0, x)["total"] / (n0 * m * theory.at_self_diffusion(n0, x))
-            lo, hi = 1e-3, 2.0                               # Sc falls as dt grows
-            s_lo, s_hi = sc_of(hi), sc_of(lo)
-            target = float(t["schmidt"])
-            if not s_lo <= target <= s_hi:
-                near = min(max(target, s_lo), s_hi)
-                warn.append(f"schmidt {target:g} is out of reach for MPCD-AT at n0 = {n0:g} "
-                            f"(dt in [{lo:g}, {hi:g}]); nearest {near:.3g}")
-                target = near
-            dt = _round_sig(_bisect(sc_of, lo, hi, target, increasing=False), 2)
+            target = float(t["schmidt"])                      # Sc falls as dt grows
+            dt = _solve_dt(sc_of, 1e-3, 2.0, target, False, f"schmidt {target:g}", f"MPCD-AT at n0 = {n0:g}", warn)
         else:
             dt = 0.1
         eta = theory.theory_viscosity({"rule": rule, "n0": n0, "dt": dt})["total"]
