@@ -135,6 +135,7 @@ class FusedRodMD:
         self.periodic = _periodic_flags(box, walls)
         self.skin = self.SKIN * shape.radius
         self._pairs = None       # (i, j, valid), padded
+        self._offsets = None
         self._x_ref = None
         self.builds = 0          # Verlet-list builds
         self.redone = 0          # steps redone after the list went stale inside them
@@ -176,7 +177,13 @@ class FusedRodMD:
         return bool(dot3(d, d).max() > (0.25 * self.skin) ** 2)
 
     def _nsph(self):
-        return self.shape.interaction_offsets().shape[0]
+        return self.shape.interaction_offsets().shape[0] if self._offsets is None else self._offsets.shape[0]
+
+    def _offsets_on(self, device):
+        """The spheres' axial offsets in the accumulation dtype, built once per device (not per step)."""
+        if self._offsets is None or self._offsets.device != torch.device(device):
+            self._offsets = self.shape.interaction_offsets(_ACC, device)
+        return self._offsets
 
     def step(self, state):
         """Advance `state` (engine.rods.rigid_body.RodState) by one MPCD step dt."""
@@ -202,7 +209,7 @@ class FusedRodMD:
         return state
 
     def _initial_forces(self, state):
-        offsets = self.shape.interaction_offsets(_ACC, state.position.device)
+        offsets = self._offsets_on(state.position.device)
         f, t, e, _, _ = wca_forces_masked(state.position, state.axis, offsets, *self._pairs, self.epsilon,
                                           self.shape.radius, self.box, self.periodic, self.walls, self._x_ref)
         F, T = f.to(state.position.dtype), t.to(state.position.dtype)
@@ -216,7 +223,7 @@ class FusedRodMD:
     def _run(self, state):
         if state.force is None:
             self._initial_forces(state)
-        offsets = self.shape.interaction_offsets(_ACC, state.position.device)
+        offsets = self._offsets_on(state.position.device)
         return self._fn(state.position, state.axis, state.momentum, state.angular_momentum, state.force,
                         state.torque, offsets, *self._pairs, self._x_ref, self.substeps, self.md_dt,
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
