@@ -287,13 +287,17 @@ def cmd_validate(args):
     validate.PROGRESS = not args.quiet
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
-                                         "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz")}
+                                         "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz",
+                                         "length")}
     kw = {k: v for k, v in kw.items() if v is not None}
     if args.compressibility:
         kw["compressibility"] = True
     if args.compile:
         kw["compile"] = True
-    out = CASES[args.name](rule=args.rule, **kw)
+    if args.seeds > 1:
+        out = validate.validate_seeds(args.name, args.seeds, rule=args.rule, **kw)
+    else:
+        out = CASES[args.name](rule=args.rule, **kw)
     out["threads"] = threads
     if args.json:
         print(json.dumps(out))
@@ -303,8 +307,18 @@ def cmd_validate(args):
                   f"v/v0 = {r['v_over_v0']:.3f} +- {r['v_error']:.3f}")
         for k, e in out.get("exponents", {}).items():
             print(f"  {k}: exponent {e['exponent']:.2f} +- {e['error']:.2f} (expected {e['expected']:g})")
+        if "seed_values" in out:
+            for i, (x, e) in enumerate(zip(out["seed_values"], out["seed_errors"])):
+                print(f"  seed {out['seed'] + i}: {x:.5g} +- {e:.2g}")
+            print(f"  {out['seeds']} seeds: scatter {out['scatter']:.2g}, error of the mean stated "
+                  f"{out['stated_error_of_mean']:.2g} / from the scatter {out['scatter_error_of_mean']:.2g}; "
+                  f"chi2 = {out['chi2']:.2f} for {out['dof']} dof (95 % range {out['chi2_range_95'][0]:.2f}-"
+                  f"{out['chi2_range_95'][1]:.2f}): "
+                  + {True: "errors cover the scatter", False: "errors do NOT match the scatter",
+                     None: "undecided (no errors)"}[out["errors_cover_scatter"]])
+        kind = f" ({out['reference_kind']})" if out.get("reference_kind") else ""
         print(f"{args.name} [{args.rule}] {out['quantity']}: measured {out['measured']:.5g} +- "
-              f"{out['stat_error']:.2g}, theory {out['theory']:.5g}, rel. error {100 * out['rel_error']:+.2f} % "
+              f"{out['stat_error']:.2g}, reference {out['theory']:.5g}{kind}, rel. error {100 * out['rel_error']:+.2f} % "
               f"(stat {100 * out['rel_stat_error']:.2f} %), {out['wall_s']:.1f} s")
     return 0
 
@@ -414,7 +428,7 @@ def build_parser():
     ch.set_defaults(func=cmd_choose)
 
     v = sub.add_parser("validate", help="one validation case against theory", formatter_class=_Help)
-    v.add_argument("name", choices=["eos", "shear", "poiseuille", "swim", "multipoles", "dipole"],
+    v.add_argument("name", choices=["eos", "shear", "poiseuille", "kolmogorov", "swim", "multipoles", "dipole"],
                    help="the case (docs/validation.md)")
     v.add_argument("--rule", default="at", choices=RULES, help="collision rule")
     v.add_argument("--n0", type=_finite_float("--n0", True), help="particles per cell (default: the case's)")
@@ -425,7 +439,11 @@ def build_parser():
     v.add_argument("--steps", type=_positive_int("--steps"), help="sampled steps (default: the case's)")
     v.add_argument("--shear-rate", dest="shear_rate", type=_finite_float("--shear-rate", True),
                    help="shear: Lees-Edwards rate")
-    v.add_argument("--g", type=_finite_float("--g", True), help="poiseuille: body force per mass")
+    v.add_argument("--g", type=_finite_float("--g", True), help="poiseuille, kolmogorov: body force per mass")
+    v.add_argument("--length", type=_positive_int("--length"),
+                   help="kolmogorov: box length Ly along the gradient, the force's wavelength (cells)")
+    v.add_argument("--seeds", type=_positive_int("--seeds"), default=1,
+                   help="run K seeds (seed, seed+1, ...): mean, scatter and chi^2 of the seeds")
     v.add_argument("--aspect-ratio", dest="aspect_ratio", type=_finite_float("--aspect-ratio", True),
                    help="swim: rod aspect ratio alpha")
     v.add_argument("--chi", type=_finite_float("--chi"), help="swim, multipoles: pusher/puller parameter")

@@ -65,3 +65,57 @@ def ratio_error(a, ea, b, eb):
     """Error of a/b for independent a, b."""
     r = a / b
     return abs(r) * np.sqrt((ea / a) ** 2 + (eb / b) ** 2)
+
+
+def relaxation_fit(t, a, tau_guess: float):
+    """Fit a(t) = a_inf (1 - exp(-t / tau)) to the start-up of a flow from rest (one dominant
+    mode: exact for Kolmogorov flow, the slowest mode for Poiseuille flow). Returns
+    (a_inf, tau, tau_error); tau_error is inf when the fit failed (then tau = tau_guess)."""
+    from scipy.optimize import curve_fit
+    t = np.asarray(t, dtype=np.float64)
+    a = np.asarray(a, dtype=np.float64)
+    late = a[t > 3.0 * tau_guess]
+    a0 = float(late.mean()) if late.size else float(a[-1])
+    try:
+        p, cov = curve_fit(lambda tt, ai, ta: ai * (1.0 - np.exp(-tt / ta)), t, a, p0=(a0, tau_guess),
+                           bounds=((-np.inf, 1e-3 * tau_guess), (np.inf, 1e3 * tau_guess)))
+        err = float(np.sqrt(cov[1, 1]))
+        if not np.isfinite(err):
+            raise RuntimeError("no error")
+        return float(p[0]), float(p[1]), err
+    except (RuntimeError, ValueError):
+        return a0, float(tau_guess), float("inf")
+
+
+#: the start-up discarded before averaging, in measured relaxation times: exp(-7) < 1e-3 of the
+#: steady amplitude is left of the transient
+DISCARD_RELAXATION_TIMES = 7.0
+
+
+def seed_consistency(values, errors) -> dict:
+    """Several independent runs (seeds) of one measurement: their mean, the error of the mean
+    from the stated errors (sqrt(sum e_i^2)/K) and from the scatter (std/sqrt K), and
+    chi^2 = sum (x_i - mean)^2 / e_i^2 with K - 1 degrees of freedom and its central 95 % range.
+    `consistent` says whether chi^2 lies in that range: above it, the stated errors are smaller
+    than the seed-to-seed scatter; below it, they overstate it."""
+    from scipy.stats import chi2 as chi2_dist
+    x = np.asarray(values, dtype=np.float64)
+    e = np.asarray(errors, dtype=np.float64)
+    k = x.size
+    mean = float(x.mean())
+    out = {"seeds": int(k), "mean": mean, "values": x.tolist(), "errors": e.tolist(),
+           "stated_error_of_mean": float(np.sqrt((e ** 2).sum()) / k) if k else float("nan"),
+           "scatter": float(x.std(ddof=1)) if k > 1 else float("nan"),
+           "scatter_error_of_mean": float(x.std(ddof=1) / np.sqrt(k)) if k > 1 else float("nan")}
+    if k > 1 and np.all(e > 0):
+        c2 = float((((x - mean) / e) ** 2).sum())
+        dof = k - 1
+        lo, hi = float(chi2_dist.ppf(0.025, dof)), float(chi2_dist.ppf(0.975, dof))
+        out.update(chi2=c2, dof=dof, chi2_range_95=[lo, hi], chi2_p=float(chi2_dist.sf(c2, dof)),
+                   consistent=bool(lo <= c2 <= hi))
+        # the error to quote: the larger of the two estimates of the error of the mean
+        out["error_of_mean"] = max(out["stated_error_of_mean"], out["scatter_error_of_mean"])
+    else:
+        out.update(chi2=float("nan"), dof=max(k - 1, 0), chi2_range_95=[float("nan")] * 2, chi2_p=float("nan"),
+                   consistent=None, error_of_mean=out["stated_error_of_mean"])
+    return out

@@ -145,6 +145,122 @@ def at_a_viscosity(n, dt, kT=1.0, m=1.0, d=3):
             "total": _as_float(kin + coll)}
 
 
+def _cross_matrices(r):
+    """(..., 3) vectors r -> (..., 3, 3) matrices C with C v = r x v."""
+    C = np.zeros(r.shape + (3,), dtype=float)
+    C[..., 0, 1], C[..., 0, 2] = -r[..., 2], r[..., 1]
+    C[..., 1, 0], C[..., 1, 2] = r[..., 2], -r[..., 0]
+    C[..., 2, 0], C[..., 2, 1] = -r[..., 1], r[..., 0]
+    return C
+
+
+def _rotation_memory(N, samples, rng):
+    """Per cell of N particles at uniform random positions (the random grid shift): the
+    molecular-chaos memory terms of a collision that keeps the centre-of-mass velocity and, by
+    omega = I^-1 L about the centre of mass, the angular momentum (MPCD-AT+a, thesis L2797).
+    Returns per-sample arrays (k, c):
+    k = sum_ij (K_ij S K_ij^T)_xy with K_ij the map from v_j to the deterministic part of v_i'
+    and S = e_x e_y^T + e_y e_x^T (the xy kinetic stress a cell keeps, per unit stress of its
+    particles; 1 for MPCD-AT); c = sum_i y_i [y_i - (omega x r_i)_x] for the linear profile
+    v_j = y_j e_x (the momentum a collision moves across y; sum (y_i - y_cm)^2 for MPCD-AT)."""
+    r = rng.random((samples, N, 3))
+    r -= r.mean(axis=1, keepdims=True)
+    inertia = (r * r).sum((1, 2))[:, None, None] * np.eye(3) - np.einsum("bni,bnj->bij", r, r)
+    Ip = np.linalg.pinv(inertia, hermitian=True)        # N = 2: the rotation a pair can carry
+    C = _cross_matrices(r)                              # (B, N, 3, 3)
+    y = r[..., 1]
+    L = np.cross(r, np.stack([y, np.zeros_like(y), np.zeros_like(y)], -1)).sum(1)
+    rot = np.cross(np.einsum("bij,bj->bi", Ip, L)[:, None, :], r)
+    c = (y * y).sum(1) - (y * rot[..., 0]).sum(1)
+    # K_ij = I/N - C_i Ip C_j and sum_j C_j = 0 (r about the centre of mass), so
+    # k = 1 + sum_i (C_i Ip T Ip C_i^T)_xy with T = sum_j C_j S C_j^T: O(N) per sample
+    S = np.zeros((3, 3))
+    S[0, 1] = S[1, 0] = 1.0
+    T = np.einsum("bjak,kl,bjcl->bac", C, S, C)
+    G = C @ Ip[:, None]                                 # C_i Ip
+    H = G @ T[:, None] @ np.swapaxes(G, -1, -2)         # C_i Ip T Ip C_i^T
+    k = 1.0 + H[..., 0, 1].sum(1)
+    return k, c
+
+
+def at_a_viscosity_poisson(n, dt, kT=1.0, m=1.0, samples=4000, seed=1, angular_momentum=True):
+    """Shear viscosity of MPCD-AT+a: the molecular-chaos expressions averaged exactly over the
+    Poisson-distributed cell occupation N and the particle positions in a cell (Monte Carlo over
+    `samples` cells per N; the large-n expansion of the same expressions is at_a_viscosity,
+    eq. (3.12)). Kinetic part n kT dt [1/(1 - <k>/n) - 1/2] with the particle-weighted stress
+    memory <k>/n; collisional part m <c> / dt (see _rotation_memory). With
+    angular_momentum=False the same code gives MPCD-AT's exact eq. (3.10) (a check).
+    At n = 10, dt = 0.02 it gives 16.96 +- 0.01, between the measured 16.2 +- 0.1 (correlated
+    leftover rotations at small dt, which molecular chaos ignores) and the large-n 18.05.
+    Returns dict(kinetic, collisional, total, error) where error is the Monte Carlo standard
+    error of the total."""
+    from scipy.stats import poisson
+    rng = np.random.default_rng(seed)
+    n = float(n)
+    mk = mc = var_c = var_k = 0.0
+    for N in range(1, int(n + 10.0 * math.sqrt(n) + 6)):
+        p = float(poisson.pmf(N, n))
+        if N == 1 or not angular_momentum:
+            k = np.ones(1)
+            c = np.full(1, (N - 1) / 12.0)   # sum (y - y_cm)^2 = (N-1) var(U(0,1))
+        else:
+            k, c = _rotation_memory(N, samples, rng)
+            var_k += p * p * k.var() / samples
+            var_c += p * p * c.var() / samples
+        mk += p * k.mean()
+        mc += p * c.mean()
+    f = mk / n
+    kin = n * kT * dt * (1.0 / (1.0 - f) - 0.5)
+    coll = m * mc / dt
+    err = math.hypot(m * math.sqrt(var_c) / dt, n * kT * dt * math.sqrt(var_k) / n / (1.0 - f) ** 2)
+    return {"kinetic": kin, "collisional": coll, "total": kin + coll, "error": err}
+
+
+#: the measured MPCD-AT+a viscosity at the papers' n0 = 10, dt = 0.02 (issue "Validation you can
+#: trust"): double Poiseuille 4x32x4 over 9310 time units 16.21 +- 0.04 and 16x32x16 over 1030
+#: 16.15 +- 0.04, Lees-Edwards 8^3 over 7140 16.11 +- 0.06 (this engine); Kolmogorov flow
+#: 4x4x32 16.13 +- 0.09 and 8x8x32 16.28 +- 0.06 (NIAMH-MPCD, an independent code). The
+#: papers' 16.05 (thesis L4462, from Blaschke et al., Soft Matter 12, 9821 (2016)) is within 1 %.
+AT_A_MEASURED = {"n0": 10.0, "dt": 0.02, "eta": 16.2, "error": 0.1,
+                 "source": "long runs, this engine (double Poiseuille, Lees-Edwards) and "
+                           "NIAMH-MPCD (Kolmogorov); papers: 16.05 (Blaschke et al. 2016)"}
+
+#: kinds of reference values: a closed result of the rule's kinetic theory that the engine must
+#: reproduce ("exact theory"), an expansion or closure known to be off by O(1/n) or more
+#: ("approximation"), or the value of long independent measurements ("measured reference")
+REFERENCE_KINDS = ("exact theory", "approximation", "measured reference")
+
+
+def viscosity_references(f: dict) -> list:
+    """Every reference value for the shear viscosity of the fluid `f` (a scene's fluid section
+    as a dict), each a dict(value, error, kind, name). The first one is what `mpcd validate`
+    compares against: the exact theory where there is one (SRD, MPCD-AT in molecular chaos, which
+    their measurements confirm), else the measured reference (MPCD-AT+a at the papers'
+    parameters), else the approximation."""
+    rule, n, dt = f["rule"], float(f["n0"]), float(f["dt"])
+    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
+    if rule == "srd":
+        return [{"value": srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)["total"], "error": 0.0,
+                 "kind": "exact theory", "name": "SRD eq. (3.9), Poisson average (thesis L3027)"}]
+    if rule == "at":
+        return [{"value": at_viscosity(n, dt, kT=kT, m=m)["total"], "error": 0.0,
+                 "kind": "exact theory", "name": "MPCD-AT eq. (3.10), Poisson average (thesis L3037)"}]
+    if rule == "at_a":
+        refs = []
+        if abs(n - AT_A_MEASURED["n0"]) < 1e-9 and abs(dt - AT_A_MEASURED["dt"]) < 1e-12 and kT == 1.0 and m == 1.0:
+            refs.append({"value": AT_A_MEASURED["eta"], "error": AT_A_MEASURED["error"],
+                         "kind": "measured reference", "name": AT_A_MEASURED["source"]})
+        refs.append({"value": at_a_viscosity(n, dt, kT=kT, m=m)["total"], "error": 0.0, "kind": "approximation",
+                     "name": "large-n form eq. (3.12) (Noguchi & Gompper 2008)"})
+        return refs
+    e = extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
+    return [{"value": e["total"], "error": 0.0, "kind": "approximation",
+             "name": "paper I eqs. (33)+(41) (closure n_A = n_B = n/2, eta_str approximate)"}]
+
+
+__all__ += ["at_a_viscosity_poisson", "viscosity_references", "AT_A_MEASURED", "REFERENCE_KINDS"]
+
+
 # ----------------------------------------------------------------------------------------
 # Extended MPCD (paper I): collision statistics
 # ----------------------------------------------------------------------------------------

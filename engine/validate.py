@@ -134,10 +134,11 @@ def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=
     th = theory.theory_viscosity(f)
     out = {"case": "shear", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
            "shear_rate": rate, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
-           "measured": tot / rate, "stat_error": etot / rate, "theory": th["total"],
+           "measured": tot / rate, "stat_error": etot / rate,
            "eta_kinetic": kin / rate, "eta_kinetic_err": ekin / rate, "eta_kinetic_theory": th["kinetic"],
            "eta_collisional": coll / rate, "eta_collisional_err": ecoll / rate,
            "eta_collisional_theory": th["collisional"]}
+    _viscosity_reference(out, f)
     return _finish(out, sim, t0, eq + steps)
 
 
@@ -151,47 +152,144 @@ def poiseuille_profile(y, L, n0, g, eta, mass=1.0):
     return np.where(up, 1.0, -1.0) * rho * g / (2 * eta) * yy * (L - yy)
 
 
+def _viscosity_reference(out, f):
+    """The reference of a viscosity case: the first of theory.viscosity_references (exact
+    theory, else measured reference, else approximation), its kind and source, and all others."""
+    refs = theory.viscosity_references(f)
+    out.update(theory=refs[0]["value"], theory_error=refs[0]["error"], reference_kind=refs[0]["kind"],
+               reference_name=refs[0]["name"], references=refs)
+    return out
+
+
+def _mode_error(series, tau, sample_dt):
+    """Mean and error of a flow mode's amplitude (a time series sampled every sample_dt): the
+    block error (with its autocorrelation floor), raised to std sqrt(2 tau / T) where that is
+    larger. The mode's thermal fluctuations decay with the relaxation time tau of its start-up
+    (Onsager regression), so the integrated autocorrelation time is tau; runs of a few tens of tau
+    are too short for the blocking plateau (six seeds of a Kolmogorov flow over 25 tau gave
+    chi^2 = 16.6 for 5 dof with the block error alone)."""
+    m, e = block_error(series)
+    T = len(series) * sample_dt
+    floor = float(np.std(series, ddof=1)) * math.sqrt(2.0 * tau / T) if len(series) > 1 else float("nan")
+    return m, max(e, floor)
+
+
+def _startup(sim, t, amp, tau_guess, steps_total):
+    """Measured start-up of a flow from rest: fit amp(t) = A (1 - exp(-t/tau)) (stats.relaxation_fit)
+    and discard the first DISCARD_RELAXATION_TIMES tau. Returns (first sample kept, info)."""
+    from engine.stats import DISCARD_RELAXATION_TIMES, relaxation_fit
+    a_inf, tau, tau_err = relaxation_fit(t, amp, tau_guess)
+    t_discard = DISCARD_RELAXATION_TIMES * tau
+    first = int(np.searchsorted(t, t_discard))
+    info = {"relaxation_time": tau, "relaxation_time_error": tau_err, "relaxation_time_theory": tau_guess,
+            "relaxation_time_source": "measured" if np.isfinite(tau_err) else "theory (fit failed)",
+            "discarded_time": float(t_discard), "equilibration": int(round(t_discard / sim.scene.fluid.dt)),
+            "steps": int(steps_total - round(t_discard / sim.scene.fluid.dt)),
+            # less than a third of the run left after the transient: the average is not reliable
+            "transient_ok": bool(first < 2 * len(t) // 3)}
+    return min(first, len(t) - 2), info
+
+
 def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
                         g=None, seed=1, device="cpu", dtype="float32", callback=None, callback_every=0, **_):
     """Viscosity from a double Poiseuille flow (paper I sec. V A 2, thesis L6925): periodic
     L x 2L x L box, body force +-g; eta from a least-squares fit of the two parabolic profiles
     (equivalent to eta = dp L / (8 v_max) with dp/L = n0 m g, but using every bin). The flow
-    starts from the theoretical profile and is equilibrated for 4 momentum-diffusion times
-    rho L^2 / (pi^2 eta). `callback(sim)` is called every `callback_every` steps (Simulation.run),
-    e.g. to evaluate the running average at several run lengths of one run."""
+    starts from rest; the start-up of its slowest mode is fitted (relaxation time
+    tau = rho L^2 / (pi^2 eta)) and the first 7 measured tau are discarded, so no reference value
+    enters the measurement. `steps` is the run after 8 expected tau of start-up.
+    `callback(sim)` is called every `callback_every` steps (Simulation.run), e.g. to evaluate the
+    running average at several run lengths of one run."""
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
     L = int(cells or POISEUILLE_DEFAULTS[rule][0])
     steps = steps or _steps_for_time(POISEUILLE_DEFAULTS[rule][1], f["dt"])
-    th = theory.theory_viscosity(f)
-    eta_th = th["total"]
+    eta_guess = theory.theory_viscosity(f)["total"]   # sets only the force and the start-up length
     if g is None:   # v_max about 0.05 (Mach number ~0.05)
-        g = 0.05 * 8 * eta_th / (f["n0"] * L * L)
-    tau = f["n0"] * L * L / (math.pi ** 2 * eta_th)
-    eq = _steps_for_time(4 * tau, f["dt"])
-    sc = _scene(f, (L, 2 * L, L), steps, eq, seed, device, dtype,
+        g = 0.05 * 8 * eta_guess / (f["n0"] * L * L)
+    tau = f["n0"] * L * L / (math.pi ** 2 * eta_guess)
+    startup = _steps_for_time(8 * tau, f["dt"])
+    every = 5
+    sc = _scene(f, (L, 2 * L, L), startup + steps, 0, seed, device, dtype,
                 boundaries={"body_force": {"kind": "double_poiseuille", "g": [g, 0.0, 0.0]}},
-                observables={"every": 5, "profiles": [{"quantity": "vx", "axis": "y", "bins": 2 * L}]})
+                observables={"every": every, "profiles": [{"quantity": "vx", "axis": "y", "bins": 2 * L}]})
     t0 = time.perf_counter()
-    sim = Simulation(sc, init=True)
-    y = (np.arange(2 * L) + 0.5)
-    prof0 = poiseuille_profile(sim.x_fluid[1].double().cpu().numpy(), L, f["n0"], g, eta_th)
-    import torch
-    sim.v_fluid[0] += torch.as_tensor(prof0, dtype=sim.dtype, device=sim.device)
-    sim.run(eq + steps, progress=PROGRESS, callback=callback, callback_every=callback_every)
+    sim = Simulation(sc)
+    sim.run(startup + steps, progress=PROGRESS, callback=callback, callback_every=callback_every)
     prof = sim.observers[0].series()                     # (T, 2L)
+    y = (np.arange(2 * L) + 0.5)
     shape = poiseuille_profile(y, L, f["n0"], g, 1.0)     # profile for eta = 1
     # v = shape / eta  ->  least squares for 1/eta per sample, then block errors over time
     inv_eta = (prof @ shape) / (shape @ shape)
-    m, e = block_error(inv_eta)
+    tt = (np.arange(len(inv_eta)) + 1) * every * f["dt"]
+    first, info = _startup(sim, tt, inv_eta, tau, startup + steps)
+    m, e = _mode_error(inv_eta[first:], info["relaxation_time"], every * f["dt"])
     eta = 1.0 / m
-    vmax = np.asarray(prof.mean(0))
-    out = {"case": "poiseuille", "rule": rule, **f, "cells": [L, 2 * L, L], "steps": steps, "equilibration": eq,
+    vmax = np.asarray(prof[first:].mean(0))
+    out = {"case": "poiseuille", "rule": rule, **f, "cells": [L, 2 * L, L], **info,
            "g": g, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
-           "measured": eta, "stat_error": eta * e / m, "theory": eta_th,
+           "measured": eta, "stat_error": eta * e / m,
            "v_max_measured": float(0.5 * (vmax[:L].max() - vmax[L:].min())),
-           "v_max_theory": f["n0"] * g * L * L / (8 * eta_th),
            "profile_y": y.tolist(), "profile_vx": vmax.tolist()}
-    return _finish(out, sim, t0, eq + steps)
+    _viscosity_reference(out, f)
+    out["v_max_theory"] = f["n0"] * g * L * L / (8 * out["theory"])
+    return _finish(out, sim, t0, startup + steps)
+
+
+# box cross-section L, wavelength Ly and run length (time units) per rule
+KOLMOGOROV_DEFAULTS = {"srd": (12, 32, 800.0), "at": (12, 32, 800.0), "at_a": (12, 32, 300.0),
+                       "extended": (8, 24, 150.0)}
+
+
+def kolmogorov_shape(Ly: int, bins: int):
+    """sin(2 pi y / Ly) averaged over each of `bins` equal bins in y (the profile observer
+    averages over its bins: the bin average of sin is sin(centre) sinc(k w / 2))."""
+    w = Ly / bins
+    yc = (np.arange(bins) + 0.5) * w
+    k = 2.0 * math.pi / Ly
+    return np.sin(k * yc) * np.sinc(k * w / (2.0 * math.pi))
+
+
+def validate_kolmogorov(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
+                        g=None, seed=1, device="cpu", dtype="float32", length=None, **_):
+    """Viscosity from Kolmogorov flow: periodic L x Ly x L box, body force g sin(k y) along x with
+    k = 2 pi / Ly. The steady flow is u_x = A sin(k y) with A = n m g / (eta k^2), so
+    eta = n m g / (k^2 A): one smooth mode, no force jumps, no walls. A is the least-squares
+    amplitude of the measured profile on the bin-averaged sine. The flow starts from rest; its
+    start-up A (1 - exp(-t/tau)), tau = rho / (eta k^2), is fitted, giving a second, dynamic
+    estimate of eta, and the first 7 measured tau are discarded. `cells` = L, `length` = Ly,
+    `steps` = the run after 8 expected tau (defaults per rule: KOLMOGOROV_DEFAULTS)."""
+    f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
+    dL, dLy, dT = KOLMOGOROV_DEFAULTS[rule]
+    L, Ly = int(cells or dL), int(length or dLy)
+    steps = steps or _steps_for_time(dT, f["dt"])
+    k = 2.0 * math.pi / Ly
+    eta_guess = theory.theory_viscosity(f)["total"]       # sets only the force and the start-up length
+    rho = f["n0"] * f.get("mass", 1.0)
+    if g is None:   # amplitude about 0.1 (Mach number 0.1, Reynolds number rho A / (eta k) < 1)
+        g = 0.1 * eta_guess * k * k / rho
+    tau = rho / (eta_guess * k * k)
+    startup = _steps_for_time(8 * tau, f["dt"])
+    every = 5
+    sc = _scene(f, (L, Ly, L), startup + steps, 0, seed, device, dtype,
+                boundaries={"body_force": {"kind": "kolmogorov", "g": [g, 0.0, 0.0]}},
+                observables={"every": every, "profiles": [{"quantity": "vx", "axis": "y", "bins": Ly}]})
+    t0 = time.perf_counter()
+    sim = Simulation(sc)
+    sim.run(startup + steps, progress=PROGRESS)
+    prof = sim.observers[0].series()                      # (T, Ly)
+    shape = kolmogorov_shape(Ly, Ly)
+    amp = (prof @ shape) / (shape @ shape)
+    tt = (np.arange(len(amp)) + 1) * every * f["dt"]
+    first, info = _startup(sim, tt, amp, tau, startup + steps)
+    m, e = _mode_error(amp[first:], info["relaxation_time"], every * f["dt"])
+    eta = rho * g / (k * k * m)
+    out = {"case": "kolmogorov", "rule": rule, **f, "cells": [L, Ly, L], **info, "g": g, "wave_number": k,
+           "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
+           "measured": eta, "stat_error": eta * e / abs(m), "amplitude": m, "amplitude_error": e,
+           "eta_from_relaxation": rho / (k * k * info["relaxation_time"]),
+           "eta_from_relaxation_error": rho / (k * k) * info["relaxation_time_error"] / info["relaxation_time"] ** 2}
+    _viscosity_reference(out, f)
+    return _finish(out, sim, t0, startup + steps)
 
 
 def validate_swim(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
@@ -369,4 +467,27 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
 
 
 CASES = {"eos": validate_eos, "shear": validate_shear, "poiseuille": validate_poiseuille,
+         "kolmogorov": validate_kolmogorov,
          "swim": validate_swim, "multipoles": validate_multipoles, "dipole": validate_dipole}
+
+
+def validate_seeds(case: str, seeds: int, seed: int = 1, **kw) -> dict:
+    """Run `case` with `seeds` independent seeds (seed, seed + 1, ...) and report the mean, the
+    seed-to-seed scatter and chi^2 of the seeds against their mean with the stated errors
+    (stats.seed_consistency): the check that a stated error covers the scatter. `measured` is the
+    mean, `stat_error` the larger of the stated and the scattered error of the mean."""
+    from engine.stats import seed_consistency
+    runs = [CASES[case](seed=seed + i, **kw) for i in range(int(seeds))]
+    sc = seed_consistency([r["measured"] for r in runs], [r["stat_error"] for r in runs])
+    out = {k: v for k, v in runs[0].items() if not isinstance(v, list) or k in ("cells", "references")}
+    out.update(seeds=int(seeds), seed=seed, seed_values=sc["values"], seed_errors=sc["errors"],
+               measured=sc["mean"], stat_error=sc["error_of_mean"], scatter=sc["scatter"],
+               stated_error_of_mean=sc["stated_error_of_mean"], scatter_error_of_mean=sc["scatter_error_of_mean"],
+               chi2=sc["chi2"], dof=sc["dof"], chi2_range_95=sc["chi2_range_95"], chi2_p=sc["chi2_p"],
+               errors_cover_scatter=sc["consistent"],
+               wall_s=sum(r["wall_s"] for r in runs), particle_steps=sum(r["particle_steps"] for r in runs))
+    th = out.get("theory")
+    if th:
+        out["rel_error"] = (out["measured"] - th) / th
+        out["rel_stat_error"] = out["stat_error"] / abs(th)
+    return out

@@ -145,20 +145,21 @@ def group_poiseuille(scale=1.0):
         g = 0.05 * 8 * eta_th / (f["n0"] * L * L)
         shape = poiseuille_profile(np.arange(2 * L) + 0.5, L, f["n0"], g, 1.0)
         marks = sorted({max(5, int(round(fr * steps / 5)) * 5) for fr in PREFIXES})
-        eq = int(math.ceil(4 * f["n0"] * L * L / (math.pi ** 2 * eta_th) / f["dt"]))
+        # validate_poiseuille starts from rest and records from step 0; the prefixes here count
+        # from the end of its 8 expected relaxation times of start-up
+        eq = int(math.ceil(8 * f["n0"] * L * L / (math.pi ** 2 * eta_th) / f["dt"]))
         seen = {}
         t0 = time.perf_counter()
 
         def cb(sim):
             done = sim.step_count - eq
             if done in marks and done not in seen:
-                prof = sim.observers[0].series()
+                prof = sim.observers[0].series()[eq // 5:]       # the profile is sampled every 5 steps
                 inv = (prof @ shape) / (shape @ shape)
                 m, e = block_error(inv)
                 seen[done] = (time.perf_counter() - t0, sim.step_count * float(sim.n_fluid), 1.0 / m, e / m ** 2)
 
         out = validate_poiseuille(rule=rule, steps=steps, g=g, seed=31, callback=cb, callback_every=1)
-        assert out["equilibration"] == eq, (out["equilibration"], eq)
         for done in marks:
             wall, ps, eta, err = seen[done]
             rows.append(_row("poiseuille", "poiseuille", rule, f"L={L} (box {L}x{2 * L}x{L}), n0={f['n0']:g}, "

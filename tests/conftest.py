@@ -4,7 +4,9 @@ import sys
 import pytest
 import torch
 
-torch.set_num_threads(min(2, os.cpu_count() or 1))
+# MPCD_TEST_THREADS=1 when the machine is busy: two spinning threads on a loaded core pair run
+# the small boxes here 10-20x slower
+torch.set_num_threads(int(os.environ.get("MPCD_TEST_THREADS", min(2, os.cpu_count() or 1))))
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 

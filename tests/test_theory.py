@@ -238,3 +238,36 @@ def test_vectorised_n():
 def test_bad_probability():
     with pytest.raises(ValueError):
         T.collision_coefficients(20, C, probability="exp")
+
+
+def test_at_a_poisson_average_of_molecular_chaos():
+    """The exact Poisson average of the MPCD-AT+a molecular-chaos expressions: 16.97 at
+    n0 = 10, dt = 0.02 (an independent evaluation), between the measured 16.2 +- 0.1 and the
+    large-n form 18.05; the same code without the rotation gives MPCD-AT's exact eq. (3.10)."""
+    a = T.at_a_viscosity_poisson(10, 0.02, samples=2000, seed=5)
+    assert a["error"] < 0.05
+    assert abs(a["total"] - 16.97) < 3 * a["error"] + 0.01
+    assert T.AT_A_MEASURED["eta"] < a["total"] < T.at_a_viscosity(10, 0.02)["total"]
+    b = T.at_a_viscosity_poisson(7.0, 0.05, angular_momentum=False)
+    ref = T.at_viscosity(7.0, 0.05)
+    assert math.isclose(b["total"], ref["total"], rel_tol=1e-9)
+    assert math.isclose(b["kinetic"], ref["kinetic"], rel_tol=1e-9)
+
+
+def test_viscosity_references_are_labelled():
+    """Every viscosity reference names its kind; MPCD-AT+a at the papers' parameters compares
+    with the measured reference, elsewhere with the (labelled) large-n approximation."""
+    for rule in ("srd", "at", "at_a", "extended"):
+        f = dict(validate_params(rule), rule=rule)
+        refs = T.viscosity_references(f)
+        assert refs and all(r["kind"] in T.REFERENCE_KINDS and r["name"] for r in refs)
+    kinds = {r: T.viscosity_references(dict(validate_params(r), rule=r))[0]["kind"] for r in ("srd", "at", "at_a", "extended")}
+    assert kinds == {"srd": "exact theory", "at": "exact theory", "at_a": "measured reference",
+                     "extended": "approximation"}
+    other = T.viscosity_references({"rule": "at_a", "n0": 8, "dt": 0.05})
+    assert [r["kind"] for r in other] == ["approximation"]
+
+
+def validate_params(rule):
+    from engine.validate import PAPER_PARAMETERS
+    return PAPER_PARAMETERS[rule]

@@ -1,15 +1,20 @@
-"""Body forces: a constant acceleration g per particle (uniform), or +g_x below y = Ly/2 and -g_x
-above (double Poiseuille flow, thesis L6935); free flight under the force,
-x += v dt + g dt^2/2, v += g dt."""
+"""Body forces: a constant acceleration g per particle (uniform), +g_x below y = Ly/2 and -g_x
+above (double Poiseuille flow, thesis L6935), or g_x sin(2 pi y / Ly) (Kolmogorov flow); free
+flight under the force, x += v dt + g dt^2/2, v += g dt (the force of the particle's position at
+the start of the step)."""
 from __future__ import annotations
+
+import math
 
 import torch
 from engine.core.operation import Operation
 
 
 def body_force_acceleration(x, kind: str, g, Ly: float):
-    """Per-particle acceleration along x for the double-Poiseuille set-up (thesis L6935):
-    +g for y < Ly/2, -g above. Returns a (M,) tensor; uniform forces need no tensor."""
+    """Per-particle acceleration along x: double Poiseuille (thesis L6935) +g for y < Ly/2, -g
+    above; Kolmogorov g sin(2 pi y / Ly). Returns a (M,) tensor; uniform forces need no tensor."""
+    if kind == "kolmogorov":
+        return torch.sin(x[1] * (2.0 * math.pi / Ly)).mul_(g[0])
     return torch.where(x[1] < 0.5 * Ly, g[0], -g[0]).to(x.dtype)
 
 

@@ -51,11 +51,15 @@ class LeesEdwards:
     shear_rate: float = 0.0
 
 
+BODY_FORCE_KINDS = ("none", "uniform", "double_poiseuille", "kolmogorov")
+
+
 @dataclass
 class BodyForce:
     """Constant acceleration g per particle. kind 'uniform': g everywhere;
-    'double_poiseuille': +g_x for y < Ly/2 and -g_x above (physics.md sec. 1, thesis L6935)."""
-    kind: str = "none"   # none | uniform | double_poiseuille
+    'double_poiseuille': +g_x for y < Ly/2 and -g_x above (physics.md sec. 1, thesis L6935);
+    'kolmogorov': g_x sin(2 pi y / Ly), a periodic shear flow without force jumps."""
+    kind: str = "none"   # none | uniform | double_poiseuille | kolmogorov
     g: tuple = (0.0, 0.0, 0.0)
 
 
@@ -74,13 +78,13 @@ class Boundaries:
         if le != 0.0 and self.walls.enabled:
             raise InputError("boundaries.lees_edwards", "off when slit walls are on (shear is along y, walls normal to z; combine them in a later version)", le)
         bf = self.body_force
-        if bf.kind not in ("none", "uniform", "double_poiseuille"):
-            raise InputError("boundaries.body_force.kind", "one of none, uniform, double_poiseuille", bf.kind)
+        if bf.kind not in BODY_FORCE_KINDS:
+            raise InputError("boundaries.body_force.kind", "one of " + ", ".join(BODY_FORCE_KINDS), bf.kind)
         if not isinstance(bf.g, (list, tuple)) or len(bf.g) != 3 or not all(_finite(x) for x in bf.g):
             raise InputError("boundaries.body_force.g", "three finite numbers [gx, gy, gz]", bf.g)
         bf.g = tuple(float(x) for x in bf.g)
-        if bf.kind == "double_poiseuille" and (bf.g[1] != 0 or bf.g[2] != 0):
-            raise InputError("boundaries.body_force.g", "[g, 0, 0] for double_poiseuille (flow along x, gradient along y)", bf.g)
+        if bf.kind in ("double_poiseuille", "kolmogorov") and (bf.g[1] != 0 or bf.g[2] != 0):
+            raise InputError("boundaries.body_force.g", f"[g, 0, 0] for {bf.kind} (flow along x, gradient along y)", bf.g)
         if bf.kind == "double_poiseuille" and box.cells[1] % 2:
             raise InputError("box.cells[1]", "an even number of cells for double_poiseuille", box.cells[1])
 
