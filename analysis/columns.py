@@ -55,7 +55,11 @@ PROVENANCE = {"version": "package version", "commit": "git commit of the engine'
               "dirty": "the checkout had uncommitted changes", "scene_hash": "SHA-256 (16 hex) of the canonical scene",
               "seed": "random seed", "device": "torch device", "dtype": "floating-point type", "torch": "torch version",
               "wall_s": "simulation wall time", "particle_steps_per_s": "fluid particle-steps per second",
-              "threads": "torch CPU threads"}
+              "threads": "torch CPU threads", "steps": "MPCD steps the run took (equilibration + production)"}
+TARGET = {"observable": ("observable of run.target_error", ""), "value": ("its mean over the production run", ""),
+          "error": ("its block error (autocorrelation floor) at the end", ""),
+          "target": ("the error the run was to reach", ""), "met": ("whether the target was reached", ""),
+          "steps": ("production steps the run needed", "1")}
 GRID = {"alpha": ("rod aspect ratio α (grid)", "1"), "phi": ("area fraction φ (grid)", "1"),
         "chi": ("pusher/puller χ (grid)", "1"), "variant": ("scene variant (grid)", "")}
 SUFFIXES = {"_err": "block standard error of", "_mean": "mean over seeds of", "_std": "standard deviation over seeds of",
@@ -81,6 +85,9 @@ def describe(name: str):
         key = name[len("provenance."):]
         unit = {"wall_s": "s", "particle_steps_per_s": "s^-1"}.get(key, "")
         return PROVENANCE.get(key), unit, META
+    if name.startswith("target_error."):
+        meaning, unit = TARGET.get(name[len("target_error."):], (None, ""))
+        return meaning, unit, META
     if "." in name and name.split(".")[0] in ("fluid", "rods", "box", "boundaries", "observables", "run"):
         return f"scene field {name}", SCENE_UNITS.get(name, ""), SCENE
     if name in MEASURES:

@@ -86,6 +86,7 @@ $defs:
           c: {type: number, exclusiveMinimum: 0}
           probability: {enum: [bounded, linear]}
           angular_momentum: {type: boolean}
+          restore_kT: {type: boolean}
           thermostat: {type: boolean}
       rods:
         type: object
@@ -123,6 +124,16 @@ $defs:
           rng: {enum: [auto, torch, counter]}
           check_every: {type: integer, minimum: 0}
           max_temperature_ratio: {type: number, exclusiveMinimum: 1}
+          target_error:
+            description: "extend each run until the block error of an observable meets a target (docs/choose.md); the points table carries target_error.{value,error,met,steps}"
+            type: object
+            additionalProperties: false
+            required: [observable, max_steps]
+            properties:
+              observable: {enum: [P, kT, eta, swim_speed, polar_order]}
+              relative: {type: number, minimum: 0}
+              absolute: {type: number, minimum: 0}
+              max_steps: {type: integer, minimum: 1}
 
 properties:
   study:

@@ -41,6 +41,7 @@ def _scene_key(d: dict) -> dict:
     d = json.loads(json.dumps(d, default=str))
     d.get("run", {}).pop("steps", None)
     d.get("run", {}).pop("device", None)
+    d.get("run", {}).pop("target_error", None)    # a new target or budget applies to the same physics
     return d
 
 
@@ -176,6 +177,9 @@ def _run(args, stopped):
             sim.stop_requested = True
         _CURRENT[0] = sim
         last = -1                              # step of the last checkpoint written
+        target = scene.run.target_error
+        if target is not None and sim.step_count >= total:    # resumed after the first segment
+            total = _extend_to_target(sim, target, rd, every)
         while sim.step_count < total and not stopped:
             chunk = total - sim.step_count
             for k in (every, write_every):
@@ -188,6 +192,8 @@ def _run(args, stopped):
                 last = sim.step_count
             elif write_every and sim.step_count % write_every == 0:
                 rd.flush(sim)
+            if sim.step_count >= total and target is not None and not stopped:
+                total = _extend_to_target(sim, target, rd, every)
         sim.check_health()
         if last != sim.step_count:
             rd.checkpoint(sim)
@@ -197,6 +203,17 @@ def _run(args, stopped):
             rd.finish(sim, status="failed", message=msg)
             print(f"mpcd: {msg}", file=sys.stderr)
             return 128 + stopped[0]
+        if target is not None:
+            if "target_error" not in rd.meta:
+                _extend_to_target(sim, target, rd, 0)
+            st = rd.meta["target_error"]
+            if not st["met"]:
+                msg = (f"target error not reached: {st['observable']} = {st['value']:.6g} +- {st['error']:.2g} "
+                       f"(target {st['target']:.2g}) after {st['steps']} production steps, the budget "
+                       f"run.target_error.max_steps = {target.max_steps}; about {st['predicted_steps']} are needed")
+                rd.finish(sim, status="failed", message=msg)
+                print(f"mpcd: {msg}", file=sys.stderr)
+                return 3
         rd.finish(sim, status="complete")
         if not args.quiet:
             print(json.dumps({"out": args.out, "steps": sim.step_count, "wall_s": sim.wall_s,
@@ -220,6 +237,23 @@ def _run(args, stopped):
     finally:
         _CURRENT[0] = None
         rd.unlock()
+
+
+def _extend_to_target(sim, target, rd, segment) -> int:
+    """After a segment: assess run.target_error (engine.core.target_error), record it in run.json
+    and return the new total step count (the current one: met, or the budget is spent)."""
+    from engine.core.target_error import assess, next_segment
+    st = assess(sim, target)
+    rd.meta["target_error"] = st
+    if st["met"]:
+        return 0
+    add = next_segment(sim, target, st, segment)
+    if add:
+        print(f"mpcd: {st['observable']} = {st['value']:.6g} +- {st['error']:.2g} after {st['steps']} steps, "
+              f"target {st.get('target', float('nan')):.2g}: {add} more steps (predicted total "
+              f"{st['predicted_steps']})", file=sys.stderr)
+    sim.scene.run.steps = sim.step_count - sim.scene.run.equilibration + add
+    return sim.step_count + add
 
 
 _CURRENT = [None]       # the running Simulation, for the signal handler

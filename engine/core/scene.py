@@ -105,6 +105,9 @@ class Fluid:
     c: float = 0.01                   # collision parameter, eq. (5)
     probability: str = "bounded"      # bounded = eq. (5), linear = eq. (6)
     angular_momentum: bool = True     # second line of eq. (2) (also used by rule at_a)
+    # extended with angular_momentum: give each colliding cell back the kinetic energy the
+    # correction takes (non-rotational part rescaled; keeps kT exact); false = eq. (2) as printed
+    restore_kT: bool = True
     thermostat: bool = True           # extended: Maxwell-Boltzmann part of eq. (8)
 
     def validate(self):
@@ -258,6 +261,48 @@ MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
 
 
+TARGET_ERROR_OBSERVABLES = ("P", "kT", "eta", "swim_speed", "polar_order")
+
+
+@dataclass
+class TargetError:
+    """Stop the run at a target error (engine.core.target_error): the run's `steps` are a first
+    segment; while the block error of `observable` exceeds `relative` x |mean| (or `absolute`),
+    the run extends itself in checkpointed segments up to `max_steps` production steps in all,
+    then ends `failed` with the error it reached."""
+    observable: str = "P"
+    relative: float = 0.0
+    absolute: float = 0.0
+    max_steps: int = 0
+
+    def goal(self, mean: float) -> float:
+        return self.absolute if self.absolute > 0 else self.relative * abs(mean)
+
+    def validate(self, run, scene):
+        if self.observable not in TARGET_ERROR_OBSERVABLES:
+            raise InputError("run.target_error.observable", "one of " + ", ".join(TARGET_ERROR_OBSERVABLES),
+                             self.observable)
+        for k in ("relative", "absolute"):
+            v = getattr(self, k)
+            if not _finite(v) or v < 0:
+                raise InputError(f"run.target_error.{k}", "a number >= 0", v)
+        if (self.relative > 0) == (self.absolute > 0):
+            raise InputError("run.target_error", "exactly one of relative (e.g. 0.02) or absolute > 0",
+                             {"relative": self.relative, "absolute": self.absolute})
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < run.steps:
+            raise InputError("run.target_error.max_steps", f"an integer >= run.steps ({run.steps}): the step budget",
+                             self.max_steps)
+        need = {"P": scene.observables.pressure, "kT": scene.observables.temperature,
+                "eta": scene.observables.shear_stress and scene.boundaries.lees_edwards.shear_rate != 0,
+                "swim_speed": scene.rods.enabled, "polar_order": scene.rods.enabled}[self.observable]
+        if not need:
+            what = {"P": "observables.pressure: true", "kT": "observables.temperature: true",
+                    "eta": "observables.shear_stress: true and a Lees-Edwards shear rate",
+                    "swim_speed": "rods", "polar_order": "rods"}[self.observable]
+            raise InputError("run.target_error.observable", f"an observable the scene measures ({self.observable} "
+                             f"needs {what})", self.observable)
+
+
 @dataclass
 class Run:
     steps: int = 1000
@@ -277,6 +322,7 @@ class Run:
                                   # fused), auto = counter when compiled, else torch
     check_every: int = 100        # health check (NaN/Inf, temperature run-away) every N steps (0 = off)
     max_temperature_ratio: float = 3.0   # stop when the measured kT exceeds this multiple of fluid.kT
+    target_error: TargetError | None = None   # extend the run until an observable's error is met
 
     def compiled(self) -> bool:
         """Whether the kernels are compiled: run.compile, with auto resolved from the run length
@@ -333,6 +379,8 @@ class Scene:
                              self.boundaries.lees_edwards.shear_rate)
         self.observables.validate()
         self.run.validate()
+        if self.run.target_error is not None:
+            self.run.target_error.validate(self.run, self)
         if self.observables.flow_field is not None and not self.rods.enabled:
             raise InputError("observables.flow_field", "used only with rods.enabled = true", self.observables.flow_field)
         if self.observables.collision_rate and self.fluid.rule != "extended":
@@ -486,6 +534,8 @@ def _build(cls, d: Any, prefix: str):
             kwargs[key] = val
         elif key in ("cells", "g", "position", "axis", "flow_field"):
             kwargs[key] = val
+        elif key == "target_error":
+            kwargs[key] = None if val is None else _build(TargetError, val, name)
         else:
             kwargs[key] = _coerce(fields[key], val, name)
     return cls(**kwargs)

@@ -13,7 +13,7 @@ import torch
 from engine.core.operation import Operation
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
-from engine.fluid.cells import cell_angular_velocity
+from engine.fluid.cells import cell_angular_velocity, inertia_about_com, solve_inertia
 
 
 def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
@@ -149,8 +149,69 @@ def _directions_rows(dtype, device):
     return tuple(EXTENDED_DIRECTIONS.to(dtype=dtype, device=device).unbind(0))
 
 
+def _rows_sum(cs, K, rows):
+    """Per colliding cell (slots cs, K of them) the sums of the given (m,) rows -> (len, K)."""
+    out = torch.zeros(len(rows), K, dtype=rows[0].dtype, device=rows[0].device)
+    for o, r in zip(out, rows):
+        o.index_add_(0, cs, r)
+    return out
+
+
+def _rotational_energy(I, omega):
+    """omega . I omega per cell (I as six components xx, yy, zz, xy, xz, yz; omega (3, K))."""
+    a, b, c, d, e, f = I
+    w0, w1, w2 = omega
+    return (a * w0 * w0 + b * w1 * w1 + c * w2 * w2 + 2.0 * (d * w0 * w1 + e * w0 * w2 + f * w1 * w2))
+
+
+def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick):
+    """Keep kT exact under the angular-momentum correction of eq. (2) (paper I).
+
+    The correction replaces the rigid-rotation part P dv of the normal kicks dv by nothing, so a
+    colliding cell ends with v' = (1 - P) v_new + P v instead of v_new = v + dv, and its kinetic
+    energy (about the cell's mean velocity u) changes by |P v|^2 - |P v_new|^2. That change
+    averages to zero when positions and velocities are uncorrelated (molecular chaos, checked),
+    but at the papers' small dt particles keep their positions over many collisions and it is
+    negative on average: the fluid settles 0.7 % (n0 = 20) to 2.8 % (n0 = 8) below kT. Here
+    the non-rotational part of v' - u is scaled by lambda so that the cell has exactly the
+    kinetic energy of the uncorrected collision, whose thermostat is exact:
+    lambda^2 = (E' + |P v_new|^2 - 2 |P v|^2) / (E' - |P v|^2), E' = sum |v' - u|^2.
+    Momentum (u) and angular momentum (the rotational part P v' = P v) are untouched.
+    v (3, M) after the corrected collision; idx, cs: the colliding particles and their cells'
+    slots; rs, nK, sr, q: their positions and the per-cell counts, sums of r and r_i r_j;
+    vold: the particles' velocities before the collision; omega_kick: omega of the correction."""
+    I, xc = inertia_about_com(nK, sr, q)
+    vn = torch.stack([v[d].index_select(0, idx) for d in range(3)])      # v'
+    # angular momentum of the old velocities about the centre of mass: sum r x v - xc x sum v
+    lo = torch.stack([rs[1] * vold[2] - rs[2] * vold[1], rs[2] * vold[0] - rs[0] * vold[2],
+                      rs[0] * vold[1] - rs[1] * vold[0]])
+    sums = _rows_sum(cs, K, list(lo) + list(vold) + [(vn * vn).sum(0)])
+    P = sums[3:6]
+    L = sums[0:3] - torch.stack([xc[1] * P[2] - xc[2] * P[1], xc[2] * P[0] - xc[0] * P[2],
+                                 xc[0] * P[1] - xc[1] * P[0]])
+    om = solve_inertia(I, L)
+    nn = nK.clamp(min=1.0)
+    u = P / nn
+    e_new = sums[6] - nn * (u * u).sum(0)                  # E' = sum |v' - u|^2
+    rot_old = _rotational_energy(I, om)
+    rot_kick = _rotational_energy(I, om + torch.stack(omega_kick))
+    num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
+    tiny = torch.finfo(v.dtype).eps * 1e3 * (e_new.abs() + 1.0)
+    lam = torch.where((den > tiny) & (num > 0), (num / den.clamp(min=tiny)).sqrt(), torch.ones_like(den))
+    # v'' = v' + (lambda - 1) (v' - u - omega x (r - xc)) for each colliding particle
+    g = [t.index_select(0, cs) for t in (lam, u[0], u[1], u[2], om[0], om[1], om[2], xc[0], xc[1], xc[2])]
+    c0, c1, c2 = rs[0] - g[7], rs[1] - g[8], rs[2] - g[9]
+    x0 = vn[0] - g[1] - (g[5] * c2 - g[6] * c1)
+    x1 = vn[1] - g[2] - (g[6] * c0 - g[4] * c2)
+    x2 = vn[2] - g[3] - (g[4] * c1 - g[5] * c0)
+    s = g[0] - 1.0
+    v[0].index_put_((idx,), vn[0] + s * x0)
+    v[1].index_put_((idx,), vn[1] + s * x1)
+    v[2].index_put_((idx,), vn[2] + s * x2)
+
+
 def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
-                     angular_momentum: bool = True, kT: float = 1.0, mass: float = 1.0):
+                     angular_momentum: bool = True, kT: float = 1.0, mass: float = 1.0, restore_kT: bool = True):
     """Extended MPCD with a non-ideal equation of state, eq. (2)-(9) of paper I (thesis L6090-L6185).
 
     Per cell: a random normal n out of 13, plane through the centre of mass, halves A (n points
@@ -232,7 +293,12 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
                                   s3[14], s3[15], s3[16], W.index_select(0, cells), s3[1], eK[0], eK[1], eK[2])
         omega, xc = cell_angular_velocity(ws, nK, s3[2:5], s3[5:11], tq[0:3], tq[3:6])
         table += omega + xc
+    restore = angular_momentum and restore_kT
+    if restore:
+        vold = torch.stack([v[d].index_select(0, idx) for d in range(3)])
     ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
+    if restore:
+        restore_kinetic_energy(v, idx, cs, K, rs, nK, s3[2:5], s3[5:11], vold, omega)
     return collides
 
 
@@ -243,7 +309,8 @@ class CollideExtended(Operation):
     def what(self):
         f = self.scene.fluid
         return ("extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090" + f", {f.probability} probability"
-                + (", angular-momentum correction" if f.angular_momentum else ""))
+                + (", angular-momentum correction" if f.angular_momentum else "")
+                + (" with the kinetic energy restored (kT exact)" if f.angular_momentum and f.restore_kT else ""))
 
     def buffers(self):
         # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
@@ -259,4 +326,4 @@ class CollideExtended(Operation):
     def __call__(self, sim):
         f = sim.scene.fluid
         sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
-                                         f.angular_momentum, **sim._rule_kw)
+                                         f.angular_momentum, restore_kT=f.restore_kT, **sim._rule_kw)

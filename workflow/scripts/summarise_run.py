@@ -24,6 +24,11 @@ with open(os.path.join(os.path.dirname(snakemake.input.trajectory), "run.json"))
 row["provenance.wall_s"] = meta.get("wall_s")
 row["provenance.particle_steps_per_s"] = meta.get("particle_steps_per_s")
 row["provenance.threads"] = meta.get("threads")
+row["provenance.steps"] = meta.get("step")
+# a run with run.target_error: the observable, its value, the error it reached and the steps it took
+te = meta.get("target_error") or {}
+for key in ("observable", "value", "error", "target", "met", "steps"):
+    row[f"target_error.{key}"] = te.get(key)
 row.insert(0, "seed", int(snakemake.wildcards.seed))
 row.insert(0, "point", snakemake.wildcards.point)
 for i, (key, value) in enumerate(snakemake.params.grid.items()):
