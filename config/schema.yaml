@@ -71,7 +71,14 @@ $defs:
         type: object
         additionalProperties: false
         properties:
-          walls: {type: boolean}
+          walls:
+            oneOf:
+              - {type: boolean}
+              - type: object
+                additionalProperties: false
+                properties:
+                  enabled: {type: boolean}
+                  ghosts: {enum: [mirror, thermal]}
       fluid:
         type: object
         additionalProperties: false

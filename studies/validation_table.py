@@ -1,6 +1,6 @@
 """Validation tables of the fluid engine (issue: fluid engine, must-show 2 and 3).
 
-    python studies/validation_table.py viscosity   # eta by Lees-Edwards and Poiseuille, 4 rules
+    python studies/validation_table.py viscosity   # eta by Lees-Edwards, Poiseuille, Kolmogorov, 4 rules, 3 seeds
     python studies/validation_table.py eos         # P/P_id and beta/beta_id vs n0, extended rule
     python studies/validation_table.py swim        # single-rod swim speed vs aspect ratio
 
@@ -20,13 +20,16 @@ from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(os.path.dirname(HERE), "benchmarks", "results")
+#: seeds per viscosity case: the error quoted is the larger of the stated and the scattered
+#: error of the mean, and chi^2 of the seeds says whether the stated errors cover the scatter
+SEEDS = 3
 
 
 def cases(table):
     if table == "viscosity":
         for rule in ("srd", "at", "at_a", "extended"):
-            for case in ("shear", "poiseuille"):
-                yield [case, "--rule", rule]
+            for case in ("shear", "poiseuille", "kolmogorov"):
+                yield [case, "--rule", rule, "--seeds", str(SEEDS)]
     elif table == "swim":
         for alpha in (1.0, 1.75, 2.5, 3.25, 4.0, 4.75):
             yield ["swim", "--rule", "at", "--aspect-ratio", str(alpha), "--cells", "24", "--steps", "1500"]
@@ -50,16 +53,19 @@ def run_case(args):
 
 def markdown(table, rows):
     if table == "viscosity":
-        lines = ["| rule | n0 | dt | method | eta measured | eta_kin | eta_coll | theory | rel. error | stat. error | wall s |",
+        lines = ["| rule | method | box | time units per seed | seeds | eta ± error | seed scatter | chi² (dof) "
+                 "| reference (kind) | rel. difference | wall s |",
                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             if "error" in r and "measured" not in r:
                 continue
-            kin = f"{r['eta_kinetic']:.3f} (th {r['eta_kinetic_theory']:.3f})" if "eta_kinetic" in r else ""
-            coll = f"{r['eta_collisional']:.2f} (th {r['eta_collisional_theory']:.2f})" if "eta_collisional" in r else ""
-            lines.append(f"| {r['rule']} | {r['n0']} | {r['dt']} | {r['case']} | {r['measured']:.3f} ± {r['stat_error']:.3f} "
-                         f"| {kin} | {coll} | {r['theory']:.3f} | {100 * r['rel_error']:+.1f} % | "
-                         f"{100 * r['rel_stat_error']:.1f} % | {r['wall_s']:.0f} |")
+            box = "×".join(str(c) for c in r["cells"])
+            tu = r["steps"] * r["dt"]
+            chi2 = f"{r['chi2']:.2f} ({r['dof']})" + ("" if r.get("errors_cover_scatter") else " ✗")
+            lines.append(f"| {r['rule']} | {r['case']} | {box} | {tu:.0f} | {r.get('seeds', 1)} | "
+                         f"{r['measured']:.3f} ± {r['stat_error']:.3f} | {r.get('scatter', float('nan')):.3f} | {chi2} | "
+                         f"{r['theory']:.3f}" + (f" ± {r['theory_error']:.2f}" if r.get("theory_error") else "")
+                         + f" ({r.get('reference_kind', '')}) | {100 * r['rel_error']:+.1f} % | {r['wall_s']:.0f} |")
     elif table == "swim":
         lines = ["| alpha | v/v0 measured | eq. (15) estimate | papers | box | steps | wall s |",
                  "|---|---|---|---|---|---|---|"]

@@ -50,6 +50,54 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
     return torch.cat(xs, 1), torch.cat(vs, 1)
 
 
+#: relaxation time, in steps, of the time-averaged near-wall flow that mirror ghosts reflect:
+#: the instantaneous mean of the ~n0 particles of a column's wall layer is mostly thermal noise,
+#: and reflecting the noise feeds it back (an SRD slit heated up within 100 steps, measured)
+WALL_FLOW_STEPS = 50.0
+
+
+def update_wall_flow(flow, x_f, v_f, cells, first: bool):
+    """Exponential time average (WALL_FLOW_STEPS) of the fluid velocity in the layer next to each
+    wall, per (x, y) column of the unshifted grid: flow (2, 3, Lx Ly), [bottom z in [0, 1),
+    top z in [Lz - 1, Lz)]. Columns without particles this step keep their value."""
+    Lx, Ly, Lz = cells
+    dev, dt_ = flow.device, flow.dtype
+    w = 1.0 if first else 1.0 / WALL_FLOW_STEPS
+    for k, (lo, hi) in enumerate(((0.0, 1.0), (Lz - 1.0, float(Lz)))):
+        f = torch.nonzero((x_f[2] >= lo) & (x_f[2] < hi)).squeeze(1)
+        if f.numel() == 0:
+            continue
+        col = (torch.floor(x_f[0].index_select(0, f)).to(torch.int64).clamp_(0, Lx - 1)
+               + Lx * torch.floor(x_f[1].index_select(0, f)).to(torch.int64).clamp_(0, Ly - 1))
+        cnt = torch.zeros(Lx * Ly, dtype=dt_, device=dev).index_add_(0, col, torch.ones(col.shape, dtype=dt_, device=dev))
+        have = cnt > 0
+        for d in range(3):
+            m = torch.zeros(Lx * Ly, dtype=dt_, device=dev).index_add_(0, col, v_f[d].index_select(0, f))
+            m /= cnt.clamp(min=1.0)
+            flow[k, d] = torch.where(have, flow[k, d] + w * (m - flow[k, d]), flow[k, d])
+
+
+def mirror_ghost_velocities(gx, gv, flow, cells):
+    """No-slip ghosts: each ghost's thermal velocity plus the odd reflection of the near-wall flow,
+    -2 u_layer d at depth d behind the wall, where u_layer (update_wall_flow) is the time-averaged
+    fluid velocity of the cell layer next to the wall of the ghost's column (a flow that vanishes
+    at the wall and is linear across the layer has mean u_layer there, gradient 2 u_layer).
+    Why: with zero-mean ghosts the mean velocity of a cut cell in a shear flow v = g z exceeds the
+    no-slip (odd) extension at the cell's centre by g s^2 / 2 (the fluid part [0, 1 - s) has mean
+    g (1 - s) / 2 and weight 1 - s; the odd extension gives g (1/2 - s)), so collisions drag the
+    wall layer: a slip length of 0.16 a0 for MPCD-AT (measured). The reflected flow makes the cut
+    cell's mean that of the odd extension, exact for flows linear near the wall."""
+    if gx.shape[1] == 0:
+        return
+    Lx, Ly, Lz = cells
+    col = ((torch.floor(gx[0]).to(torch.int64) % Lx) + Lx * (torch.floor(gx[1]).to(torch.int64) % Ly))
+    top = gx[2] >= 0.5 * Lz
+    depth = torch.where(top, gx[2] - Lz, -gx[2])                 # > 0 behind the wall
+    for d in range(3):
+        u = torch.where(top, flow[1, d].index_select(0, col), flow[0, d].index_select(0, col))
+        gv[d].add_(-2.0 * u * depth)
+
+
 def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     """No-slip bounce-back at walls z = 0 and z = Lz at the exact crossing point (thesis L3225,
     v' = -v at the wall). Particles that left [0, Lz] during the last free flight are taken back to
@@ -107,15 +155,24 @@ class WallGhosts(Operation):
     name = "wall_ghosts"
 
     def what(self):
-        return "ghost particles in the wall parts of cut cells, eq. (3.16) thesis L3260"
+        return ("ghost particles in the wall parts of cut cells, eq. (3.16) thesis L3260"
+                + (", mean velocity the odd reflection of the time-averaged near-wall flow (no slip)"
+                   if self.scene.boundaries.walls.ghosts == "mirror" else ", zero mean"))
 
     def buffers(self):
         return {"ghost random numbers (6, G)": 6 * self.s.G * self.s.isz}
 
     def __call__(self, sim):
         f = sim.scene.fluid
-        gx, gv = fill_wall_ghosts(sim.cells, sim._shift.tolist(), f.n0, f.kT, f.mass, sim.gen,
-                                  sim.dtype, sim.device)
+        shift = sim._shift.tolist()
+        gx, gv = fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device)
+        if sim.scene.boundaries.walls.ghosts == "mirror":
+            Lx, Ly, _ = sim.cells
+            first = sim.wall_flow is None
+            if first:
+                sim.wall_flow = torch.zeros(2, 3, Lx * Ly, dtype=sim.dtype, device=sim.device)
+            update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first)
+            mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells)
         ng = gx.shape[1]
         cap = sim._x.shape[1] - sim.n_fluid
         if ng > cap:

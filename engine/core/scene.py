@@ -39,10 +39,21 @@ class Box:
         self.cells = tuple(out)
 
 
+WALL_GHOSTS = ("mirror", "thermal")
+
+
 @dataclass
 class Walls:
-    """No-slip slit walls normal to z at z = 0 and z = Lz (bounce-back + ghost particles)."""
+    """No-slip slit walls normal to z at z = 0 and z = Lz (bounce-back + ghost particles).
+    ghosts: 'mirror' gives the ghosts of a cut cell the odd reflection of the fluid's mean
+    velocity next to the wall (no slip, docs/validation.md); 'thermal' gives them zero mean
+    (thesis eq. 3.16, the papers' treatment, which leaves a slip length of ~0.16 a0)."""
     enabled: bool = False
+    ghosts: str = "mirror"
+
+    def validate(self):
+        if self.ghosts not in WALL_GHOSTS:
+            raise InputError("boundaries.walls.ghosts", "one of " + ", ".join(WALL_GHOSTS), self.ghosts)
 
 
 @dataclass
@@ -70,6 +81,7 @@ class Boundaries:
     body_force: BodyForce = field(default_factory=BodyForce)
 
     def validate(self, box: Box):
+        self.walls.validate()
         if self.walls.enabled and box.cells[2] < 2:
             raise InputError("box.cells[2]", "at least 2 cells between the slit walls (wall gap below one cell is not a fluid)", box.cells[2])
         le = self.lees_edwards.shear_rate

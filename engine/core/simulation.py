@@ -65,6 +65,7 @@ class Simulation:
         self._sort_interval = scene.sort_interval()
         self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
         self._walls = scene.boundaries.walls.enabled
+        self.wall_flow = None      # time-averaged near-wall flow of mirror ghosts (engine.boundaries.walls)
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
         self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
         self.grid = Grid(self.cells, self._walls)
@@ -364,6 +365,7 @@ class Simulation:
                 "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
                 "wall_s": self.wall_s, "compiled": self.compiled,
+                "wall_flow": None if self.wall_flow is None else self.wall_flow.cpu().clone(),
                 "rods": None if self.rods is None else {
                     k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}
 
@@ -380,6 +382,8 @@ class Simulation:
         if self.ws.counter_rng is not None and st.get("counter_rng") is not None:
             self.ws.counter_rng.load_state(st["counter_rng"])
         self.wall_s = float(st.get("wall_s", 0.0))
+        wf = st.get("wall_flow")
+        self.wall_flow = None if wf is None else wf.to(self.device, self.dtype)
         for o, s in zip(self.observers, st["observers"]):
             o.load_state(s)
         if self.rods is not None and st.get("rods") is not None:

@@ -261,3 +261,29 @@ def test_compile_auto_resolves_from_the_run_length_and_a_resume_keeps_it(tmp_pat
     assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "40", "--resume", "--quiet"]) == 0
     st = checkpoint.load(tmp_path / "r" / "checkpoint.pt")
     assert st["step"] == 40 and st["compiled"] is False and st["counter_rng"] is None
+
+
+def test_three_segments_equal_one_run_with_walls(tmp_path):
+    """A run in three segments (--steps 7, 14, then the rest, each resumed from its checkpoint)
+    equals one uninterrupted run bit for bit on CPU, including the no-slip ghosts' time-averaged
+    near-wall flow, which the checkpoint carries."""
+    scene = {"box": {"cells": [4, 4, 5]}, "fluid": {"rule": "at", "n0": 5, "dt": 0.1},
+             "boundaries": {"walls": {"enabled": True, "ghosts": "mirror"},
+                            "body_force": {"kind": "uniform", "g": [0.01, 0.0, 0.0]}},
+             "observables": {"every": 2, "temperature": True},
+             "run": {"steps": 21, "seed": 9, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
+    seg = tmp_path / "seg"
+    assert main(["run", str(p), "--out", str(seg), "--steps", "7", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(seg), "--steps", "14", "--resume", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(seg), "--resume", "--quiet"]) == 0
+    a = checkpoint.load(tmp_path / "one" / "checkpoint.pt")
+    b = checkpoint.load(seg / "checkpoint.pt")
+    assert a["step"] == b["step"] == 21
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+    assert a["wall_flow"] is not None and torch.equal(a["wall_flow"], b["wall_flow"])
+    with h5py.File(seg / "trajectory.h5") as h5, h5py.File(tmp_path / "one" / "trajectory.h5") as h1:
+        assert list(h5["observables/temperature/step"][:]) == list(h1["observables/temperature/step"][:])
+        assert (h5["observables/temperature/value"][:] == h1["observables/temperature/value"][:]).all()

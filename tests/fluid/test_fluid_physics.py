@@ -78,34 +78,21 @@ def test_lees_edwards_linear_profile(make_scene):
     assert chi2 < 3.0   # linear within the errors
 
 
-def test_slit_parabolic_no_slip_profile(make_scene):
-    """Poiseuille flow between walls: v_x(z) = (rho g / 2 eta) z (Lz - z) + v_slip.
-    Bounce-back + ghost particles make v_slip small: measured 7 % of v_max (slip length
-    0.18 a0 for MPCD-AT, n0 = 10, dt = 0.1) against 33 % without ghosts; eta from the
-    curvature matches theory."""
-    Lz, g, n0 = 10, 0.01, 10
-    sc = make_scene("at", cells=(8, 8, Lz), n0=n0, dtype="float32",
-                    boundaries={"walls": True, "body_force": {"kind": "uniform", "g": [g, 0.0, 0.0]}},
-                    observables={"every": 2, "profiles": [{"quantity": "vx", "axis": "z"}]},
-                    run={"steps": 3000, "equilibration": 600})
-    sim = Simulation(sc)
-    sim.run(3600)
-    prof = sim.observers[0]
-    m, e = block_error(prof.series())
-    z = prof.centres()
-    basis = np.stack([z * (Lz - z), np.ones_like(z)], 1)
-    p, cov, chi2 = _profile_fit(z, m, e, basis)
-    A, B = p
-    eA, eB = np.sqrt(np.diag(cov))
-    vmax = A * Lz * Lz / 4
-    assert abs(B) < 0.12 * vmax              # (nearly) no slip at the walls
-    eta = n0 * g / (2 * A)
-    eta_err = eta * eA / A
-    eta_th = theory.at_viscosity(n0, 0.1)["total"]
-    assert eta_err < 0.05 * eta_th
-    assert abs(eta - eta_th) < 3 * eta_err + 0.04 * eta_th
-    assert chi2 < 3.0                          # parabolic within the errors
-    assert sim.x_fluid.shape[1] == 8 * 8 * Lz * n0 and float(sim.x_fluid[2].min()) >= 0
+@pytest.mark.parametrize("ghosts", ["mirror", "thermal"])
+def test_slit_poiseuille_no_slip(ghosts):
+    """Poiseuille flow between walls (MPCD-AT, n0 = 10, dt = 0.1): the fitted parabola's zero
+    lies at the wall within its error with the reflected-mean ghosts (`mirror`); the papers'
+    zero-mean ghosts (`thermal`) leave a slip length of about 0.16 a0 (measured, 7 % of v_max).
+    eta from the curvature matches the exact theory."""
+    from studies.wall_slip import slip_run
+    r = slip_run("at", ghosts, seed=4, cells=(12, 12, 10), time_units=300.0, v_max=0.3)
+    b, eb = r["slip_length"], r["slip_length_err"]
+    assert eb < 0.03
+    if ghosts == "mirror":
+        assert abs(b) < 3 * eb + 0.01, r
+    else:
+        assert b > 0.08 and b > 3 * eb, r
+    assert abs(r["eta"] - r["eta_reference"]) < 3 * r["eta_err"] + 0.04 * r["eta_reference"], r
 
 
 def test_extended_collision_rate_equals_gamma(make_scene):
