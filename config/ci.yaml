@@ -10,6 +10,7 @@ scene:
   fluid: {rule: at, n0: 3, dt: 0.1}
   rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 40}
   run: {steps: 400}
+segment_steps: 250       # each run as two chained jobs (250 + 150 steps), as on a cluster
 analysis: {start: 1, blocks: 3}
 resources:
   simulate: {mem_mb: 1000, runtime: 10}

@@ -174,6 +174,11 @@ properties:
     minimum: 1
     default: 1
     description: "torch threads of one simulation (mpcd run --threads)"
+  segment_steps:
+    type: integer
+    minimum: 0
+    default: 0
+    description: "run each simulation as chained jobs of at most this many MPCD steps (equilibration included), each checkpointed and retried alone, so that every job fits a partition's time limit; 0 = one job per run"
   keep_checkpoints:
     type: boolean
     default: true

@@ -180,8 +180,11 @@ def _run(args, stopped):
         target = scene.run.target_error
         if target is not None and sim.step_count >= total:    # resumed after the first segment
             total = _extend_to_target(sim, target, rd, every)
+        until = getattr(args, "until", None)
         while sim.step_count < total and not stopped:
-            chunk = total - sim.step_count
+            if until is not None and sim.step_count >= until:
+                break
+            chunk = (min(total, until) if until is not None else total) - sim.step_count
             for k in (every, write_every):
                 if k:
                     chunk = min(chunk, k - sim.step_count % k)
@@ -192,11 +195,15 @@ def _run(args, stopped):
                 last = sim.step_count
             elif write_every and sim.step_count % write_every == 0:
                 rd.flush(sim)
-            if sim.step_count >= total and target is not None and not stopped:
+            if sim.step_count >= total and target is not None and not stopped and (until is None or sim.step_count < until):
                 total = _extend_to_target(sim, target, rd, every)
         sim.check_health()
         if last != sim.step_count:
             rd.checkpoint(sim)
+        if until is not None and sim.step_count < total and not stopped:
+            msg = f"segment ended at step {sim.step_count} of {total}; `mpcd run --resume` continues"
+            rd.finish(sim, status="partial", message=msg)
+            return 0
         if stopped and sim.step_count < total:
             name = signal.Signals(stopped[0]).name
             msg = f"stopped by {name} at step {sim.step_count} of {total}; `mpcd run --resume` continues"
@@ -443,6 +450,9 @@ def build_parser():
                    help="continue from the checkpoint in --out; the scene must be the same (else exit 2). "
                         "auto: continue when there is a checkpoint of this scene, move a run of another "
                         "scene aside to previous/N and start (workflow retries)")
+    r.add_argument("--until", type=_int_range("--until", 1),
+                   help="end this call at step N (equilibration included) with a checkpoint and status "
+                        "'partial', exit 0; the next call with --resume continues (workflow segments)")
     r.add_argument("--force", action="store_true", help="overwrite a complete run in --out")
     r.add_argument("--threads", type=threads, help=_THREADS_HELP)
     r.add_argument("--quiet", action="store_true", help="no progress lines and no summary")

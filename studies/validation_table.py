@@ -25,10 +25,13 @@ RESULTS = os.path.join(os.path.dirname(HERE), "benchmarks", "results")
 SEEDS = 3
 
 
-def cases(table):
+def cases(table, only=None):
+    """The cases of a table; `only`: a set of "case:rule" (or "case", "rule") names to keep."""
     if table == "viscosity":
         for rule in ("srd", "at", "at_a", "extended"):
             for case in ("shear", "poiseuille", "kolmogorov"):
+                if only and not ({f"{case}:{rule}", case, rule} & only):
+                    continue
                 yield [case, "--rule", rule, "--seeds", str(SEEDS)]
     elif table == "swim":
         for alpha in (1.0, 1.75, 2.5, 3.25, 4.0, 4.75):
@@ -90,9 +93,10 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("table", choices=["viscosity", "eos", "swim"])
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--only", nargs="+", help="viscosity: keep only these case:rule, case or rule names")
     a = ap.parse_args()
     os.makedirs(RESULTS, exist_ok=True)
-    todo = list(cases(a.table))
+    todo = list(cases(a.table, set(a.only or ())))
     with ThreadPoolExecutor(a.jobs) as ex:
         rows = list(ex.map(run_case, todo))
     with open(os.path.join(RESULTS, f"{a.table}.jsonl"), "w") as fh:

@@ -287,3 +287,24 @@ def test_three_segments_equal_one_run_with_walls(tmp_path):
     with h5py.File(seg / "trajectory.h5") as h5, h5py.File(tmp_path / "one" / "trajectory.h5") as h1:
         assert list(h5["observables/temperature/step"][:]) == list(h1["observables/temperature/step"][:])
         assert (h5["observables/temperature/value"][:] == h1["observables/temperature/value"][:]).all()
+
+
+def test_until_ends_a_segment_partial_and_resume_completes(tmp_path):
+    """`mpcd run --until N` stops at step N with status partial (the H5MD is not complete), exit 0;
+    the next --resume call completes the run, equal to an uninterrupted one."""
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 5, "dt": 0.1},
+             "observables": {"every": 2, "temperature": True}, "run": {"steps": 12, "seed": 4, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    out = tmp_path / "seg"
+    assert main(["run", str(p), "--out", str(out), "--until", "5", "--quiet"]) == 0
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["status"] == "partial" and meta["step"] == 5
+    with h5py.File(out / "trajectory.h5") as h5:
+        assert not h5["h5md"].attrs["complete"]
+    assert main(["run", str(p), "--out", str(out), "--resume", "auto", "--until", "9", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(out), "--resume", "auto", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
+    a, b = checkpoint.load(out / "checkpoint.pt"), checkpoint.load(tmp_path / "one" / "checkpoint.pt")
+    assert json.loads((out / "run.json").read_text())["status"] == "complete"
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])

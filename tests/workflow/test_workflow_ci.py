@@ -1,6 +1,7 @@
 """CI: the tiny end-to-end study config/ci.yaml (2 grid points x 2 seeds, 400 steps) through
 simulate -> analyse -> aggregate -> figures; the tables have their columns, every run has a
 state, and a second run has nothing to do."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -79,3 +80,19 @@ def test_figures_and_rerun_does_nothing(ci_run):
     assert len(list((ci_run / "results/figures/ci").glob("*_seed~*.png"))) == 4
     result = snakemake(ci_run, "-n")
     assert result.returncode == 0 and "Nothing to be done" in result.stdout + result.stderr
+
+
+def test_runs_in_chained_segments_are_complete(ci_run):
+    """config/ci.yaml sets segment_steps = 250: each 400-step run is two jobs (mpcd run --until
+    250, then the rest, resumed from the checkpoint); the run is complete and its trajectory holds
+    every snapshot of both segments."""
+    import h5py
+    for run in (ci_run / "runs/ci").glob("*/seed~*"):
+        assert (run / "segment~1.done").exists()
+        meta = json.loads((run / "run.json").read_text())
+        assert meta["status"] == "complete" and meta["step"] == 400
+        with h5py.File(run / "trajectory.h5") as h5:
+            assert list(h5["particles/rods/position/step"][:]) == list(range(40, 401, 40))
+            assert h5["h5md"].attrs["complete"]
+    logs = sorted(p.name for p in (ci_run / "results/logs/ci/simulate").iterdir())
+    assert sum("_segment~1" in n for n in logs) == 4

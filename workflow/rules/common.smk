@@ -125,6 +125,24 @@ def all_targets():
     return targets
 
 
+def segments_of(point, seed):
+    """Segments of one run (config segment_steps): the steps at which segments 1..K-1 end; the
+    last segment is the rule simulate. Empty when runs are not segmented."""
+    size = int(config.get("segment_steps", 0) or 0)
+    if size <= 0:
+        return []
+    run = scene_for(point, seed).get("run", {})
+    total = int(run.get("equilibration", 0)) + int(run.get("steps", 1000))
+    return list(range(size, total, size))
+
+
+def previous_segment(wc):
+    """Input of a segment (or of the final job): the marker of the segment before it, if any."""
+    ends = segments_of(wc.point, wc.seed)
+    k = int(getattr(wc, "k", len(ends) + 1))
+    return [f"runs/{STUDY}/{wc.point}/seed~{wc.seed}/segment~{k - 1}.done"] if k > 1 else []
+
+
 def _simulate_resources():
     res = config["resources"]["simulate"]
     out = dict(mem_mb=res["mem_mb"], gpu=res["gpu"])
@@ -159,3 +177,4 @@ if HAS_GRID:
 wildcard_constraints:
     point="[A-Za-z0-9.~_-]+",
     seed="[0-9]+",
+    k="[0-9]+",

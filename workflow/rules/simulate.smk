@@ -18,9 +18,36 @@ rule scene:
         "../scripts/make_scene.py"
 
 
+# With config segment_steps = S, a run of T steps is K = ceil(T / S) chained jobs: segment k < K
+# runs to step k S (`mpcd run --until`, checkpoint, status partial) and leaves a marker; the
+# rule simulate runs the last segment. Each job resumes from the checkpoint of the one before
+# (the trajectory is rebuilt from the checkpoint when Snakemake removes an output it re-makes).
+rule simulate_segment:
+    input:
+        scene=f"{RUN_DIR}/scene.yaml",
+        previous=previous_segment,
+    output:
+        touch(f"{RUN_DIR}/segment~{{k}}.done"),
+    log:
+        f"results/logs/{STUDY}/simulate/{{point}}_seed~{{seed}}_segment~{{k}}.log",
+    conda:
+        "../envs/mpcd.yaml"
+    threads: config["threads_per_run"]
+    resources:
+        runtime=lambda wc, attempt: config["resources"]["simulate"]["runtime"] * attempt,
+        **_simulate_resources(),
+    params:
+        mpcd=MPCD,
+        until=lambda wc: segments_of(wc.point, wc.seed)[int(wc.k) - 1],
+    shell:
+        "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {input.scene})"
+        " --threads {threads} --resume auto --until {params.until} --quiet > {log} 2>&1"
+
+
 rule simulate:
     input:
         scene=f"{RUN_DIR}/scene.yaml",
+        previous=previous_segment,
     output:
         trajectory=f"{RUN_DIR}/trajectory.h5",
         meta=f"{RUN_DIR}/run.json",
