@@ -180,3 +180,48 @@ def test_binning_counts_and_position_sums(make_scene, walls, compiled):
     assert torch.equal(b.counts, counts)
     assert int(counts[b.grid.physical_mask(counts.device)].sum()) == M
     assert torch.allclose(b.sr, b.cell_sum(b.r.clone()), rtol=0, atol=1e-12)
+
+
+def test_extended_restore_kT_gives_each_cell_the_uncorrected_energy():
+    """restore_kT: after one collision each cell has the kinetic energy (about its mean velocity)
+    of the collision without the angular-momentum correction, whose thermostat is exact, and the
+    angular momentum and momentum of the corrected one (same random numbers in all three runs)."""
+    import torch
+    from engine import Scene, Simulation
+
+    def one_step(am, restore):
+        sc = Scene.from_dict({"box": {"cells": [4, 4, 4]},
+                              "fluid": {"rule": "extended", "n0": 8, "dt": 0.02, "c": 0.5,
+                                        "angular_momentum": am, "restore_kT": restore},
+                              "run": {"steps": 1, "seed": 12, "dtype": "float64", "sort_every": 0}})
+        sim = Simulation(sc)
+        sim.run(1)
+        return sim
+
+    plain, corrected, restored = one_step(False, False), one_step(True, False), one_step(True, True)
+    x = restored.x_fluid
+    assert torch.equal(x, plain.x_fluid) and torch.equal(x, corrected.x_fluid)
+    shift = restored._shift.view(3, 1)
+    cell = torch.floor(x + shift).to(torch.int64) % 4
+    cid = cell[0] + 4 * (cell[1] + 4 * cell[2])
+    r = x + shift - torch.floor(x + shift)                    # position in the cell
+
+    def per_cell(sim):
+        v = sim.v_fluid
+        n = torch.zeros(64, dtype=v.dtype).index_add_(0, cid, torch.ones_like(v[0]))
+        p = torch.stack([torch.zeros(64, dtype=v.dtype).index_add_(0, cid, v[d]) for d in range(3)])
+        e = torch.zeros(64, dtype=v.dtype).index_add_(0, cid, (v * v).sum(0)) - (p * p).sum(0) / n.clamp(min=1)
+        lv = torch.linalg.cross(r.T, v.T).T
+        L = torch.stack([torch.zeros(64, dtype=v.dtype).index_add_(0, cid, lv[d]) for d in range(3)])
+        rc = torch.stack([torch.zeros(64, dtype=v.dtype).index_add_(0, cid, r[d]) for d in range(3)]) / n.clamp(min=1)
+        L = L - torch.linalg.cross(rc.T, p.T).T              # about the centre of mass
+        return p, e, L
+
+    p0, e0, _ = per_cell(plain)
+    p1, e1, L1 = per_cell(corrected)
+    p2, e2, L2 = per_cell(restored)
+    changed = (e1 - e0).abs() > 1e-9                          # cells whose correction changed the energy
+    assert changed.sum() > 5
+    assert torch.allclose(e2, e0, atol=1e-9)                  # energy of the uncorrected collision
+    assert torch.allclose(L2, L1, atol=1e-9)                  # angular momentum of the corrected one
+    assert torch.allclose(p2, p0, atol=1e-9) and torch.allclose(p1, p0, atol=1e-9)

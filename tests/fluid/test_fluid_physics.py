@@ -133,14 +133,16 @@ def test_extended_pressure_against_eq21(make_scene):
     assert s["P_coll"] > 0.5 * th["collisional"]     # clearly non-ideal
 
 
-def test_extended_angular_momentum_cooling(make_scene):
-    """The angular-momentum correction of eq. (2) removes part of the thermal kicks' energy:
-    the fluid settles slightly below kT (measured 2.8 % at n0 = 8, 0.7 % at n0 = 20). At the
-    papers' n0 = 20 the deficit stays below 1.5 %; without the correction kT is exact."""
-    sc = make_scene("extended", cells=(6, 6, 6), n0=20, dt=0.02, dtype="float32",
+@pytest.mark.parametrize("n0", [8, 20])
+def test_extended_temperature_with_angular_momentum(make_scene, n0):
+    """The extended rule with the angular-momentum correction and restore_kT (the default) keeps
+    kT: within 3 errors + 0.3 % of fluid.kT at n0 = 8 and 20. Measured over 2-3 seeds x 8000
+    steps (6^3, dt = 0.005, benchmarks/results/extended_temperature.md): eq. (2) as printed
+    0.9950 +- 0.0021 (n0 = 8) and 0.9974 +- 0.0008 (n0 = 20), without the correction 0.9991 and
+    0.9995, with restore_kT 1.0001 +- 0.0014 and 0.9986 +- 0.0007."""
+    sc = make_scene("extended", cells=(6, 6, 6), n0=n0, dt=0.02, dtype="float32",
                     observables={"every": 1, "temperature": True}, run={"steps": 400, "equilibration": 200})
     sim = Simulation(sc)
     sim.run(600)
     s = sim.summary()
-    deficit = 1.0 - s["kT_cell"]
-    assert 0.0 < deficit + 3 * s["kT_cell_err"] and deficit < 0.015
+    assert abs(s["kT_global"] - 1.0) < 3 * s["kT_global_err"] + 0.003, s
