@@ -136,10 +136,10 @@ def test_extended_pressure_against_eq21(make_scene):
 @pytest.mark.parametrize("n0", [8, 20])
 def test_extended_temperature_with_angular_momentum(make_scene, n0):
     """The extended rule with the angular-momentum correction and restore_kT (the default) keeps
-    kT: within 3 errors + 0.3 % of fluid.kT at n0 = 8 and 20. Measured over 2-3 seeds x 8000
+    kT: within 3 errors + 0.3 % of fluid.kT at n0 = 8 and 20. Measured over 3 seeds x 8000
     steps (6^3, dt = 0.005, benchmarks/results/extended_temperature.md): eq. (2) as printed
-    0.9950 +- 0.0021 (n0 = 8) and 0.9974 +- 0.0008 (n0 = 20), without the correction 0.9991 and
-    0.9995, with restore_kT 1.0001 +- 0.0014 and 0.9986 +- 0.0007."""
+    0.9950 +- 0.0021 (n0 = 8) and 0.9979 +- 0.0006 (n0 = 20), without the correction 0.9991 and
+    0.9995, with restore_kT 1.0001 +- 0.0014 and 0.9989 +- 0.0005."""
     sc = make_scene("extended", cells=(6, 6, 6), n0=n0, dt=0.02, dtype="float32",
                     observables={"every": 1, "temperature": True}, run={"steps": 400, "equilibration": 200})
     sim = Simulation(sc)
