@@ -169,6 +169,9 @@ properties:
   scene:
     $ref: "#/$defs/scene"
     default: {}
+  targets:
+    type: object
+    description: "physics targets for `mpcd choose` (engine.choose.TARGET_KEYS: compressibility, peclet, mach_max, radius, box_rod_lengths, slit_radii, swim_times, ...): each grid point's scene is chosen from them with its own alpha, phi, chi, then `scene` overrides any field (docs/choose.md)"
   threads_per_run:
     type: integer
     minimum: 1

@@ -140,3 +140,31 @@ def test_cuda_scene_without_gpu_is_refused_at_parse_time(tmp_path):
                              "--directory", str(tmp_path), "--configfile", str(path), "--cores", "1"],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_targets_choose_each_points_scene(tmp_path):
+    """A config with `targets` gets each grid point's scene from mpcd choose, with the point's
+    alpha: the box in rod lengths follows alpha, the fluid follows the compressibility target,
+    and `scene` still overrides any field."""
+    from engine.choose import choose_scene
+    config = {"study": "targets", "grid": {"alpha": [2.0, 3.0], "phi": [0.3]}, "seeds": [1],
+              "targets": {"compressibility": 0.5, "n0": 8, "radius": 1.5, "box_rod_lengths": 4, "slit_radii": 4,
+                          "peclet": 100, "swim_times": 2, "equilibration_swim_times": 0.5},
+              "scene": {"run": {"dtype": "float64"}}}
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(path), "--cores", "1",
+                             "--allowed-rules", "scene", "--", *[f"runs/targets/alpha~{a:.2f}_phi~0.30_chi~0.00/seed~1/scene.yaml"
+                                                                for a in (2.0, 3.0)]],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    for a in (2.0, 3.0):
+        scene = yaml.safe_load((tmp_path / f"runs/targets/alpha~{a:.2f}_phi~0.30_chi~0.00/seed~1/scene.yaml").read_text())
+        chosen = choose_scene(dict(config["targets"], aspect_ratio=a, phi=0.3, chi=0.0)).scene
+        assert scene["box"]["cells"] == chosen["box"]["cells"]
+        assert scene["fluid"]["rule"] == "extended" and scene["fluid"]["dt"] == chosen["fluid"]["dt"]
+        assert scene["rods"]["aspect_ratio"] == a and scene["run"]["dtype"] == "float64"
+    cells = [yaml.safe_load((tmp_path / f"runs/targets/alpha~{a:.2f}_phi~0.30_chi~0.00/seed~1/scene.yaml").read_text())
+             ["box"]["cells"][0] for a in (2.0, 3.0)]
+    assert cells[1] > cells[0]                     # 4 rod lengths of a longer rod

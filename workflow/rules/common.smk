@@ -1,5 +1,7 @@
 # Grid of the study (Paramspace over formatted values), scenes per grid point x seed, targets.
 import copy
+import functools
+import json
 import itertools
 import os
 import shutil
@@ -79,10 +81,27 @@ def _deep_merge(base, override):
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _chosen_scene(targets_json):
+    """engine.choose.choose_scene for one set of targets (a JSON string, for the cache)."""
+    from engine.choose import choose_scene
+
+    return choose_scene(json.loads(targets_json)).scene
+
+
 def scene_for(point, seed):
-    """The engine scene (plain dict) of one grid point and seed."""
+    """The engine scene (plain dict) of one grid point and seed: from the config's `targets`
+    (mpcd choose, with the point's alpha, phi and chi) if it has them, overridden by `scene` and
+    the point's variant."""
     values = paramspace.instance({"point": point})
-    scene = _deep_merge(config["scene"], config["variants"].get(values.get("variant"), {}))
+    base = config["scene"]
+    if config.get("targets"):
+        t = dict(config["targets"])
+        for key, target in (("alpha", "aspect_ratio"), ("phi", "phi"), ("chi", "chi")):
+            if key in values:
+                t[target] = float(values[key])
+        base = _deep_merge(_chosen_scene(json.dumps(t, sort_keys=True)), config["scene"])
+    scene = _deep_merge(base, config["variants"].get(values.get("variant"), {}))
     rods = scene.setdefault("rods", {})
     rods["enabled"] = True
     for key, (section, field) in GRID_KEYS.items():
