@@ -1,6 +1,7 @@
 # Studies of issue 6: `snakemake --cores 1 error_vs_runtime` and `snakemake --cores 1 stability`.
 # One job per group of points (one thread each), then one job for the table and the figures.
-# Outputs under results/studies/; the final table/figure are also copied to benchmarks/results/.
+# Outputs under results/studies/ only; the tracked copies in benchmarks/results/ are updated by
+# hand (`python studies/<study>.py report ... --copy-to benchmarks/results`), never by a rule.
 # Independent of the study grid of the config (any config works; the default is used if none).
 
 #: groups of studies/error_vs_runtime.py (one job each)
@@ -42,8 +43,6 @@ rule error_vs_runtime:
         png=f"{STUDIES}/error_vs_runtime/error_vs_runtime.png",
         figures=expand(f"{STUDIES}/error_vs_runtime/figures/{{name}}.png",
                        name=["shear", "poiseuille", "eos", "swim", "multipoles", "collective", "scans"]),
-        copies=multiext("benchmarks/results/error_vs_runtime", ".md", ".csv", ".jsonl", ".png", "_cost.csv",
-                        "_scans.png"),
     log:
         "results/logs/studies/error_vs_runtime.log",
     conda:
@@ -54,7 +53,7 @@ rule error_vs_runtime:
     localrule: True
     shell:
         "{params.python} studies/error_vs_runtime.py report {input} --out-dir {params.out_dir}"
-        " --copy-to benchmarks/results > {log} 2>&1"
+        " > {log} 2>&1"
 
 
 rule stability_case:
@@ -82,7 +81,6 @@ rule stability:
     output:
         csv=f"{STUDIES}/stability/stability.csv",
         md=f"{STUDIES}/stability/stability.md",
-        copies=multiext("benchmarks/results/stability", ".md", ".csv", ".jsonl"),
     log:
         "results/logs/studies/stability.log",
     conda:
@@ -93,4 +91,4 @@ rule stability:
     localrule: True
     shell:
         "{params.python} studies/stability_suite.py report {input} --out-dir {params.out_dir}"
-        " --copy-to benchmarks/results > {log} 2>&1"
+        " > {log} 2>&1"
