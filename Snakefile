@@ -17,7 +17,6 @@ if not config:  # no --configfile / --config given: the default study
     configfile: "config/config.yaml"
 
 
-
 include: "workflow/rules/config_check.smk"
 
 
@@ -39,6 +38,6 @@ include: "workflow/rules/studies.smk"
 
 
 rule all:
+    default_target: True
     input:
         all_targets(),
-    default_target: True

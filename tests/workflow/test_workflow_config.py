@@ -168,3 +168,12 @@ def test_targets_choose_each_points_scene(tmp_path):
     cells = [yaml.safe_load((tmp_path / f"runs/targets/alpha~{a:.2f}_phi~0.30_chi~0.00/seed~1/scene.yaml").read_text())
              ["box"]["cells"][0] for a in (2.0, 3.0)]
     assert cells[1] > cells[0]                     # 4 rod lengths of a longer rod
+
+
+def test_snakefiles_are_snakefmt_clean():
+    """The Snakefile and every rule file are formatted as snakefmt wants (catalogue convention)."""
+    pytest.importorskip("snakefmt")
+    files = [str(ROOT / "Snakefile")] + sorted(str(p) for p in (ROOT / "workflow/rules").glob("*.smk"))
+    result = subprocess.run([sys.executable, "-m", "snakefmt", "--check", *files], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -13,7 +13,11 @@ from snakemake.utils import Paramspace
 #: fixed float format of the `key~value` path parts (alpha~2.50_phi~0.40_chi~0.00)
 FLOAT_FORMAT = "{:.2f}"
 #: grid key -> scene field it sets
-GRID_KEYS = {"alpha": ("rods", "aspect_ratio"), "phi": ("rods", "phi"), "chi": ("rods", "chi")}
+GRID_KEYS = {
+    "alpha": ("rods", "aspect_ratio"),
+    "phi": ("rods", "phi"),
+    "chi": ("rods", "chi"),
+}
 #: the rules call `mpcd` and `python` from the job's environment (the local .venv, a conda env of
 #: `--sdm conda`, or a cluster node's), never an absolute path. When Snakemake itself runs from a
 #: virtual environment that is not on PATH (`.venv/bin/snakemake ...`), its bin folder is put in
@@ -35,8 +39,10 @@ def _format(key, value):
         return str(value)
     text = FLOAT_FORMAT.format(float(value))
     if float(text) != float(value):
-        raise WorkflowError(f"config grid.{key}: {value} is not representable in the path format "
-                            f"{FLOAT_FORMAT} (use at most two decimals)")
+        raise WorkflowError(
+            f"config grid.{key}: {value} is not representable in the path format "
+            f"{FLOAT_FORMAT} (use at most two decimals)"
+        )
     return text
 
 
@@ -53,21 +59,29 @@ def _grid_frame(grid):
                 row["chi"] = defaults.get("chi", 0.0)
             for k in ("alpha", "phi"):
                 if k not in row:
-                    raise WorkflowError(f"config grid.{k}: every grid block needs a non-empty list `{k}`")
+                    raise WorkflowError(
+                        f"config grid.{k}: every grid block needs a non-empty list `{k}`"
+                    )
             rows.append({k: _format(k, v) for k, v in row.items()})
     frame = pd.DataFrame(rows)
     if "variant" in frame:
         if frame["variant"].isna().any():
-            raise WorkflowError("config grid.variant: give `variant` in every grid block or in none")
+            raise WorkflowError(
+                "config grid.variant: give `variant` in every grid block or in none"
+            )
         unknown = sorted(set(frame["variant"]) - set(config["variants"]))
         if unknown:
-            raise WorkflowError(f"config grid.variant: {unknown} not defined under `variants` "
-                                f"(defined: {sorted(config['variants'])})")
+            raise WorkflowError(
+                f"config grid.variant: {unknown} not defined under `variants` "
+                f"(defined: {sorted(config['variants'])})"
+            )
         frame = frame[["variant", "alpha", "phi", "chi"]]
     else:
         frame = frame[["alpha", "phi", "chi"]]
     if frame.duplicated().any():
-        raise WorkflowError(f"config grid: duplicate grid points {frame[frame.duplicated()].to_dict('records')}")
+        raise WorkflowError(
+            f"config grid: duplicate grid points {frame[frame.duplicated()].to_dict('records')}"
+        )
     return frame.reset_index(drop=True)
 
 
@@ -100,7 +114,9 @@ def scene_for(point, seed):
         for key, target in (("alpha", "aspect_ratio"), ("phi", "phi"), ("chi", "chi")):
             if key in values:
                 t[target] = float(values[key])
-        base = _deep_merge(_chosen_scene(json.dumps(t, sort_keys=True)), config["scene"])
+        base = _deep_merge(
+            _chosen_scene(json.dumps(t, sort_keys=True)), config["scene"]
+        )
     scene = _deep_merge(base, config["variants"].get(values.get("variant"), {}))
     rods = scene.setdefault("rods", {})
     rods["enabled"] = True
@@ -135,7 +151,11 @@ def run_ids():
 def all_targets():
     targets = []
     if HAS_GRID:
-        targets += [f"{TABLES}/{STUDY}_{kind}.{ext}" for kind in ("runs", "points") for ext in ("parquet", "csv")]
+        targets += [
+            f"{TABLES}/{STUDY}_{kind}.{ext}"
+            for kind in ("runs", "points")
+            for ext in ("parquet", "csv")
+        ]
         targets.append(f"{FIGURES}/{STUDY}_state_diagram.png")
         if config["plots"]["run_figures"]:
             targets += [f"{FIGURES}/{STUDY}/{p}_seed~{s}.png" for p, s in run_ids()]
@@ -159,7 +179,11 @@ def previous_segment(wc):
     """Input of a segment (or of the final job): the marker of the segment before it, if any."""
     ends = segments_of(wc.point, wc.seed)
     k = int(getattr(wc, "k", len(ends) + 1))
-    return [f"runs/{STUDY}/{wc.point}/seed~{wc.seed}/segment~{k - 1}.done"] if k > 1 else []
+    return (
+        [f"runs/{STUDY}/{wc.point}/seed~{wc.seed}/segment~{k - 1}.done"]
+        if k > 1
+        else []
+    )
 
 
 def _simulate_resources():
@@ -177,8 +201,11 @@ if len(CASES) != len(config["validation"]["cases"]):
 
 def validate_arguments(wc):
     case = CASES[wc.name]
-    options = [f"--{key.replace('_', '-')} {value}" for key, value in case.items()
-               if key not in ("name", "case", "compressibility")]
+    options = [
+        f"--{key.replace('_', '-')} {value}"
+        for key, value in case.items()
+        if key not in ("name", "case", "compressibility")
+    ]
     if case.get("compressibility"):
         options.append("--compressibility")
     return " ".join(options)
@@ -186,10 +213,17 @@ def validate_arguments(wc):
 
 HAS_GRID = "grid" in config
 if not HAS_GRID and not config["validation"]["cases"]:
-    raise WorkflowError("config: give `grid` (a study) or `validation.cases` (validation runs); both are missing")
+    raise WorkflowError(
+        "config: give `grid` (a study) or `validation.cases` (validation runs); both are missing"
+    )
 if HAS_GRID:
-    paramspace = Paramspace(_grid_frame(config["grid"]), filename_params="*", param_sep="~",
-                            filename_sep="_", single_wildcard="point")
+    paramspace = Paramspace(
+        _grid_frame(config["grid"]),
+        filename_params="*",
+        param_sep="~",
+        filename_sep="_",
+        single_wildcard="point",
+    )
     _check_scenes()
 
 

@@ -12,12 +12,16 @@ def check_top_level(cfg, schema_path):
     allowed = list(schema["properties"])
     unknown = [k for k in cfg if k not in allowed]
     if unknown:
-        raise WorkflowError(f"config: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
-                            f"allowed: {', '.join(allowed)} (config/README.md)")
+        raise WorkflowError(
+            f"config: unknown top-level key(s) {', '.join(map(repr, unknown))}; "
+            f"allowed: {', '.join(allowed)} (config/README.md)"
+        )
     missing = [k for k in schema.get("required", []) if k not in cfg]
     if missing:
-        raise WorkflowError(f"config: missing top-level key(s) {', '.join(missing)} "
-                            f"(e.g. `study: my_study`; config/README.md)")
+        raise WorkflowError(
+            f"config: missing top-level key(s) {', '.join(missing)} "
+            f"(e.g. `study: my_study`; config/README.md)"
+        )
 
 
 def check_device(cfg):
@@ -31,5 +35,7 @@ def check_device(cfg):
     import torch
 
     if not torch.cuda.is_available():
-        raise WorkflowError(f"config scene.run.device: {cuda[0]} needs a CUDA GPU; this machine has none and "
-                            f"resources.simulate.gpu is 0 (set it to 1 for GPU jobs on a cluster, or use cpu)")
+        raise WorkflowError(
+            f"config scene.run.device: {cuda[0]} needs a CUDA GPU; this machine has none and "
+            f"resources.simulate.gpu is 0 (set it to 1 for GPU jobs on a cluster, or use cpu)"
+        )

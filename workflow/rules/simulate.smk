@@ -7,13 +7,13 @@
 rule scene:
     output:
         f"{RUN_DIR}/scene.yaml",
-    params:
-        scene=lambda wc: scene_for(wc.point, wc.seed),
     log:
         f"results/logs/{STUDY}/scene/{{point}}_seed~{{seed}}.log",
+    localrule: True
     conda:
         "../envs/mpcd.yaml"
-    localrule: True
+    params:
+        scene=lambda wc: scene_for(wc.point, wc.seed),
     script:
         "../scripts/make_scene.py"
 
@@ -34,8 +34,8 @@ rule simulate_segment:
         "../envs/mpcd.yaml"
     threads: config["threads_per_run"]
     resources:
-        runtime=lambda wc, attempt: config["resources"]["simulate"]["runtime"] * attempt,
         **_simulate_resources(),
+        runtime=lambda wc, attempt: config["resources"]["simulate"]["runtime"] * attempt,
     params:
         mpcd=MPCD,
         until=lambda wc: segments_of(wc.point, wc.seed)[int(wc.k) - 1],
@@ -57,11 +57,15 @@ rule simulate:
         "../envs/mpcd.yaml"
     threads: config["threads_per_run"]
     resources:
-        runtime=lambda wc, attempt: config["resources"]["simulate"]["runtime"] * attempt,
         **_simulate_resources(),
+        runtime=lambda wc, attempt: config["resources"]["simulate"]["runtime"] * attempt,
     params:
         mpcd=MPCD,
     shell:
         "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {output.trajectory})"
         " --threads {threads} --resume auto --quiet > {log} 2>&1"
-        + ("" if config["keep_checkpoints"] else " && rm -f $(dirname {output.trajectory})/checkpoint.pt $(dirname {output.trajectory})/checkpoint.prev.pt")
+        + (
+            ""
+            if config["keep_checkpoints"]
+            else " && rm -f $(dirname {output.trajectory})/checkpoint.pt $(dirname {output.trajectory})/checkpoint.prev.pt"
+        )

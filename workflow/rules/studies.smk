@@ -5,10 +5,29 @@
 # Independent of the study grid of the config (any config works; the default is used if none).
 
 #: groups of studies/error_vs_runtime.py (one job each)
-ERROR_GROUPS = ["shear", "eos", "poiseuille", "swim", "multipoles", "collective", "dt_scan", "n0_scan", "cost"]
+ERROR_GROUPS = [
+    "shear",
+    "eos",
+    "poiseuille",
+    "swim",
+    "multipoles",
+    "collective",
+    "dt_scan",
+    "n0_scan",
+    "cost",
+]
 #: cases of studies.stability (one job each)
-STABILITY_CASES = ["wca_substeps", "dense_start", "half_passive", "largest_aspect_ratio", "dt_edges",
-                   "small_n0", "precision", "fast_swimmers", "failure_detection"]
+STABILITY_CASES = [
+    "wca_substeps",
+    "dense_start",
+    "half_passive",
+    "largest_aspect_ratio",
+    "dt_edges",
+    "small_n0",
+    "precision",
+    "fast_swimmers",
+    "failure_detection",
+]
 STUDIES = "results/studies"
 #: the job environment's Python (see MPCD in common.smk)
 PYTHON = "python"
@@ -19,6 +38,8 @@ rule error_vs_runtime_group:
         f"{STUDIES}/error_vs_runtime/{{group}}.jsonl",
     log:
         "results/logs/studies/error_vs_runtime_{group}.log",
+    wildcard_constraints:
+        group="|".join(ERROR_GROUPS),
     conda:
         "../envs/mpcd.yaml"
     threads: 1
@@ -26,8 +47,6 @@ rule error_vs_runtime_group:
         runtime=lambda wc, attempt: 20 * attempt,
     params:
         python=PYTHON,
-    wildcard_constraints:
-        group="|".join(ERROR_GROUPS),
     shell:
         "OMP_NUM_THREADS=1 {params.python} studies/error_vs_runtime.py run {wildcards.group} --out {output}"
         " > {log} 2>&1"
@@ -41,16 +60,26 @@ rule error_vs_runtime:
         cost=f"{STUDIES}/error_vs_runtime/error_vs_runtime_cost.csv",
         md=f"{STUDIES}/error_vs_runtime/error_vs_runtime.md",
         png=f"{STUDIES}/error_vs_runtime/error_vs_runtime.png",
-        figures=expand(f"{STUDIES}/error_vs_runtime/figures/{{name}}.png",
-                       name=["shear", "poiseuille", "eos", "swim", "multipoles", "collective", "scans"]),
+        figures=expand(
+            f"{STUDIES}/error_vs_runtime/figures/{{name}}.png",
+            name=[
+                "shear",
+                "poiseuille",
+                "eos",
+                "swim",
+                "multipoles",
+                "collective",
+                "scans",
+            ],
+        ),
     log:
         "results/logs/studies/error_vs_runtime.log",
+    localrule: True
     conda:
         "../envs/mpcd.yaml"
     params:
         python=PYTHON,
         out_dir=lambda wc, output: os.path.dirname(output.md),
-    localrule: True
     shell:
         "{params.python} studies/error_vs_runtime.py report {input} --out-dir {params.out_dir}"
         " > {log} 2>&1"
@@ -61,6 +90,8 @@ rule stability_case:
         f"{STUDIES}/stability/{{case}}.jsonl",
     log:
         "results/logs/studies/stability_{case}.log",
+    wildcard_constraints:
+        case="|".join(STABILITY_CASES),
     conda:
         "../envs/mpcd.yaml"
     threads: 1
@@ -68,8 +99,6 @@ rule stability_case:
         runtime=lambda wc, attempt: 15 * attempt,
     params:
         python=PYTHON,
-    wildcard_constraints:
-        case="|".join(STABILITY_CASES),
     shell:
         "OMP_NUM_THREADS=1 {params.python} studies/stability_suite.py run {wildcards.case} --out {output}"
         " > {log} 2>&1"
@@ -83,12 +112,12 @@ rule stability:
         md=f"{STUDIES}/stability/stability.md",
     log:
         "results/logs/studies/stability.log",
+    localrule: True
     conda:
         "../envs/mpcd.yaml"
     params:
         python=PYTHON,
         out_dir=lambda wc, output: os.path.dirname(output.md),
-    localrule: True
     shell:
         "{params.python} studies/stability_suite.py report {input} --out-dir {params.out_dir}"
         " > {log} 2>&1"

@@ -1,10 +1,13 @@
 # `mpcd validate` cases of config `validation.cases`, one job each, into one table.
 
+
 rule validate_case:
     output:
         "results/validation/{name}.json",
     log:
         "results/logs/validation/{name}.log",
+    wildcard_constraints:
+        name="|".join(CASES) or "NO_CASES",
     conda:
         "../envs/mpcd.yaml"
     threads: 1
@@ -14,8 +17,6 @@ rule validate_case:
         mpcd=MPCD,
         case=lambda wc: CASES[wc.name]["case"],
         options=validate_arguments,
-    wildcard_constraints:
-        name="|".join(CASES) or "NO_CASES",
     shell:
         "OMP_NUM_THREADS=1 {params.mpcd} validate {params.case} {params.options} --threads 1 --json"
         " > {output} 2> {log}"
@@ -26,13 +27,17 @@ rule validation_table:
         expand("results/validation/{name}.json", name=list(CASES)),
     output:
         parquet=f"{TABLES}/validation.parquet",
-        csv=report(f"{TABLES}/validation.csv", caption="../report/validation_table.rst", category="Tables"),
+        csv=report(
+            f"{TABLES}/validation.csv",
+            caption="../report/validation_table.rst",
+            category="Tables",
+        ),
     log:
         "results/logs/validation/table.log",
+    localrule: True
     conda:
         "../envs/mpcd.yaml"
     params:
         cases=CASES,
-    localrule: True
     script:
         "../scripts/validation_table.py"
