@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: test install clean demo
+.PHONY: test install clean demo slurm-test
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -21,6 +21,13 @@ test: $(BIN)/.installed
 demo: $(BIN)/.installed
 	PATH=$(abspath $(BIN)):$$PATH OMP_NUM_THREADS=1 $(BIN)/snakemake --cores 2 --workflow-profile workflow/profiles/default
 	PATH=$(abspath $(BIN)):$$PATH $(BIN)/snakemake --cores 2 --workflow-profile workflow/profiles/default --report results/report.html
+
+# the workflow through a real single-node Slurm from the OS packages (root; installs slurm-wlm and
+# munge with apt-get when missing): sbatch, a time-limit kill and its resumed retry, the tables
+slurm-test: $(BIN)/.installed
+	$(BIN)/pip install -q snakemake-executor-plugin-slurm
+	bash tests/slurm/up.sh
+	MPCD_SLURM=1 $(BIN)/python -m pytest -v tests/slurm
 
 clean:
 	rm -rf $(VENV) build *.egg-info

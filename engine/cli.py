@@ -169,6 +169,8 @@ def _run(args, stopped):
             sim.load_state_dict(state)
             del state
         rd.start(sim, resume=sim.step_count > 0)
+        if sim.step_count > 0:      # one line even with --quiet: a retry's log shows where it went on
+            print(f"mpcd: resumed {rd.checkpoint_path} at step {sim.step_count}", file=sys.stderr)
         started = True
         total = scene.run.equilibration + scene.run.steps
         every = scene.run.checkpoint_every or 0

@@ -41,7 +41,7 @@ rule simulate_segment:
         until=lambda wc: segments_of(wc.point, wc.seed)[int(wc.k) - 1],
     shell:
         "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {input.scene})"
-        " --threads {threads} --resume auto --until {params.until} --quiet > {log} 2>&1"
+        " --threads {threads} --resume auto --until {params.until} --quiet >> {log} 2>&1"
 
 
 rule simulate:
@@ -63,7 +63,7 @@ rule simulate:
         mpcd=MPCD,
     shell:
         "OMP_NUM_THREADS={threads} {params.mpcd} run {input.scene} --out $(dirname {output.trajectory})"
-        " --threads {threads} --resume auto --quiet > {log} 2>&1"
+        " --threads {threads} --resume auto --quiet >> {log} 2>&1"
         + (
             ""
             if config["keep_checkpoints"]
