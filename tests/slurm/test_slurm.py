@@ -36,5 +36,9 @@ def test_workflow_through_slurm_with_a_time_limit_kill_and_resumed_retry(tmp_pat
     assert meta["status"] == "complete" and meta["step"] == 6000
     killed = [p for p in (work / ".snakemake/slurm_logs").rglob("*.log") if "DUE TO TIME LIMIT" in p.read_text()]
     assert killed, "no job log shows the time-limit kill"
+    # the retry continued from the checkpoint the SIGTERM left, in the middle of segment 1
+    logs = "".join(p.read_text() for p in (work / "results/logs/ci_slurm/simulate").glob("*.log"))
+    steps = [int(m) for m in re.findall(r"mpcd: resumed \S+ at step (\d+)", logs)]
+    assert any(0 < k < 4000 for k in steps), logs
     assert (work / "results/tables/ci_slurm_runs.csv").exists() and (work / "results/tables/ci_slurm_points.csv").exists()
     assert re.search(r"Finished jobid: \d+ \(Rule: all\)", text)
