@@ -13,6 +13,11 @@ default-resources:
   slurm_partition: "gpu"
   mem_mb: 4000
   runtime: 60
+  # your cluster's account, QoS and node constraint (sbatch -A, --qos, -C):
+  # slurm_account: "my_project"
+  # slurm_extra: "'--qos=normal --constraint=a100'"
+# a cluster without accounting (sacct): add --slurm-status-command squeue on the command line
+# (tests/slurm runs this profile on a single-node Slurm with --slurm-no-account as well)
 set-resources:
   analyse:
     slurm_partition: "cpu"
