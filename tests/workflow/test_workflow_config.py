@@ -177,3 +177,17 @@ def test_snakefiles_are_snakefmt_clean():
     result = subprocess.run([sys.executable, "-m", "snakefmt", "--check", *files], capture_output=True, text=True,
                             timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_conda_env_spec_installs_this_project_with_the_pinned_torch():
+    """workflow/envs/mpcd.yaml (`--sdm conda`): its pip section installs the project from the
+    workflow's source tree, non-editable, with the torch pin of the Makefile. No conda is on this
+    machine or in CI, so the environment itself is not built here (docs/workflow.md)."""
+    spec = yaml.safe_load((ROOT / "workflow/envs/mpcd.yaml").read_text())
+    pip = next(d["pip"] for d in spec["dependencies"] if isinstance(d, dict) and "pip" in d)
+    local = [p for p in pip if p.startswith(".")]
+    assert local == ["../.."] and not any(p.startswith("-e") for p in pip)
+    assert ((ROOT / "workflow/envs" / local[0]).resolve() / "pyproject.toml").exists()
+    torch_pin = next(p for p in pip if p.startswith("torch"))
+    assert torch_pin in (ROOT / "Makefile").read_text()
+    assert "python=3.11" in spec["dependencies"]
