@@ -2,7 +2,7 @@
 with the papers' zero-mean ghosts (`boundaries.walls.ghosts: thermal`, thesis eq. 3.16) and with
 the reflected-mean ghosts (`mirror`, engine.boundaries.walls.mirror_ghost_velocities).
 
-    python studies/wall_slip.py [--rules srd at at_a extended] [--seeds 1 2] [--time 300]
+    python studies/wall_slip.py [--rules srd at at_a extended] [--seeds 1 2] [--time 600] [--table]
 
 The profile v_x(z) (2 bins per cell) is fitted per sample by A [z (Lz - z) - w^2/12] + B (the
 bin average of the parabola), so v_slip = B, the slip length b = B / (A Lz) (the distance beyond
@@ -69,18 +69,24 @@ def main():
     ap.add_argument("--time", type=float, default=600.0, help="sampled time units per run")
     ap.add_argument("--cells", type=int, nargs=3, default=[24, 24, 10])
     ap.add_argument("--vmax", type=float, default=0.15)
+    ap.add_argument("--table", action="store_true", help="only rewrite wall_slip.md from the jsonl")
+    ap.add_argument("--ghosts", nargs="+", default=["thermal", "mirror"])
     a = ap.parse_args()
     os.makedirs(RESULTS, exist_ok=True)
-    rows = []
-    with open(os.path.join(RESULTS, "wall_slip.jsonl"), "a") as fh:
-        for rule in a.rules:
-            for ghosts in ("thermal", "mirror"):
-                for seed in a.seeds:
-                    r = slip_run(rule, ghosts, seed, cells=tuple(a.cells), time_units=a.time, v_max=a.vmax)
-                    rows.append(r)
-                    fh.write(json.dumps(r) + "\n")
-                    fh.flush()
-                    print(json.dumps(r), flush=True)
+    if not a.table:
+        with open(os.path.join(RESULTS, "wall_slip.jsonl"), "a") as fh:
+            for rule in a.rules:
+                for ghosts in a.ghosts:
+                    for seed in a.seeds:
+                        r = slip_run(rule, ghosts, seed, cells=tuple(a.cells), time_units=a.time, v_max=a.vmax)
+                        fh.write(json.dumps(r) + "\n")
+                        fh.flush()
+                        print(json.dumps(r), flush=True)
+    table()
+
+
+def table():
+    """benchmarks/results/wall_slip.md from every run in wall_slip.jsonl."""
     # the table over every run in the jsonl (several invocations may have appended to it)
     with open(os.path.join(RESULTS, "wall_slip.jsonl")) as fh:
         rows = [json.loads(line) for line in fh if line.strip()]
@@ -91,11 +97,11 @@ def main():
     for rule in rules:
         for ghosts in ("thermal", "mirror"):
             rr = [r for r in rows if r["rule"] == rule and r["ghosts"] == ghosts]
+            if not rr:
+                continue
             sb = seed_consistency([r["slip_length"] for r in rr], [r["slip_length_err"] for r in rr])
             se = seed_consistency([r["eta"] for r in rr], [r["eta_err"] for r in rr])
             vs = np.mean([r["v_slip_over_vmax"] for r in rr])
-            if not rr:
-                continue
             kt = seed_consistency([r["kT"] for r in rr], [r["kT_err"] for r in rr])
             lines.append(f"| {rule} | {ghosts} | {'×'.join(map(str, rr[0]['cells']))} | {rr[0]['time_units']:.0f} | "
                          f"{len(rr)} | {sb['mean']:+.3f} ± {sb['error_of_mean']:.3f} | "
