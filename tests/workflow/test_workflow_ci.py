@@ -96,3 +96,13 @@ def test_runs_in_chained_segments_are_complete(ci_run):
             assert h5["h5md"].attrs["complete"]
     logs = sorted(p.name for p in (ci_run / "results/logs/ci/simulate").iterdir())
     assert sum("_segment~1" in n for n in logs) == 4
+
+
+def test_report_links_the_state_diagram_from_its_landing_page(ci_run):
+    """`snakemake --report`: the landing page (workflow/report/workflow.rst) links the study's state
+    diagram, and the tables rendered with the column dictionary are in the report."""
+    result = snakemake(ci_run, "--report", "report.html")
+    assert result.returncode == 0, result.stderr[-2000:]
+    html = (ci_run / "report.html").read_text()
+    assert "ci_state_diagram.png</a>, is under" in html
+    assert "ci_tables.html" in html
