@@ -193,7 +193,8 @@ def test_sigint_during_start_up_is_one_line(tmp_path, capsys, monkeypatch):
         os.kill(os.getpid(), signal.SIGINT)
         real(self, *a, **k)
     monkeypatch.setattr(simulation.Simulation, "__init__", interrupted)
+    before = signal.getsignal(signal.SIGINT)   # default_int_handler; SIG_IGN in a background job
     rc = main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 128 + signal.SIGINT and len(err.splitlines()) == 1 and "SIGINT" in err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before          # the handler of the caller is back
