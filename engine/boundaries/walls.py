@@ -54,27 +54,32 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
 #: the instantaneous mean of the ~n0 particles of a column's wall layer is mostly thermal noise,
 #: and reflecting the noise feeds it back (an SRD slit heated up within 100 steps, measured)
 WALL_FLOW_STEPS = 50.0
+#: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY / WALL_FLOW_STEPS):
+#: the same response time at a fifth of the cost (2 ms per step for 92k particles, measured)
+WALL_FLOW_EVERY = 5
 
 
 def update_wall_flow(flow, x_f, v_f, cells, first: bool):
     """Exponential time average (WALL_FLOW_STEPS) of the fluid velocity in the layer next to each
     wall, per (x, y) column of the unshifted grid: flow (2, 3, Lx Ly), [bottom z in [0, 1),
-    top z in [Lz - 1, Lz)]. Columns without particles this step keep their value."""
+    top z in [Lz - 1, Lz)]. Columns without particles this time keep their value."""
     Lx, Ly, Lz = cells
     dev, dt_ = flow.device, flow.dtype
-    w = 1.0 if first else 1.0 / WALL_FLOW_STEPS
-    for k, (lo, hi) in enumerate(((0.0, 1.0), (Lz - 1.0, float(Lz)))):
-        f = torch.nonzero((x_f[2] >= lo) & (x_f[2] < hi)).squeeze(1)
-        if f.numel() == 0:
-            continue
-        col = (torch.floor(x_f[0].index_select(0, f)).to(torch.int64).clamp_(0, Lx - 1)
-               + Lx * torch.floor(x_f[1].index_select(0, f)).to(torch.int64).clamp_(0, Ly - 1))
-        cnt = torch.zeros(Lx * Ly, dtype=dt_, device=dev).index_add_(0, col, torch.ones(col.shape, dtype=dt_, device=dev))
-        have = cnt > 0
-        for d in range(3):
-            m = torch.zeros(Lx * Ly, dtype=dt_, device=dev).index_add_(0, col, v_f[d].index_select(0, f))
-            m /= cnt.clamp(min=1.0)
-            flow[k, d] = torch.where(have, flow[k, d] + w * (m - flow[k, d]), flow[k, d])
+    w = 1.0 if first else WALL_FLOW_EVERY / WALL_FLOW_STEPS
+    z = x_f[2]
+    f = torch.nonzero((z < 1.0) | (z >= Lz - 1.0)).squeeze(1)
+    if f.numel() == 0:
+        return
+    xs = x_f.index_select(1, f)
+    layer = (xs[2] >= 0.5 * Lz).to(torch.int64)                 # 0 bottom, 1 top
+    col = (torch.floor(xs[0]).to(torch.int64).clamp_(0, Lx - 1)
+           + Lx * torch.floor(xs[1]).to(torch.int64).clamp_(0, Ly - 1) + Lx * Ly * layer)
+    vals = torch.cat([v_f.index_select(1, f), torch.ones(1, f.numel(), dtype=dt_, device=dev)]).T
+    sums = torch.zeros(2 * Lx * Ly, 4, dtype=dt_, device=dev).index_add_(0, col, vals)
+    cnt = sums[:, 3]
+    mean = (sums[:, :3] / cnt.clamp(min=1.0).unsqueeze(1)).T.reshape(3, 2, Lx * Ly).transpose(0, 1)
+    have = (cnt > 0).reshape(2, 1, Lx * Ly)
+    flow.copy_(torch.where(have, flow + w * (mean - flow), flow))
 
 
 def mirror_ghost_velocities(gx, gv, flow, cells):
@@ -90,12 +95,12 @@ def mirror_ghost_velocities(gx, gv, flow, cells):
     if gx.shape[1] == 0:
         return
     Lx, Ly, Lz = cells
-    col = ((torch.floor(gx[0]).to(torch.int64) % Lx) + Lx * (torch.floor(gx[1]).to(torch.int64) % Ly))
     top = gx[2] >= 0.5 * Lz
+    col = ((torch.floor(gx[0]).to(torch.int64) % Lx) + Lx * (torch.floor(gx[1]).to(torch.int64) % Ly)
+           + Lx * Ly * top.to(torch.int64))
     depth = torch.where(top, gx[2] - Lz, -gx[2])                 # > 0 behind the wall
-    for d in range(3):
-        u = torch.where(top, flow[1, d].index_select(0, col), flow[0, d].index_select(0, col))
-        gv[d].add_(-2.0 * u * depth)
+    u = flow.transpose(0, 1).reshape(3, 2 * Lx * Ly).index_select(1, col)   # (3, G)
+    gv.add_(u * (-2.0 * depth))
 
 
 def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
@@ -171,7 +176,8 @@ class WallGhosts(Operation):
             first = sim.wall_flow is None
             if first:
                 sim.wall_flow = torch.zeros(2, 3, Lx * Ly, dtype=sim.dtype, device=sim.device)
-            update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first)
+            if first or sim.step_count % WALL_FLOW_EVERY == 0:
+                update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first)
             mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells)
         ng = gx.shape[1]
         cap = sim._x.shape[1] - sim.n_fluid
