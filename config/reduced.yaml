@@ -9,7 +9,9 @@ grid:
 seeds: [1]
 scene:
   box: {cells: [60, 60, 6]}            # L = 6.2 l_S at alpha = 3.25 (11.4 at 1.75); dz = 4R
-  boundaries: {walls: true}
+  # the papers' zero-mean wall ghosts: the runs of docs/reduced_study.md were made with them,
+  # before the no-slip mirror ghosts became the default (docs/validation.md, slip 0.17 a0)
+  boundaries: {walls: {enabled: true, ghosts: thermal}}
   fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
   rods: {n_spheres: 10, radius: 1.5, B1: 0.11, beta: 0.0, confinement: constraint, trajectory_every: 250}
   # 15000 steps of start-up (>= 14 swim times l_S/v at alpha = 3.25), then 60000 sampled
