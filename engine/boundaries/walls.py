@@ -55,7 +55,8 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
 #: and reflecting the noise feeds it back (an SRD slit heated up within 100 steps, measured)
 WALL_FLOW_STEPS = 50.0
 #: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY / WALL_FLOW_STEPS):
-#: the same response time at a fifth of the cost (2 ms per step for 92k particles, measured)
+#: the same response time at a fifth of the cost (1.5 ms per update for 1.1e5 particles,
+#: benchmarks/wall_ghost_cost.py)
 WALL_FLOW_EVERY = 5
 
 
