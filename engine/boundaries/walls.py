@@ -52,7 +52,7 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
 
 #: relaxation time, in steps, of the time-averaged near-wall flow that mirror ghosts reflect:
 #: the instantaneous mean of the ~n0 particles of a column's wall layer is mostly thermal noise,
-#: and reflecting the noise feeds it back (an SRD slit heated up within 100 steps, measured)
+#: and reflecting the noise feeds it back (an SRD slit reached kT = 9 by step 100, measured)
 WALL_FLOW_STEPS = 50.0
 #: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY / WALL_FLOW_STEPS):
 #: the same response time at a fifth of the cost (1.5 ms per update for 1.1e5 particles,
