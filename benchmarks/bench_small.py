@@ -33,15 +33,32 @@ torch.set_num_threads(int(sys.argv[2]))
 from engine import Scene, Simulation
 cfg = json.loads(sys.argv[1])
 sim = Simulation(Scene.from_dict(cfg["scene"]))
+def graphs():
+    try:
+        from torch._dynamo.utils import counters
+        return int(counters["stats"]["unique_graphs"])
+    except Exception:
+        return 0
+# time steps one at a time; a step in which torch.compile built a graph (a one-off, e.g. a shape
+# seen for the first time) is left out and replaced (as engine.bench.timed_steps; inlined, so
+# that older checkouts without it can be timed too)
 sim.run(cfg["warmup"])
-t = {}
-t0 = time.perf_counter()
-for _ in range(cfg["steps"]):
-    sim.step_timed(t)
-wall = time.perf_counter() - t0
-print(json.dumps({"ms_per_step": 1e3 * wall / cfg["steps"], "n_fluid": sim.n_fluid,
+t, wall, kept, left_out = {}, 0.0, 0, 0
+while kept < cfg["steps"] and kept + left_out < 3 * cfg["steps"]:
+    g, ti = graphs(), {}
+    t0 = time.perf_counter()
+    sim.step_timed(ti)
+    dt = time.perf_counter() - t0
+    if graphs() != g:
+        left_out += 1
+        continue
+    wall, kept = wall + dt, kept + 1
+    for k, v in ti.items():
+        t[k] = t.get(k, 0.0) + v
+print(json.dumps({"ms_per_step": 1e3 * wall / kept, "n_fluid": sim.n_fluid,
                   "n_rods": 0 if sim.rods is None else int(sim.rods.position.shape[0]),
-                  "breakdown_ms": {k: 1e3 * v / cfg["steps"] for k, v in t.items()}}))
+                  "steps_left_out_compiling": left_out,
+                  "breakdown_ms": {k: 1e3 * v / kept for k, v in t.items()}}))
 """
 
 
@@ -67,7 +84,7 @@ def main():
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--modes", default="eager,compiled")
     ap.add_argument("--steps", type=int, default=40)
-    ap.add_argument("--warmup", type=int, default=20)
+    ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--code", action="append", help="checkout to time (default: this one); repeat to compare")
     ap.add_argument("--tag", default="")
     a = ap.parse_args()
@@ -102,6 +119,7 @@ def main():
                 rows.append(row)
                 lines.append(f"| {os.path.basename(os.path.abspath(code))} | {th} | {mode} | {t0:.2f} | {t1:.2f} | "
                              f"{t1 / t0:.2f} | {pss:.3g} | " + ", ".join(f"{k} {v}" for k, v in rod_ops.items()) + " |")
+    late = [s.get("steps_left_out_compiling", 0) for v in samples.values() for s in v]
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     with open(os.path.join(HERE, "results", f"small_cpu{a.tag}.jsonl"), "w") as fh:
         for row in rows:
@@ -109,7 +127,8 @@ def main():
     with open(os.path.join(HERE, "results", f"small_cpu{a.tag}.md"), "w") as fh:
         fh.write(f"# Small slit with rods ({machine})\n\n`python benchmarks/bench_small.py "
                  f"{' '.join(sys.argv[1:])}`: medians of {a.repeats} alternating runs, {a.steps} timed steps "
-                 f"after {a.warmup}.\n\n" + "\n".join(lines) + "\n")
+                 f"after {a.warmup}; steps in which torch.compile built a graph were left out and replaced "
+                 f"({sum(late)} in all runs).\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

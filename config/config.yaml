@@ -1,21 +1,23 @@
-# Default study (make demo): a small but real neutral-rod alpha x phi grid that runs end to end
-# on 2 CPU cores in under 30 minutes. What it can and cannot resolve: config/README.md.
+# Default study (make demo): two points of the reduced-scale study (config/reduced.yaml, same
+# 60 x 60 x 6 slit and rods), run shorter, that come out in two different states on 2 CPU cores
+# in under 30 minutes: dilute rods (disordered) and dense rods (jammed cluster). Measured states,
+# times and what the demo cannot resolve: config/README.md.
 study: demo
 grid:
-  alpha: [2.5, 4.0]
-  phi: [0.1, 0.3, 0.6]      # random placement below 0.6, lattice at 0.6
+  alpha: [3.25]
+  phi: [0.1, 0.77]          # random placement at 0.1, lattice start at 0.77
   chi: [0.0]
-seeds: [1, 2]
+seeds: [1]
 scene:
-  box: {cells: [40, 40, 6]}          # L = 40, slit height dz = 6 = 4R
-  boundaries: {walls: true}
+  box: {cells: [60, 60, 6]}            # L = 6.2 l_S at alpha = 3.25, dz = 4R
+  boundaries: {walls: true}            # no-slip walls (mirror ghosts)
   fluid: {rule: at, n0: 5, dt: 0.1, kT: 1.0}
-  rods: {n_spheres: 10, radius: 1.5, B1: 0.1, beta: 0.0, confinement: constraint,
-         trajectory_every: 50}
-  run: {steps: 1200, device: cpu, dtype: float32}
+  rods: {n_spheres: 10, radius: 1.5, B1: 0.11, beta: 0.0, confinement: constraint, trajectory_every: 250}
+  # 5000 steps of start-up (3.8 swim times l_S/v0), then 20000 sampled (15 swim times, 80 snapshots)
+  run: {equilibration: 5000, steps: 20000, checkpoint_every: 5000, compile: true, device: cpu, dtype: float32}
 threads_per_run: 1
-analysis: {start: 4, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
+analysis: {start: 0, blocks: 5, bin_width: 1.0, cluster_cutoff_diameters: 1.02}
 plots: {x: phi, y: alpha, run_figures: true}
 resources:
-  simulate: {threads: 1, mem_mb: 1000, runtime: 20, gpu: 0}
-  analyse: {threads: 1, mem_mb: 1000, runtime: 10}
+  simulate: {threads: 1, mem_mb: 2000, runtime: 40, gpu: 0}
+  analyse: {threads: 1, mem_mb: 2000, runtime: 10}

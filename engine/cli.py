@@ -381,7 +381,10 @@ def cmd_bench(args):
                 else f"{args.rule} L={args.cells} n0={args.n0}")
         print(f"{what} {args.dtype} {args.device} threads={threads}"
               f"{' compiled' if args.compile else ''}: "
-              f"{out['particle_steps_per_s']:.3g} particle-steps/s")
+              f"{out['particle_steps_per_s']:.3g} particle-steps/s"
+              f" ({out['steps']} steps timed after {out['warmup']}"
+              + (f"; {out['steps_left_out_compiling']} steps in which torch.compile built a graph left out"
+                 if out["steps_left_out_compiling"] else "") + ")")
         for k, v in out.get("breakdown_ms", {}).items():
             print(f"  {k:<24s} {v:8.2f} ms/step")
     return 0
@@ -511,7 +514,8 @@ def build_parser():
     b.add_argument("--n0", type=_finite_float("--n0", True), default=10.0, help="particles per cell")
     b.add_argument("--steps", type=_positive_int("--steps"), default=20, help="timed steps")
     b.add_argument("--warmup", type=_int_range("--warmup", 0), default=20,
-                   help="untimed steps first (the particles are sorted by cell at the first step)")
+                   help="untimed steps first (the particles are sorted by cell at the first step); "
+                   "timed steps in which torch.compile builds a graph are left out and replaced")
     b.add_argument("--device", default="cpu", help="cpu or cuda[:N]")
     b.add_argument("--dtype", default="float32", choices=["float32", "float64"], help="floating-point type")
     b.add_argument("--threads", type=threads, help=_THREADS_HELP)

@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import h5py
 import numpy as np
@@ -308,3 +309,37 @@ def test_until_ends_a_segment_partial_and_resume_completes(tmp_path):
     a, b = checkpoint.load(out / "checkpoint.pt"), checkpoint.load(tmp_path / "one" / "checkpoint.pt")
     assert json.loads((out / "run.json").read_text())["status"] == "complete"
     assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+
+
+def test_bench_leaves_out_the_steps_in_which_torch_compile_built_a_graph(monkeypatch):
+    """engine.bench.timed_steps: a step in which a graph was compiled (a one-off that read as an
+    80 ms repair_overlaps in the small slit) is left out and replaced, so the figure is the
+    steady step; the count of left-out steps is reported."""
+    import types
+    import engine.bench as B
+    built = {"n": 0}
+    monkeypatch.setattr(B, "compiled_graphs", lambda: built["n"])
+
+    class FakeSim:
+        device = types.SimpleNamespace(type="cpu")
+
+        def __init__(self, late):
+            self.steps, self.late = 0, late
+
+        def step(self):
+            self.steps += 1
+            if self.steps in self.late:              # a graph built in this step, which takes long
+                built["n"] += 1
+                time.sleep(0.05)
+
+        def step_timed(self, t):
+            t0 = time.perf_counter()
+            self.step()
+            t["op"] = t.get("op", 0.0) + time.perf_counter() - t0
+
+    sim = FakeSim({3, 7})
+    wall, timings, kept, left_out = B.timed_steps(sim, 10, breakdown=True)
+    assert (kept, left_out, sim.steps) == (10, 2, 12)
+    assert wall < 0.04 and timings["op"] <= wall          # the two slow steps are not in the figure
+    sim = FakeSim(set(range(1, 100)))                       # compiling every step: gives up, says so
+    assert B.timed_steps(sim, 10)[2:] == (0, 30)
