@@ -3,8 +3,9 @@
     python benchmarks/compile_break_even.py [--threads 1]
 
 For each scene, in a fresh process per mode (the inductor cache is emptied, so the compilation is
-paid in full): the wall time of the first 5 steps and the median step time over the next steps,
-compiled and eager. Compilation time = t(first 5 compiled) - 5 x compiled step; break-even steps =
+paid in full): the wall time of 120 steps and the steady step time (median of the last 40), compiled and eager.
+Compilation time = the compiled run's excess over 120 steady steps minus the eager run's (graphs
+built after the first steps, e.g. at the rods' first full overlap search, count too); break-even steps =
 compilation time / (eager step - compiled step). Writes benchmarks/results/compile_break_even.{md,jsonl}.
 """
 from __future__ import annotations
@@ -39,17 +40,20 @@ sim = Simulation(Scene.from_dict(scene))
 sim.run(5)
 first = time.perf_counter() - t0
 times = []
-for _ in range(30):
+for _ in range(int(sys.argv[4]) - 5):
     t = time.perf_counter(); sim.step(); times.append(time.perf_counter() - t)
-print(json.dumps({"first5_s": first, "step_s": statistics.median(times)}))
+# the steady step: the median of the last 40 steps; the whole run's excess over it is the start-up
+# (compilation, including graphs first built after step 5, e.g. at the rods' first full search)
+step = statistics.median(times[-40:])
+print(json.dumps({"first5_s": first, "step_s": step, "total_s": first + sum(times), "steps": int(sys.argv[4])}))
 """
 
 
-def run(scene, compiled, threads):
+def run(scene, compiled, threads, steps=120):
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "PYTHONPATH": ROOT,
            "TORCHINDUCTOR_CACHE_DIR": tempfile.mkdtemp(prefix="inductor_")}
     out = subprocess.check_output([sys.executable, "-c", TIMER, json.dumps(scene), "1" if compiled else "0",
-                                   str(threads)], text=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
+                                   str(threads), str(steps)], text=True, env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -61,7 +65,7 @@ def main():
     lines = ["| scene | compilation s | eager ms/step | compiled ms/step | break-even steps |", "|---|---|---|---|---|"]
     for name, scene in SCENES.items():
         c, e = run(scene, True, a.threads), run(scene, False, a.threads)
-        compile_s = c["first5_s"] - 5 * c["step_s"] - (e["first5_s"] - 5 * e["step_s"])
+        compile_s = (c["total_s"] - c["steps"] * c["step_s"]) - (e["total_s"] - e["steps"] * e["step_s"])
         saved = e["step_s"] - c["step_s"]
         be = compile_s / saved if saved > 0 else float("inf")
         rows.append({"scene": name, "compile_s": compile_s, "eager_step_s": e["step_s"], "compiled_step_s": c["step_s"],
