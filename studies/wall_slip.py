@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from engine import Scene, Simulation, theory
+from engine.boundaries.walls import WALL_FLOW_TIME
 from engine.stats import block_error, seed_consistency
 from engine.validate import PAPER_PARAMETERS
 
@@ -59,6 +60,7 @@ def slip_run(rule, ghosts, seed=1, cells=(12, 12, 10), time_units=300.0, v_max=0
             "v_slip_over_vmax": B / (A * Lz * Lz / 4), "eta": eta, "eta_err": eta * eA / A,
             "eta_reference": theory.viscosity_references(f)[0]["value"],
             "eta_reference_kind": theory.viscosity_references(f)[0]["kind"], "kT": kT, "kT_err": kT_err,
+            "wall_flow_time": WALL_FLOW_TIME if ghosts == "mirror" else None,
             "wall_s": time.perf_counter() - t0}
 
 
@@ -85,29 +87,35 @@ def main():
     table()
 
 
+def _window(r):
+    """The mirror ghosts' wall-flow averaging time of a run (before WALL_FLOW_TIME: 50 steps)."""
+    if r["ghosts"] != "mirror":
+        return 0.0
+    return float(r.get("wall_flow_time") or 50 * r["dt"])
+
+
 def table():
     """benchmarks/results/wall_slip.md from every run in wall_slip.jsonl."""
     # the table over every run in the jsonl (several invocations may have appended to it)
     with open(os.path.join(RESULTS, "wall_slip.jsonl")) as fh:
         rows = [json.loads(line) for line in fh if line.strip()]
     rules = list(dict.fromkeys(r["rule"] for r in rows))
-    lines = ["| rule | ghosts | box | time units | seeds | slip length b / a0 | v_slip / v_max | eta (curvature) "
+    lines = ["| rule | ghosts (mirror: wall-flow average) | box | time units | seeds | slip length b / a0 | v_slip / v_max | eta (curvature) "
              "| reference (kind) | kT | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for rule in rules:
-        for ghosts in ("thermal", "mirror"):
-            rr = [r for r in rows if r["rule"] == rule and r["ghosts"] == ghosts]
-            if not rr:
-                continue
-            sb = seed_consistency([r["slip_length"] for r in rr], [r["slip_length_err"] for r in rr])
-            se = seed_consistency([r["eta"] for r in rr], [r["eta_err"] for r in rr])
-            vs = np.mean([r["v_slip_over_vmax"] for r in rr])
-            kt = seed_consistency([r["kT"] for r in rr], [r["kT_err"] for r in rr])
-            lines.append(f"| {rule} | {ghosts} | {'×'.join(map(str, rr[0]['cells']))} | {rr[0]['time_units']:.0f} | "
-                         f"{len(rr)} | {sb['mean']:+.3f} ± {sb['error_of_mean']:.3f} | "
-                         f"{100 * vs:+.1f} % | {se['mean']:.2f} ± {se['error_of_mean']:.2f} | "
-                         f"{rr[0]['eta_reference']:.2f} ({rr[0]['eta_reference_kind']}) | "
-                         f"{kt['mean']:.4f} ± {kt['error_of_mean']:.4f} | {sum(r['wall_s'] for r in rr):.0f} |")
+    groups = dict.fromkeys((r["rule"], r["ghosts"], _window(r)) for r in rows)
+    for rule, ghosts, win in sorted(groups, key=lambda k: (rules.index(k[0]), k[1] != "thermal", k[2])):
+        rr = [r for r in rows if (r["rule"], r["ghosts"], _window(r)) == (rule, ghosts, win)]
+        label = ghosts if ghosts == "thermal" else f"mirror, {win:g} time units"
+        sb = seed_consistency([r["slip_length"] for r in rr], [r["slip_length_err"] for r in rr])
+        se = seed_consistency([r["eta"] for r in rr], [r["eta_err"] for r in rr])
+        vs = np.mean([r["v_slip_over_vmax"] for r in rr])
+        kt = seed_consistency([r["kT"] for r in rr], [r["kT_err"] for r in rr])
+        lines.append(f"| {rule} | {label} | {'×'.join(map(str, rr[0]['cells']))} | {rr[0]['time_units']:.0f} | "
+                     f"{len(rr)} | {sb['mean']:+.3f} ± {sb['error_of_mean']:.3f} | "
+                     f"{100 * vs:+.1f} % | {se['mean']:.2f} ± {se['error_of_mean']:.2f} | "
+                     f"{rr[0]['eta_reference']:.2f} ({rr[0]['eta_reference_kind']}) | "
+                     f"{kt['mean']:.4f} ± {kt['error_of_mean']:.4f} | {sum(r['wall_s'] for r in rr):.0f} |")
     md = "\n".join(lines) + "\n"
     with open(os.path.join(RESULTS, "wall_slip.md"), "w") as fh:
         fh.write(md)

@@ -50,23 +50,31 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
     return torch.cat(xs, 1), torch.cat(vs, 1)
 
 
-#: relaxation time, in steps, of the time-averaged near-wall flow that mirror ghosts reflect:
+#: relaxation time, in time units, of the time-averaged near-wall flow that mirror ghosts reflect:
 #: the instantaneous mean of the ~n0 particles of a column's wall layer is mostly thermal noise,
-#: and reflecting the noise feeds it back (an SRD slit reached kT = 9 by step 100, measured)
-WALL_FLOW_STEPS = 50.0
-#: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY / WALL_FLOW_STEPS):
+#: and reflecting the noise feeds it back (an SRD slit reached kT = 9 by step 100, measured). In
+#: time units, not steps (it was 50 steps): at dt = 0.1 the two agree, but at the extended rule's
+#: dt = 0.005, 50 steps are 0.25 time units, a twentieth of the window, and the average is
+#: close to the instantaneous, noisy mean
+WALL_FLOW_TIME = 5.0
+#: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY dt / WALL_FLOW_TIME):
 #: the same response time at a fifth of the cost (1.5 ms per update for 1.1e5 particles,
 #: benchmarks/wall_ghost_cost.py)
 WALL_FLOW_EVERY = 5
 
 
-def update_wall_flow(flow, x_f, v_f, cells, first: bool):
-    """Exponential time average (WALL_FLOW_STEPS) of the fluid velocity in the layer next to each
-    wall, per (x, y) column of the unshifted grid: flow (2, 3, Lx Ly), [bottom z in [0, 1),
-    top z in [Lz - 1, Lz)]. Columns without particles this time keep their value."""
+def wall_flow_weight(dt: float) -> float:
+    """Weight of one update of the exponential wall-flow average (one every WALL_FLOW_EVERY steps)."""
+    return min(1.0, WALL_FLOW_EVERY * dt / WALL_FLOW_TIME)
+
+
+def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float = 0.1):
+    """Exponential time average (weight per update, wall_flow_weight) of the fluid velocity in
+    the layer next to each wall, per (x, y) column of the unshifted grid: flow (2, 3, Lx Ly),
+    [bottom z in [0, 1), top z in [Lz - 1, Lz)]. Columns without particles this time keep their value."""
     Lx, Ly, Lz = cells
     dev, dt_ = flow.device, flow.dtype
-    w = 1.0 if first else WALL_FLOW_EVERY / WALL_FLOW_STEPS
+    w = 1.0 if first else weight
     z = x_f[2]
     f = torch.nonzero((z < 1.0) | (z >= Lz - 1.0)).squeeze(1)
     if f.numel() == 0:
@@ -178,7 +186,8 @@ class WallGhosts(Operation):
             if first:
                 sim.wall_flow = torch.zeros(2, 3, Lx * Ly, dtype=sim.dtype, device=sim.device)
             if first or sim.step_count % WALL_FLOW_EVERY == 0:
-                update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first)
+                update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first,
+                                 wall_flow_weight(f.dt))
             mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells)
         ng = gx.shape[1]
         cap = sim._x.shape[1] - sim.n_fluid
