@@ -93,6 +93,13 @@ def plot_power_spectrum(spectrum, label=None, ax=None):
     ax.axvline(1.0, color="0.7", lw=0.8)
     ax.axvline(0.2, color="0.85", lw=0.8, ls="--")
     ax.set_xlim(k.min(), k.max())
+    # plain tick labels: a box of a few rod lengths spans about one decade of k, where the log
+    # axis would label its minor ticks on top of each other
+    from matplotlib.ticker import NullFormatter
+    ticks = [t for t in (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20) if k.min() <= t <= k.max()]
+    if len(ticks) >= 2:
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax.set_xlabel("k / k_c   (k_c = 2π / l_S)")
     ax.set_ylabel("E(k)")
     ax.legend(frameon=False, fontsize="x-small")
