@@ -267,7 +267,7 @@ class Observables:
 RNG_KINDS = ("auto", "torch", "counter")
 #: run.compile auto compiles runs of at least this many steps: twice the largest finite break-even
 #: of benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves)
-COMPILE_AUTO_STEPS = 5000
+COMPILE_AUTO_STEPS = 30000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
