@@ -106,7 +106,7 @@ def table():
     groups = dict.fromkeys((r["rule"], r["ghosts"], _window(r)) for r in rows)
     for rule, ghosts, win in sorted(groups, key=lambda k: (rules.index(k[0]), k[1] != "thermal", k[2])):
         rr = [r for r in rows if (r["rule"], r["ghosts"], _window(r)) == (rule, ghosts, win)]
-        label = ghosts if ghosts == "thermal" else f"mirror, {win:g} time units"
+        label = ghosts if ghosts == "thermal" else f"mirror, {win:g} time unit{'' if win == 1 else 's'}"
         sb = seed_consistency([r["slip_length"] for r in rr], [r["slip_length_err"] for r in rr])
         se = seed_consistency([r["eta"] for r in rr], [r["eta_err"] for r in rr])
         vs = np.mean([r["v_slip_over_vmax"] for r in rr])
