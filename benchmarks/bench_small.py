@@ -33,33 +33,26 @@ torch.set_num_threads(int(sys.argv[2]))
 from engine import Scene, Simulation
 cfg = json.loads(sys.argv[1])
 sim = Simulation(Scene.from_dict(cfg["scene"]))
-def graphs():
-    try:
-        from torch._dynamo.utils import counters
-        return int(counters["stats"]["unique_graphs"])
-    except Exception:
-        return 0
-# time steps one at a time; a step in which torch.compile built a graph (a one-off, e.g. a shape
-# seen for the first time) is left out and replaced (as engine.bench.timed_steps; inlined, so
-# that older checkouts without it can be timed too)
+# time steps one at a time, leaving out any step in which torch.compile built a graph:
+# engine.bench.timed_steps of this checkout, whose source _timer() puts on the next line, so that
+# older checkouts without it are timed the same way
+TIMING_CODE
 sim.run(cfg["warmup"])
-t, wall, kept, left_out = {}, 0.0, 0, 0
-while kept < cfg["steps"] and kept + left_out < 3 * cfg["steps"]:
-    g, ti = graphs(), {}
-    t0 = time.perf_counter()
-    sim.step_timed(ti)
-    dt = time.perf_counter() - t0
-    if graphs() != g:
-        left_out += 1
-        continue
-    wall, kept = wall + dt, kept + 1
-    for k, v in ti.items():
-        t[k] = t.get(k, 0.0) + v
+wall, t, kept, left_out = timed_steps(sim, cfg["steps"], breakdown=True)
 print(json.dumps({"ms_per_step": 1e3 * wall / kept, "n_fluid": sim.n_fluid,
                   "n_rods": 0 if sim.rods is None else int(sim.rods.position.shape[0]),
                   "steps_left_out_compiling": left_out,
                   "breakdown_ms": {k: 1e3 * v / kept for k, v in t.items()}}))
 """
+
+
+def _timer():
+    import inspect
+    if ROOT not in sys.path:
+        sys.path.insert(0, ROOT)
+    from engine import bench
+    return TIMER.replace("TIMING_CODE", inspect.getsource(bench.compiled_graphs) + "\n\n"
+                         + inspect.getsource(bench.timed_steps))
 
 
 def scene_dict(rods: bool, compiled: bool):
@@ -73,7 +66,7 @@ def scene_dict(rods: bool, compiled: bool):
 def run_once(code, rods, compiled, threads, steps, warmup):
     cfg = {"scene": scene_dict(rods, compiled), "steps": steps, "warmup": warmup}
     env = {**os.environ, "PYTHONPATH": os.path.abspath(code), "OMP_NUM_THREADS": str(threads)}
-    out = subprocess.check_output([sys.executable, "-c", TIMER, json.dumps(cfg), str(threads)], text=True,
+    out = subprocess.check_output([sys.executable, "-c", _timer(), json.dumps(cfg), str(threads)], text=True,
                                   cwd=os.path.abspath(code), env=env, stderr=subprocess.DEVNULL)
     return json.loads(out.strip().splitlines()[-1])
 

@@ -30,7 +30,7 @@ def ms(fn, n=50):
 
 
 t_fill, (gx, gv) = ms(lambda: W.fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device))
-t_avg, _ = ms(lambda: W.update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, False))
+t_avg, _ = ms(lambda: W.update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, False, W.wall_flow_weight(f.dt)))
 t_mir, _ = ms(lambda: W.mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells))
 print(f"{sim.n_fluid} fluid particles, {gx.shape[1]} ghosts: fill {t_fill:.2f} ms, wall-layer average "
       f"{t_avg:.2f} ms (every {W.WALL_FLOW_EVERY} steps), reflection {t_mir:.2f} ms")

@@ -68,7 +68,7 @@ def wall_flow_weight(dt: float) -> float:
     return min(1.0, WALL_FLOW_EVERY * dt / WALL_FLOW_TIME)
 
 
-def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float = 0.1):
+def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float):
     """Exponential time average (weight per update, wall_flow_weight) of the fluid velocity in
     the layer next to each wall, per (x, y) column of the unshifted grid: flow (2, 3, Lx Ly),
     [bottom z in [0, 1), top z in [Lz - 1, Lz)]. Columns without particles this time keep their value."""
