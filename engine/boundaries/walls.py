@@ -6,6 +6,7 @@ from __future__ import annotations
 import torch
 
 from engine.core.errors import SimulationError
+from engine.core.random_numbers import poisson_cell_points
 from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
 
@@ -22,28 +23,32 @@ def wall_ghost_layers(cells, shift_z: float):
 
 
 def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
-                     gen: torch.Generator, dtype, device):
+                     gen: torch.Generator, dtype, device, kernels=None, counter_rng=None):
     """Ghost particles in the wall parts of cut cells: Poisson(n0 * wall volume) per cell,
     uniform positions in the wall part, Maxwell-Boltzmann velocities of a wall at rest
-    (thesis eq. 3.16, L3260). Returns (x, v) of shape (3, Ng)."""
+    (thesis eq. 3.16, L3260). The draws come from `counter_rng` through the fused kernels when
+    given (engine.core.random_numbers), else from the torch generator. Returns (x, v) of shape (3, Ng)."""
     Lx, Ly, _ = cells
     sx, sy, sz = (float(s) for s in shift)
     xs, vs = [], []
     for _, z_lo, z_hi in wall_ghost_layers(cells, sz):
         frac = z_hi - z_lo
-        lam = torch.full((Lx * Ly,), n0 * frac, dtype=torch.float32, device=device)
-        k = torch.poisson(lam, generator=gen).to(torch.int64)
-        ng = int(k.sum())
+        col, u = poisson_cell_points(Lx * Ly, n0 * frac, dtype, device, gen, kernels, counter_rng)
+        ng = col.shape[0]
         if ng == 0:
             continue
-        col = torch.repeat_interleave(torch.arange(Lx * Ly, device=device), k)
-        u = torch.rand(3, ng, generator=gen, dtype=dtype, device=device)
+        v = torch.empty(3, ng, dtype=dtype, device=device)
+        if counter_rng is not None:
+            kernels.normal_rows(v[0], v[1], v[2], counter_rng.next_key(), (kT / mass) ** 0.5)
+        else:
+            torch.randn(3, ng, generator=gen, dtype=dtype, device=device, out=v)
+            v.mul_((kT / mass) ** 0.5)
         # cell (i, j) of the layer covers x in [i - s_x, i + 1 - s_x), y likewise
         gx = (col % Lx).to(dtype) + u[0] - sx
         gy = (col // Lx).to(dtype) + u[1] - sy
         gz = z_lo + frac * u[2]
         xs.append(torch.stack([gx, gy, gz]))
-        vs.append(torch.randn(3, ng, generator=gen, dtype=dtype, device=device) * (kT / mass) ** 0.5)
+        vs.append(v)
     if not xs:
         z = torch.zeros(3, 0, dtype=dtype, device=device)
         return z, z.clone()
@@ -179,7 +184,8 @@ class WallGhosts(Operation):
     def __call__(self, sim):
         f = sim.scene.fluid
         shift = sim._shift.tolist()
-        gx, gv = fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device)
+        gx, gv = fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
+                                  kernels=sim.ws.k, counter_rng=sim.ws.counter_rng)
         if sim.scene.boundaries.walls.ghosts == "mirror":
             Lx, Ly, _ = sim.cells
             first = sim.wall_flow is None

@@ -19,8 +19,9 @@ import types
 
 import torch
 
-from engine.core.random_numbers import normal_row, normal_rows, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
+from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
 from engine.rods.squirmer import rod_surface_slip
+from engine.rods.coupling import rod_bounce_hits, rod_repair_hits  # noqa: F401  (kernels of the rod coupling)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at import at_sums, at_finish  # noqa: F401,E402  (kernels of the rule)
@@ -129,24 +130,27 @@ def rod_clearance(p0, p1, p2, rod, pos, ax, L0: float, L1: float, L2: float, m0:
     return torch.sqrt(r0 * r0 + r1 * r1 + r2 * r2) - radius
 
 
-def rod_inside_csr(clear, hit, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int, L0: float,
-                   L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float,
-                   n_max: float, radius: float, K: int):
-    """Membership test of points against the rods listed for their unit cell, in one pass
-    (engine.rods.coupling.RodOccupancy: per cell `count` rods from `start` in `rods`, C = cells per
-    direction): clear = min over the cell's rods of kernels.rod_clearance (inf where the cell
-    lists no rod; negative inside), hit = the first listed rod that contains the point (-1: none).
-    K = the largest number of rods listed for one cell."""
+def rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int,
+                   L0: float, L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float,
+                   half_n: float, n_max: float, radius: float, j0: int, K: int):
+    """Membership test of points against candidates j0 .. K-1 of the rods listed for their unit
+    cell, in one pass (engine.rods.coupling.RodOccupancy: per cell `count` rods from `start` in
+    `rods`, C = cells per direction), merged into the values clear and hit hold on entry (inf and
+    -1 before the first candidate): clear = min over the candidates of kernels.rod_clearance
+    (negative inside), hit = the first listed rod that contains the point (-1: none); more
+    (uint8) = 1 where the cell lists more than K rods. Called with candidate 0 for all points and
+    again with the rest for the few points whose cell lists more (one candidate for ~90 % of the
+    points of a dense slit: a pass over the largest count for all was 2x slower, measured)."""
     c0 = torch.floor(x0).clamp(0.0, C0 - 1.0).to(torch.int64)
     c1 = torch.floor(x1).clamp(0.0, C1 - 1.0).to(torch.int64)
     c2 = torch.floor(x2).clamp(0.0, C2 - 1.0).to(torch.int64)
     lin = c0 + C0 * (c1 + C1 * c2)
     cnt = count.index_select(0, lin)
     st = start.index_select(0, lin)
-    best = torch.full_like(x0, float("inf"))
-    inside = torch.full_like(lin, -1)
+    best = clear
+    inside = hit
     last = rods.shape[0] - 1
-    for j in range(K):
+    for j in range(j0, K):
         rod = rods.index_select(0, (st + j).clamp(0, last))
         c = rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius)
         c = torch.where(cnt > j, c, float("inf"))
@@ -154,6 +158,7 @@ def rod_inside_csr(clear, hit, x0, x1, x2, count, start, rods, pos, ax, C0: int,
         best = torch.minimum(best, c)
     clear.copy_(best)
     hit.copy_(inside)
+    more.copy_(torch.where(cnt > K, 1, 0).to(torch.uint8))
 
 
 def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
@@ -186,28 +191,23 @@ def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1:
     counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))
 
 
-def ghost_cut_cells(flag, lo, span, pos, ax, s, sy: int, sz: int, S: int, half: float, r_in: float,
-                    r_out: float):
-    """Candidate ghost cells of the rods (eq. (3.16)): slot i of flag (R S slots) is cell
-    (ox, oy, oz) of rod i // S's box of shifted cells, S = sx sy sz (o = unravel(i mod S), the
-    cell lo[rod] + o); flag (uint8) = 1 where the cell lies inside the rod's box (o < span) and
-    its centre (lab frame, minus the grid shift s) is between r_in and r_out from the rod's axis
-    segment (centre +- half e): cells the surface may cut. lo, span, pos, ax: rows (3 lists) per
-    rod."""
-    i = torch.arange(flag.shape[0], dtype=torch.int64, device=flag.device)
-    rod = i // S
-    j = i - rod * S
-    ox = j // (sy * sz)
-    oy = (j // sz) % sy
-    oz = j % sz
-    valid = (ox < span[0].index_select(0, rod)) & (oy < span[1].index_select(0, rod)) & \
-        (oz < span[2].index_select(0, rod))
-    d0 = (lo[0].index_select(0, rod) + ox).to(s.dtype) + 0.5 - s[0] - pos[0].index_select(0, rod)
-    d1 = (lo[1].index_select(0, rod) + oy).to(s.dtype) + 0.5 - s[1] - pos[1].index_select(0, rod)
-    d2 = (lo[2].index_select(0, rod) + oz).to(s.dtype) + 0.5 - s[2] - pos[2].index_select(0, rod)
-    e0, e1, e2 = ax[0].index_select(0, rod), ax[1].index_select(0, rod), ax[2].index_select(0, rod)
-    t = (d0 * e0 + d1 * e1 + d2 * e2).clamp(-half, half)
-    q0, q1, q2 = d0 - t * e0, d1 - t * e1, d2 - t * e2
+def ghost_cut_cells(flag, lo, span, pos, ax, off, s, half: float, r_in: float, r_out: float):
+    """Candidate ghost cells of the rods (eq. (3.16)): flag (uint8, (R, S)) = 1 where cell
+    lo[rod] + off[slot] of the rod's box of shifted cells lies inside the box (off < span) and its
+    centre (lab frame, minus the grid shift s) is between r_in and r_out from the rod's axis
+    segment (centre +- half e): cells the surface may cut. lo, span, pos, ax: rows (3 lists of R)
+    per rod; off: rows (3 lists of S) of the offsets of the S = sx sy sz cells of the largest box
+    (a broadcast over rods x slots: no integer division per slot)."""
+    valid = None
+    q = []
+    for k in range(3):
+        o = off[k].unsqueeze(0)
+        ok = o < span[k].unsqueeze(1)
+        valid = ok if valid is None else valid & ok
+        q.append((lo[k].unsqueeze(1) + o).to(s.dtype) + (0.5 - s[k]) - pos[k].unsqueeze(1))
+    e0, e1, e2 = ax[0].unsqueeze(1), ax[1].unsqueeze(1), ax[2].unsqueeze(1)
+    t = (q[0] * e0 + q[1] * e1 + q[2] * e2).clamp(-half, half)
+    q0, q1, q2 = q[0] - t * e0, q[1] - t * e1, q[2] - t * e2
     dist = torch.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
     flag.copy_(torch.where(valid & (dist < r_out) & (dist > r_in), 1, 0).to(torch.uint8))
 
@@ -262,12 +262,12 @@ def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: f
 
 
 _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "scatter_rows", "gather_rows",
-          "normal_rows", "normal_row", "uniform_pair", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
+          "normal_rows", "normal_row", "uniform_cells", "uniform_pair", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
           "at_a_sums", "at_a_finish", "extended_planes", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
-          "rod_ghost_impulse")
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
@@ -276,7 +276,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread. The SPLIT ones
 # run one such serial part per CPU thread (engine.core.parallel_scatter).
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
-          "rod_ghost_impulse",
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits",
           "flow_field_bins")
 
 

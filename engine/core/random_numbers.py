@@ -94,6 +94,46 @@ def uniform_rows(o0, o1, o2, key):
     o2.copy_((b & _M32).to(torch.float32) * s)
 
 
+def uniform_cells(cell, o0, o1, o2, key, n_cells: int):
+    """Points of a homogeneous Poisson process over n_cells equal cells, number i from counters
+    2i, 2i+1 under `key`: cell (int64) uniform in [0, n_cells) from the high 32 bits of the second
+    draw by multiply-shift (bias below n_cells / 2^32), o0..o2 = U[0, 1) positions inside the cell
+    (32 bits each, float32 as in `uniform_rows`)."""
+    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
+    a = squares64(2 * i, key)
+    b = squares64(2 * i + 1, key)
+    s = 2.0 ** -32
+    o0.copy_((a & _M32).to(torch.float32) * s)
+    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
+    o2.copy_((b & _M32).to(torch.float32) * s)
+    cell.copy_((((b >> 32) & _M32) * n_cells) >> 32)
+
+
+def poisson_cell_points(n_cells: int, mean: float, dtype, device, gen, kernels=None, counter_rng=None):
+    """Points of a homogeneous Poisson process with `mean` points per cell over n_cells equal
+    cells (the ghost particles of eq. (3.16)): the number of points is Poisson(mean n_cells), and
+    each point lies in a uniform cell at a uniform place inside it. The counts per cell are then
+    independent Poisson(mean), the same distribution as drawing them cell by cell, with one count
+    instead of n_cells and no repeat_interleave. Cells and places come from `counter_rng` through
+    the fused kernels (`uniform_cells`) when given, else from the torch generator; the count is
+    always drawn with the generator. Returns (cell (P,) int64, u (3, P) in [0, 1))."""
+    total = float(mean) * int(n_cells)
+    P = 0
+    if total > 0:
+        lam = torch.tensor([total], dtype=torch.float64, device=gen.device)
+        P = int(torch.poisson(lam, generator=gen).item())
+    cell = torch.empty(P, dtype=torch.int64, device=device)
+    u = torch.empty(3, P, dtype=dtype, device=device)
+    if P == 0:
+        return cell, u
+    if counter_rng is not None:
+        kernels.uniform_cells(cell, u[0], u[1], u[2], counter_rng.next_key(), int(n_cells))
+    else:
+        cell = torch.randint(0, int(n_cells), (P,), generator=gen, device=device)
+        torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
+    return cell, u
+
+
 def _splitmix64(z: int) -> int:
     z = (z + 0x9E3779B97F4A7C15) & _M64
     z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _M64

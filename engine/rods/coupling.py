@@ -25,6 +25,7 @@ import math
 import torch
 
 from engine.core.errors import SimulationError
+from engine.core.random_numbers import poisson_cell_points
 from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
 from engine.rods.squirmer import rod_surface_slip
 from engine.fluid.streaming import gather_columns
@@ -168,6 +169,13 @@ def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupan
     return (rod, clear) if clearance else rod
 
 
+#: above this many points, `inside_rods_rows` tests the first candidate rod of every point in one
+#: pass and the others in a second pass over the few points whose cell lists more (0.65 + 0.2 ms
+#: against 1.4 ms for 43k points of the small slit); below, one pass over all candidates, which
+#: saves a kernel call (0.1 ms)
+SPLIT_CANDIDATES = 4096
+
+
 def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
     """`inside_rods` of the points with coordinate rows x0, x1, x2, in one fused pass over the
     points and their cells' candidate rods (kernels.rod_inside_csr). Returns (rod, clearance)."""
@@ -178,12 +186,24 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
         return rod, clear
     flags = [1.0 if p else 0.0 for p in periodic]
     n = shape.n_spheres if shape.spacing else 1
+    geo = (list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims, float(box[0]),
+           float(box[1]), float(box[2]), *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1),
+           float(shape.radius))
+    tables = (occupancy.count, occupancy.start, occupancy.rods)
+    more = torch.empty(P, dtype=torch.uint8, device=x0.device)
+    K = max(occupancy.max_per_cell, 1)
     try:
-        occupancy.k.rod_inside_csr(clear, rod, x0, x1, x2, occupancy.count, occupancy.start, occupancy.rods,
-                                   list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims,
-                                   float(box[0]), float(box[1]), float(box[2]), *flags,
-                                   float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius),
-                                   max(occupancy.max_per_cell, 1))
+        # candidate 0 for every point, then the others for the points whose cell lists more (a few
+        # points: all candidates in one call, which costs less than a second call)
+        occupancy.k.rod_inside_csr(clear, rod, more, x0, x1, x2, *tables, *geo, 0, 1 if P > SPLIT_CANDIDATES else K)
+        if K > 1 and P > SPLIT_CANDIDATES:
+            sub = torch.nonzero(more).squeeze(1)
+            if sub.numel():
+                c_sub, r_sub = clear.index_select(0, sub), rod.index_select(0, sub)
+                occupancy.k.rod_inside_csr(c_sub, r_sub, more[:sub.numel()], x0.index_select(0, sub),
+                                           x1.index_select(0, sub), x2.index_select(0, sub), *tables, *geo, 1, K)
+                clear.index_copy_(0, sub, c_sub)
+                rod.index_copy_(0, sub, r_sub)
     except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
         raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
                               "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
@@ -238,26 +258,68 @@ def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance
     return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit)
 
 
-def _bounce_at(xs, vp, rod, mass, rods, shape, box, periodic, dP, dL):
+def _bounce_at(xs, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL):
     """Bounce-back at surface points xs, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the
     momentum change m (v - v') and its torque about the rod centre are added to dP, dL."""
-    us = surface_velocity(xs, rod, rods.position, rods.axis, rods.velocity, rods.angular_velocity,
-                          shape, box, periodic)
+    us = surface_velocity(xs, rod, pos, ax, vel, omega, shape, box, periodic)
     vn = -vp + 2.0 * us
     impulse = mass * (vp - vn)                                           # momentum given to the rod
-    arm = _min_image(xs - rods.position.index_select(0, rod), box, periodic)
+    arm = _min_image(xs - pos.index_select(0, rod), box, periodic)
     dP.index_add_(0, rod, impulse)
     dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
     return vn
 
 
-def _store(x, v, idx, xn, vn, box, periodic):
-    """Write moved particles back, folded into the periodic box (clamped into a slit)."""
+def _folded(xn, box, periodic):
+    """Positions (P, 3) folded into the periodic box (clamped into a slit)."""
+    cols = []
     for i in range(3):
-        if periodic[i]:
-            xn[:, i] = torch.remainder(xn[:, i], box[i])
-        else:
-            xn[:, i] = xn[:, i].clamp(0.0, box[i])
+        c = xn[:, i]
+        cols.append(torch.remainder(c, box[i]) if periodic[i] else c.clamp(0.0, box[i]))
+    return torch.stack(cols, 1)
+
+
+def _rigid_velocities(momentum, angular_momentum, axis, M: float, I_perp: float, I_par: float):
+    """V = P / M and w (rigid_body.angular_velocity) of the rods."""
+    from engine.rods.rigid_body import angular_velocity
+    return momentum / M, angular_velocity(angular_momentum, axis, I_perp, I_par)
+
+
+def rod_bounce_hits(xp, vp, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
+                    dt: float, box, periodic, shape: RodShape):
+    """Bounce-back of the fluid particles found inside rods (positions xp, velocities vp (H, 3),
+    their rods `rod`), eq. (3.15), as one fixed-shape function (a few loops with run.compile,
+    engine.core.kernels): the entry point on the particle's straight path of the last streaming
+    step (_entry_time), the bounce there, the rest of dt streamed with the new velocity. The rods'
+    momentum and angular-momentum changes are added to dP, dL (R, 3). Returns the new (x, v) (H, 3),
+    x folded into the box."""
+    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
+    x_old = xp - vp * dt
+    t = _entry_time(x_old, vp, rod, pos, ax, shape, box, periodic, dt)
+    xc = x_old + vp * t.unsqueeze(1)
+    vn = _bounce_at(xc, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL)
+    return _folded(xc + vn * (dt - t).unsqueeze(1), box, periodic), vn
+
+
+def rod_repair_hits(xp, vp, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
+                    eps: float, box, periodic, shape: RodShape):
+    """Fluid particles found inside rods after the MD (xp, vp (H, 3), rods `rod`) moved radially out
+    of their nearest sphere onto the surface (+eps) and bounced there (eq. (3.15)), as one
+    fixed-shape function; momentum to dP, dL as in `rod_bounce_hits`. Returns the new (x, v)."""
+    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
+    rel, dist, _ = sphere_centre_of(xp, rod, pos, ax, shape, box, periodic)
+    xn = xp + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
+    vn = _bounce_at(xn, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL)
+    return _folded(xn, box, periodic), vn
+
+
+def _rod_state_args(rods):
+    return (rods.position, rods.axis, rods.momentum, rods.angular_momentum, float(rods.mass),
+            float(rods.I_perp), float(rods.I_par))
+
+
+def _store(x, v, idx, xn, vn):
+    """Write moved particles (xn, vn (P, 3), folded into the box) back into x, v (3, N)."""
     x[:, idx] = xn.T
     v[:, idx] = vn.T
 
@@ -276,20 +338,33 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     if idx.numel() == 0:
         return dP, dL, 0, (near, clear)
     clear.masked_fill_(clear < 0, 0.0)       # the bounced particles sit next to the surface
-    vp = _columns(v, idx)
-    x_old = xp - vp * dt
-    t = _entry_time(x_old, vp, rod, rods.position, rods.axis, shape, box, periodic, dt)
-    xc = x_old + vp * t.unsqueeze(1)
-    vn = _bounce_at(xc, vp, rod, mass, rods, shape, box, periodic, dP, dL)
-    _store(x, v, idx, xc + vn * (dt - t).unsqueeze(1), vn, box, periodic)
+    xn, vn = occupancy.k.rod_bounce_hits(xp, _columns(v, idx), rod, *_rod_state_args(rods), dP, dL, float(mass),
+                                         float(dt), tuple(float(b) for b in box), tuple(periodic), shape)
+    _store(x, v, idx, xn, vn)
     return dP, dL, int(idx.numel()), (near, clear)
+
+
+_OFFSETS = {}
+
+
+def _box_offsets(sx, sy, sz, device):
+    """The (S, 3) integer offsets (ox, oy, oz) of the cells of an sx x sy x sz box, S = sx sy sz,
+    in C order (cached: the boxes of the rods' cells take few sizes)."""
+    key = (sx, sy, sz, str(device))
+    if key not in _OFFSETS:
+        if len(_OFFSETS) > 64:
+            _OFFSETS.clear()
+        g = torch.meshgrid(torch.arange(sx, device=device), torch.arange(sy, device=device),
+                           torch.arange(sz, device=device), indexing="ij")
+        _OFFSETS[key] = torch.stack([c.reshape(-1) for c in g], 1)
+    return _OFFSETS[key]
 
 
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
                     counter_rng=None):
-    """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): Poisson(n0)
-    uniform points in every shifted cell that the rod surface may cut, kept where the rod
-    contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
+    """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): a Poisson
+    process of n0 points per cell over the shifted cells that the rod surface may cut
+    (random_numbers.poisson_cell_points), the points kept where the rod contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
     slip at the nearest surface point + Maxwell-Boltzmann noise. Uniform and normal draws come from
     `counter_rng` when given (fused kernels), else from the torch generator. Returns (x (3, G),
     v (3, G), rod index (G,))."""
@@ -313,24 +388,16 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     # themselves and add spurious torque noise, so they are skipped. The union of spheres is
     # at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis.
     waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))
-    flag = torch.empty(Rn * S, dtype=torch.uint8, device=device)
+    flag = torch.empty(Rn, S, dtype=torch.uint8, device=device)
+    off = _box_offsets(sx, sy, sz, device)                                      # (S, 3)
     kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
-                         s.view(3), sy, sz, S, float(half), waist - 0.8661, shape.radius + 0.8661)
-    sel = torch.nonzero(flag).squeeze(1)
+                         list(off.T), s.view(3), float(half), waist - 0.8661, shape.radius + 0.8661)
+    sel = torch.nonzero(flag.view(-1)).squeeze(1)
     rod_of_cell = sel // S
-    j = sel - rod_of_cell * S
-    off = torch.stack((j // (sy * sz), (j // sz) % sy, j % sz), 1)
+    off = off.index_select(0, sel - rod_of_cell * S)
     corner = lo.index_select(0, rod_of_cell) + off                                # (Q, 3) shifted cells
-    lam = torch.full((corner.shape[0],), float(n0), dtype=torch.float32, device=device)
-    k = torch.poisson(lam, generator=gen).to(torch.int64)
-    cell_of_pt = torch.repeat_interleave(torch.arange(corner.shape[0], device=device), k)
+    cell_of_pt, u = poisson_cell_points(corner.shape[0], n0, dtype, device, gen, kern, counter_rng)
     P = int(cell_of_pt.numel())
-    crng = counter_rng
-    u = torch.empty(3, P, dtype=dtype, device=device)
-    if crng is not None:
-        kern.uniform_rows(u[0], u[1], u[2], crng.next_key())
-    else:
-        torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
     # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);
     # a point inside two overlapping rods' boxes is generated once per box, so it counts for
     # each rod that contains it. The kernel gathers its rod's centre and axis through per-cell
@@ -351,8 +418,8 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     noise = torch.empty(3, G, dtype=dtype, device=device)
-    if crng is not None:
-        kern.normal_rows(noise[0], noise[1], noise[2], crng.next_key(), math.sqrt(kT / mass))
+    if counter_rng is not None:
+        kern.normal_rows(noise[0], noise[1], noise[2], counter_rng.next_key(), math.sqrt(kT / mass))
     else:
         torch.randn(3, G, generator=gen, dtype=dtype, device=device, out=noise)
         noise.mul_(math.sqrt(kT / mass))
@@ -395,12 +462,14 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
         idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
         if idx.numel() == 0:
             return dP, dL, total, 0
-        near = idx
-        rel, dist, _ = sphere_centre_of(pts, rod, rods.position, rods.axis, shape, box, periodic)
-        xn = pts + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
-        vn = _bounce_at(xn, _columns(v, idx), rod, mass, rods, shape, box, periodic, dP, dL)
-        _store(x, v, idx, xn, vn, box, periodic)
+        xn, vn = occupancy.k.rod_repair_hits(pts, _columns(v, idx), rod, *_rod_state_args(rods), dP, dL,
+                                             float(mass), float(eps), tuple(float(b) for b in box),
+                                             tuple(periodic), shape)
+        _store(x, v, idx, xn, vn)
         total += int(idx.numel())
+        # the push out of the nearest sphere can land in another rod pressed against this one,
+        # or, from deep inside, in a neighbouring sphere of the same rod: test them again
+        near = idx
     idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
     left = idx
     for _ in range(100):

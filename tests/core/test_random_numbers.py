@@ -110,3 +110,36 @@ def test_rng_field_validated(make_scene):
     from engine import InputError
     with pytest.raises(InputError, match="run.rng"):
         make_scene("at", run={"rng": "philox"}).validate()
+
+
+@pytest.mark.parametrize("kind", ["torch", "counter"])
+@pytest.mark.parametrize("mean", [0.3, 5.0])
+def test_poisson_cell_points_counts_are_poisson_per_cell(kind, mean):
+    """The ghost particles' point process (random_numbers.poisson_cell_points: one Poisson total,
+    each point in a uniform cell): the counts of 20 000 cells over 5 draws are Poisson(mean) by
+    a chi-square test of their histogram against the Poisson distribution (the cell-by-cell
+    draw it replaces), uncorrelated between neighbouring cells, and the places inside the cells
+    are U[0, 1)."""
+    from engine.core.kernels import eager_kernels
+    from engine.core.random_numbers import poisson_cell_points
+    n_cells = 20_000
+    gen = torch.Generator().manual_seed(3)
+    crng = CounterRNG(11, "cpu") if kind == "counter" else None
+    counts, places = [], []
+    for _ in range(5):
+        cell, u = poisson_cell_points(n_cells, mean, torch.float64, "cpu", gen, eager_kernels(), crng)
+        assert cell.dtype == torch.int64 and int(cell.min()) >= 0 and int(cell.max()) < n_cells
+        counts.append(np.bincount(cell.numpy(), minlength=n_cells))
+        places.append(u.numpy())
+    k = np.concatenate(counts)
+    kmax = int(stats.poisson.ppf(1 - 1e-4, mean))
+    obs = np.bincount(np.minimum(k, kmax), minlength=kmax + 1)
+    pmf = stats.poisson.pmf(np.arange(kmax + 1), mean)
+    pmf[-1] = stats.poisson.sf(kmax - 1, mean)
+    assert stats.chisquare(obs, pmf * k.size).pvalue > 1e-3
+    assert abs(k.mean() - mean) < 5 * math.sqrt(mean / k.size)
+    assert abs(np.corrcoef(k[:-1], k[1:])[0, 1]) < 5 / math.sqrt(k.size)
+    u = np.concatenate(places, 1)
+    assert u.min() >= 0.0 and u.max() < 1.0
+    for row in u:
+        assert stats.kstest(row, "uniform").pvalue > 1e-3

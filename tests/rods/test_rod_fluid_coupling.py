@@ -199,6 +199,41 @@ def test_nan_near_rods_is_a_simulation_error():
         sim.step()
 
 
+def test_inside_rods_split_pass_equals_the_direct_test():
+    """inside_rods tests the first candidate rod of each point in one pass and the others in a
+    second pass over the points whose cell lists more (above SPLIT_CANDIDATES points): in a dense
+    layer of rods, membership and clearance agree with the direct union-of-spheres test over
+    every rod, and enough points have several candidates for the second pass to matter."""
+    from engine.rods.coupling import RodOccupancy, SPLIT_CANDIDATES, sphere_centre_of
+    sc = Scene.from_dict({"box": {"cells": [40, 40, 6]}, "boundaries": {"walls": True},
+                          "fluid": {"rule": "at", "n0": 5}, "run": {"dtype": "float64", "seed": 3},
+                          "rods": {"enabled": True, "phi": 0.5, "radius": 1.5, "aspect_ratio": 3.25,
+                                   "confinement": "constraint"}})
+    sim = Simulation(sc)
+    st = sim.rods
+    gen = torch.Generator().manual_seed(1)
+    pts = torch.rand(3 * SPLIT_CANDIDATES, 3, generator=gen, dtype=torch.float64) * torch.tensor(sim.rod_box)
+    occ = RodOccupancy(st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic)
+    rod, clear = inside_rods(pts, st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic, occ,
+                             clearance=True)
+    R = st.position.shape[0]
+    d = torch.stack([sphere_centre_of(pts, torch.full((pts.shape[0],), r, dtype=torch.int64), st.position,
+                                      st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic)[1]
+                     for r in range(R)], 1) - sim.rod_shape.radius                      # (P, R)
+    inside = d < 0
+    assert int(inside.any(1).sum()) > 1000
+    hit = rod >= 0
+    assert torch.equal(hit, inside.any(1))
+    assert bool(inside[hit, rod[hit]].all())
+    cell = occ.cell_of(pts.T)
+    first = occ.rods.index_select(0, occ.start.index_select(0, cell).clamp(max=occ.rods.numel() - 1))
+    assert int((hit & (rod != first)).sum()) > 20       # found by the second pass
+    listed = torch.isfinite(clear)
+    near = d.min(1).values < 0.25             # the occupancy lists every rod within 0.25 of a point
+    assert bool(listed[near].all())
+    assert torch.allclose(clear[near], d.min(1).values[near], atol=1e-12)
+
+
 def test_repair_clears_the_lens_between_overlapping_rods():
     """A particle in the overlap of two pressed rods cannot be pushed out of one without
     entering the other; the repair passes and the relocation leave no particle inside."""
