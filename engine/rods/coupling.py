@@ -69,21 +69,19 @@ class RodOccupancy:
         span = (hi - lo + 1)
         sx, sy, sz = (int(span[:, i].max()) if span.numel() else 1 for i in range(3))
         R = positions.shape[0]
-        gx = torch.arange(sx, device=dev)
-        gy = torch.arange(sy, device=dev)
-        gz = torch.arange(sz, device=dev)
-        ox, oy, oz = torch.meshgrid(gx, gy, gz, indexing="ij")
-        off = torch.stack((ox.reshape(-1), oy.reshape(-1), oz.reshape(-1)), 1)   # (S, 3)
-        cells = lo.unsqueeze(1) + off.unsqueeze(0)                                 # (R, S, 3)
-        keep = (off.unsqueeze(0) < span.unsqueeze(1)).all(-1)                      # inside each box
-        rod_id = torch.arange(R, device=dev).unsqueeze(1).expand(R, off.shape[0])
-        cells, rod_id = cells[keep], rod_id[keep]
+        S = sx * sy * sz
+        off = _box_offsets(sx, sy, sz, dev)                                          # (S, 3)
         # keep only cells whose centre lies within R + sqrt(3)/2 + margin of the rod's axis
         # segment (a capsule): every point inside the rod, and every point within `margin`
-        # of it, lies in such a cell
-        cap = capsule_distance(cells.to(positions.dtype) + 0.5, rod_id, positions, axes, half)
-        near = cap < shape.radius + 0.8661 + margin
-        cells, rod_id = cells[near], rod_id[near]
+        # of it, lies in such a cell (the candidate-cell kernel of the ghosts, unshifted grid)
+        flag = torch.empty(R, S, dtype=torch.uint8, device=dev)
+        if R:
+            self.k.ghost_cut_cells(flag, list(lo.T), list(span.T), list(positions.T), list(axes.T), list(off.T),
+                                   torch.zeros(3, dtype=positions.dtype, device=dev), float(half), -1.0,
+                                   shape.radius + 0.8661 + margin)
+        sel = torch.nonzero(flag.view(-1)).squeeze(1)
+        rod_id = sel // S
+        cells = lo.index_select(0, rod_id) + off.index_select(0, sel - rod_id * S)
         valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
         for i, L in enumerate(self.dims):
             if periodic[i]:
@@ -134,15 +132,6 @@ class RodOccupancy:
         cand = self.rods.index_select(0, idx.reshape(-1)).reshape(idx.shape) if self.rods.numel() else \
             torch.full(idx.shape, -1, dtype=torch.int64, device=x.device)
         return torch.where(ok, cand, torch.full_like(cand, -1))
-
-
-def capsule_distance(points, rod, positions, axes, half):
-    """Distance of points (P, 3) from the axis segment (centre +- half e) of rods `rod` (P,);
-    points are taken as they are (callers pass unwrapped cell centres near the rod)."""
-    d = points - positions.index_select(0, rod)
-    e = axes.index_select(0, rod)
-    s = dot3(d, e).clamp(-half, half)
-    return norm3(d - s.unsqueeze(-1) * e)
 
 
 def sphere_centre_of(points, rod, positions, axes, shape: RodShape, box, periodic):
