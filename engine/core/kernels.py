@@ -26,7 +26,7 @@ from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at import at_sums, at_finish  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at_a import at_a_sums, at_a_finish  # noqa: F401,E402  (kernels of the rule)
-from engine.fluid.extended import extended_planes, extended_sides, extended_side_sums, extended_cell, extended_gather, extended_sums, extended_kicks, extended_torque, extended_finish  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.extended import extended_planes, extended_sides, extended_side_sums, extended_cell, extended_gather, extended_sums, extended_kicks, extended_torque, extended_finish, extended_restore_sums, extended_restore_finish  # noqa: F401,E402  (kernels of the rule)
 
 
 def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
@@ -265,7 +265,8 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "normal_rows", "normal_row", "uniform_cells", "uniform_pair", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
           "at_a_sums", "at_a_finish", "extended_planes", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
-          "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "rod_skin", "rod_cell_count",
+          "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
+          "extended_restore_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits")
 
@@ -276,6 +277,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # on CUDA, where Triton's atomics are fast); all other kernels use every thread. The SPLIT ones
 # run one such serial part per CPU thread (engine.core.parallel_scatter).
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
+          "extended_restore_sums",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits",
           "flow_field_bins")
 

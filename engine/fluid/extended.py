@@ -164,7 +164,7 @@ def _rotational_energy(I, omega):
     return (a * w0 * w0 + b * w1 * w1 + c * w2 * w2 + 2.0 * (d * w0 * w1 + e * w0 * w2 + f * w1 * w2))
 
 
-def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick):
+def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick, ws):
     """Keep kT exact under the angular-momentum correction of eq. (2) (paper I).
 
     The correction replaces the rigid-rotation part P dv of the normal kicks dv by nothing, so a
@@ -179,16 +179,17 @@ def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick):
     Momentum (u) and angular momentum (the rotational part P v' = P v) are untouched.
     v (3, M) after the corrected collision; idx, cs: the colliding particles and their cells'
     slots; rs, nK, sr, q: their positions and the per-cell counts, sums of r and r_i r_j;
-    vold: the particles' velocities before the collision; omega_kick: omega of the correction."""
+    vold: the particles' velocities before the collision (3 rows); omega_kick: omega of the
+    correction; ws: the workspace (the two per-particle passes are the fused kernels
+    extended_restore_sums and extended_restore_finish)."""
     I, xc = inertia_about_com(nK, sr, q)
-    vn = torch.stack([v[d].index_select(0, idx) for d in range(3)])      # v'
-    # angular momentum of the old velocities about the centre of mass: sum r x v - xc x sum v
-    lo = torch.stack([rs[1] * vold[2] - rs[2] * vold[1], rs[2] * vold[0] - rs[0] * vold[2],
-                      rs[0] * vold[1] - rs[1] * vold[0]])
-    sums = _rows_sum(cs, K, list(lo) + list(vold) + [(vn * vn).sum(0)])
+    # per cell: angular momentum of the old velocities about the corner, their sum, sum |v'|^2
+    sums = torch.zeros(7, K, dtype=v.dtype, device=v.device)
+    ws.k.extended_restore_sums(list(sums.unbind(0)), cs, idx, v[0], v[1], v[2], rs[0], rs[1], rs[2],
+                               vold[0], vold[1], vold[2])
     P = sums[3:6]
     L = sums[0:3] - torch.stack([xc[1] * P[2] - xc[2] * P[1], xc[2] * P[0] - xc[0] * P[2],
-                                 xc[0] * P[1] - xc[1] * P[0]])
+                                 xc[0] * P[1] - xc[1] * P[0]])        # about the centre of mass
     om = solve_inertia(I, L)
     nn = nK.clamp(min=1.0)
     u = P / nn
@@ -198,16 +199,30 @@ def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick):
     num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
     tiny = torch.finfo(v.dtype).eps * 1e3 * (e_new.abs() + 1.0)
     lam = torch.where((den > tiny) & (num > 0), (num / den.clamp(min=tiny)).sqrt(), torch.ones_like(den))
-    # v'' = v' + (lambda - 1) (v' - u - omega x (r - xc)) for each colliding particle
-    g = [t.index_select(0, cs) for t in (lam, u[0], u[1], u[2], om[0], om[1], om[2], xc[0], xc[1], xc[2])]
-    c0, c1, c2 = rs[0] - g[7], rs[1] - g[8], rs[2] - g[9]
-    x0 = vn[0] - g[1] - (g[5] * c2 - g[6] * c1)
-    x1 = vn[1] - g[2] - (g[6] * c0 - g[4] * c2)
-    x2 = vn[2] - g[3] - (g[4] * c1 - g[5] * c0)
-    s = g[0] - 1.0
-    v[0].index_put_((idx,), vn[0] + s * x0)
-    v[1].index_put_((idx,), vn[1] + s * x1)
-    v[2].index_put_((idx,), vn[2] + s * x2)
+    ws.k.extended_restore_finish(v[0], v[1], v[2], idx, cs, rs[0], rs[1], rs[2],
+                                 [lam, u[0], u[1], u[2], om[0], om[1], om[2], xc[0], xc[1], xc[2]])
+
+
+def extended_restore_sums(out, cs, idx, v0, v1, v2, rs0, rs1, rs2, b0, b1, b2):
+    """restore_kinetic_energy, per colliding cell (slots cs of the particles idx): the sums of
+    r x v_old (3 rows), v_old (3) and |v'|^2 (1) into out (7 rows; v' = v at idx, v_old = b)."""
+    n0, n1, n2 = v0.index_select(0, idx), v1.index_select(0, idx), v2.index_select(0, idx)
+    vals = (rs1 * b2 - rs2 * b1, rs2 * b0 - rs0 * b2, rs0 * b1 - rs1 * b0, b0, b1, b2, n0 * n0 + n1 * n1 + n2 * n2)
+    for o, val in zip(out, vals):
+        o.index_add_(0, cs, val)
+
+
+def extended_restore_finish(v0, v1, v2, idx, cs, rs0, rs1, rs2, g):
+    """restore_kinetic_energy, per colliding particle: v'' = v' + (lambda - 1)(v' - u - omega x
+    (r - x_xi)), g = per-cell rows [lambda, u (3), omega (3), x_xi (3)] (idx holds each particle
+    once: a gather and a plain store)."""
+    lam, u0, u1, u2, o0, o1, o2, x0, x1, x2 = (t.index_select(0, cs) for t in g)
+    n0, n1, n2 = v0.index_select(0, idx), v1.index_select(0, idx), v2.index_select(0, idx)
+    c0, c1, c2 = rs0 - x0, rs1 - x1, rs2 - x2
+    s = lam - 1.0
+    v0.index_put_((idx,), n0 + s * (n0 - u0 - (o1 * c2 - o2 * c1)))
+    v1.index_put_((idx,), n1 + s * (n1 - u1 - (o2 * c0 - o0 * c2)))
+    v2.index_put_((idx,), n2 + s * (n2 - u2 - (o0 * c1 - o1 * c0)))
 
 
 def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probability: str = "bounded",
@@ -295,10 +310,11 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         table += omega + xc
     restore = angular_momentum and restore_kT
     if restore:
-        vold = torch.stack([v[d].index_select(0, idx) for d in range(3)])
+        vold = torch.empty(3, m, dtype=dtype, device=dev)
+        ws.k.gather_rows(list(vold.unbind(0)), idx, [v[0], v[1], v[2]])
     ws.k.extended_finish(v[0], v[1], v[2], idx, cs, ins, wns, mb, rs[0], rs[1], rs[2], table, angular_momentum)
     if restore:
-        restore_kinetic_energy(v, idx, cs, K, rs, nK, s3[2:5], s3[5:11], vold, omega)
+        restore_kinetic_energy(v, idx, cs, K, rs, nK, s3[2:5], s3[5:11], vold, omega, ws)
     return collides
 
 

@@ -489,10 +489,12 @@ class BounceBackRods(Operation):
         # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
         # moved by more than half its margin since it was built: it then still covers every
         # point within 0.25 a0 of every rod.
-        if getattr(sim, "_rod_occ", None) is None or sim._rod_reach() > 0.5 * sim._rod_occ.margin:
+        reach = None if getattr(sim, "_rod_occ", None) is None else sim._rod_reach()
+        if reach is None or reach > 0.5 * sim._rod_occ.margin:
             sim._rod_occ = sim._rod_occupancy()
             sim._rod_occ_pos, sim._rod_occ_axis = sim.rods.position.clone(), sim.rods.axis.clone()
-        reach = sim._rod_reach()
+            reach = 0.0
+        sim._rod_bb_reach = reach
         cap = sim._rod_occ.margin - reach      # farther than this from every rod not listed in its cell
         sim._rod_bb_ref = (sim.rods.position.clone(), sim.rods.axis.clone())
         # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
@@ -588,7 +590,8 @@ class RepairOverlaps(Operation):
     def __call__(self, sim):
         from engine.rods.coupling import repair_overlaps
         moved = sim._rod_motion(*sim._rod_bb_ref)    # sphere-centre motion in the MD
-        if sim._rod_reach() < 0.4 and moved <= sim._rod_skin:
+        # motion since the occupancy was built: at most its value at the bounce-back plus the MD's
+        if sim._rod_bb_reach + moved < 0.4 and moved <= sim._rod_skin:
             # only particles tested at the bounce-back and closer to a rod surface than the rods
             # moved can now be covered (fluid positions have not changed since; the others are
             # farther than the skin)

@@ -73,9 +73,21 @@ def wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon: float, radius: f
     fr = fs.view(nrod, nsph, 3)
     force = fr.sum(1)
     torque = torch.linalg.cross(lever, fr, dim=-1).sum(1)                    # eq. (3.18)
+    return force, torque, energy, r2min, _max_displacement2(x, x_ref, box, periodic)
+
+
+def _max_displacement2(x, x_ref, box, periodic):
+    """Largest squared displacement (minimum image) of the sphere centres x (S, 3) from x_ref."""
     d = _min_image(x - x_ref, box, periodic)
-    disp2 = dot3(d, d).max() if x.shape[0] else torch.zeros((), dtype=_ACC, device=pos.device)
-    return force, torque, energy, r2min, disp2
+    return dot3(d, d).max() if x.shape[0] else torch.zeros((), dtype=_ACC, device=x.device)
+
+
+def sphere_displacement2(pos, axis, offsets, x_ref, box, periodic):
+    """Largest squared displacement of the rods' sphere centres from x_ref (the Verlet list's
+    reference), one fixed-shape function (compiled with the run: 15 small eager operations cost
+    0.4 ms per step, measured)."""
+    x = (pos.to(_ACC).unsqueeze(1) + offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)).reshape(-1, 3)
+    return _max_displacement2(x, x_ref, box, periodic)
 
 
 def md_substeps(pos, axis, P, L, F, T, offsets, i, j, valid, x_ref, K: int, h: float, mass: float,
@@ -141,6 +153,7 @@ class FusedRodMD:
         self.redone = 0          # steps redone after the list went stale inside them
         self.last_min_pair_distance = float("inf")
         self._fn = torch.compile(md_substeps, dynamic=True) if compiled else md_substeps
+        self._disp = torch.compile(sphere_displacement2, dynamic=True) if compiled else sphere_displacement2
 
     @property
     def md_dt(self):
@@ -172,9 +185,8 @@ class FusedRodMD:
             return True
         if self._brute:
             return False
-        x = _spheres(pos, axis, self.shape)[0]
-        d = _min_image(x - self._x_ref, self.box, self.periodic)
-        return bool(dot3(d, d).max() > (0.25 * self.skin) ** 2)
+        d2 = self._disp(pos, axis, self._offsets_on(pos.device), self._x_ref, self.box, self.periodic)
+        return bool(d2 > (0.25 * self.skin) ** 2)
 
     def _nsph(self):
         return self.shape.interaction_offsets().shape[0] if self._offsets is None else self._offsets.shape[0]
