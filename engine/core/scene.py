@@ -265,8 +265,9 @@ class Observables:
 
 
 RNG_KINDS = ("auto", "torch", "counter")
-#: run.compile auto compiles runs of at least this many steps: twice the largest finite break-even
-#: of benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves)
+#: run.compile auto compiles runs of at least this many steps: 1.5 times the largest break-even of
+#: benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves; 19 757
+#: steps for the small slit with rods with an empty inductor cache, less with a warm one)
 COMPILE_AUTO_STEPS = 30000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
