@@ -212,12 +212,12 @@ def ghost_cut_cells(flag, lo, span, pos, ax, off, s, half: float, r_in: float, r
     flag.copy_(torch.where(valid & (dist < r_out) & (dist > r_in), 1, 0).to(torch.uint8))
 
 
-def rod_ghost_points(p0, p1, p2, clear, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
+def rod_ghost_points(p0, p1, p2, inside, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
                      L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float, n_max: float,
                      radius: float):
     """Candidate ghost points (eq. (3.16)): uniform points u in their shifted cells (corner rows
-    gathered by cell_of_pt, minus the grid shift s (3,)) in the lab frame, and their clearance from
-    their cell's rod (kernels.rod_clearance; negative inside, where the ghost is kept). pos, ax:
+    gathered by cell_of_pt, minus the grid shift s (3,)) in the lab frame, and inside (uint8) = 1
+    where the point lies in its cell's rod (kernels.rod_clearance < 0; the ghost is kept). pos, ax:
     rod centre and axis rows indexed by `rod` (the caller passes per-cell rows and cell_of_pt)."""
     x0 = corner[0].index_select(0, cell_of_pt) + u0 - s[0]
     x1 = corner[1].index_select(0, cell_of_pt) + u1 - s[1]
@@ -225,7 +225,8 @@ def rod_ghost_points(p0, p1, p2, clear, cell_of_pt, corner, u0, u1, u2, s, rod, 
     p0.copy_(x0)
     p1.copy_(x1)
     p2.copy_(x2)
-    clear.copy_(rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius))
+    c = rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius)
+    inside.copy_(torch.where(c < 0.0, 1, 0).to(torch.uint8))
 
 
 def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
@@ -233,11 +234,10 @@ def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
     not periodic), velocities = rigid motion of the rod at the ghost + the slip of its radial
     projection on the surface (engine.rods.squirmer.rod_surface_slip) + thermal noise; written into
     x, v (3, G)."""
-    r = pos.index_select(0, rod)
-    d = pts - r
-    for i in range(3):
-        if box[i]:
-            d[:, i] = d[:, i] - box[i] * torch.round(d[:, i] / box[i])
+    d = pts - pos.index_select(0, rod)
+    # minimum image, column by column, without writing into d (in-place column writes made the
+    # compiled function 30 % slower, measured)
+    d = torch.stack([d[:, i] - box[i] * torch.round(d[:, i] / box[i]) if box[i] else d[:, i] for i in range(3)], 1)
     e = axes.index_select(0, rod)
     w = omega.index_select(0, rod)
     rigid = vel.index_select(0, rod) + torch.linalg.cross(w, d, dim=-1)
@@ -245,7 +245,7 @@ def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
     for i in range(3):
         xi = pts[:, i]
         x[i].copy_(xi - box[i] * torch.floor(xi / box[i]) if box[i] else xi)
-        v[i].copy_(u[:, i])
+    v.copy_(u.T)
 
 
 def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: float, L0: float, L1: float,

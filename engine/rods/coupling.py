@@ -396,12 +396,12 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     flags = [1.0 if p else 0.0 for p in periodic]
     n = shape.n_spheres if shape.spacing else 1
     pts = torch.empty(3, P, dtype=dtype, device=device)
-    clear = torch.empty(P, dtype=dtype, device=device)
+    inside = torch.empty(P, dtype=torch.uint8, device=device)
     ct = corner.to(dtype).T.contiguous()
-    kern.rod_ghost_points(pts[0], pts[1], pts[2], clear, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
+    kern.rod_ghost_points(pts[0], pts[1], pts[2], inside, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
                           cell_of_pt, list(pos_q), list(ax_q), float(box[0]), float(box[1]), float(box[2]),
                           *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
-    keep = torch.nonzero(clear < 0).squeeze(1)
+    keep = torch.nonzero(inside).squeeze(1)
     G = int(keep.numel())
     pts, rod = pts.index_select(1, keep).T, rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
