@@ -117,6 +117,8 @@ def poisson_cell_points(n_cells: int, mean: float, dtype, device, gen, kernels=N
     instead of n_cells and no repeat_interleave. Cells and places come from `counter_rng` through
     the fused kernels (`uniform_cells`) when given, else from the torch generator; the count is
     always drawn with the generator. Returns (cell (P,) int64, u (3, P) in [0, 1))."""
+    if int(n_cells) >= 2 ** 31:          # uniform_cells' multiply-shift needs cell * 2^32 < 2^63
+        raise ValueError(f"poisson_cell_points: {n_cells} cells (at most 2^31 - 1)")
     total = float(mean) * int(n_cells)
     P = 0
     if total > 0:
