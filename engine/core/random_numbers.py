@@ -85,6 +85,11 @@ def uniform_pair(o0, o1, key):
 def uniform_rows(o0, o1, o2, key):
     """Fill three 1-D tensors with U[0, 1) numbers, number i from counters 2i, 2i+1 under `key`
     (32 bits each, in float32 for every dtype)."""
+    _uniform3(o0, o1, o2, key)
+
+
+def _uniform3(o0, o1, o2, key):
+    """uniform_rows; returns the second 64-bit draw, whose high 32 bits are left unused."""
     i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
     a = squares64(2 * i, key)
     b = squares64(2 * i + 1, key)
@@ -92,20 +97,15 @@ def uniform_rows(o0, o1, o2, key):
     o0.copy_((a & _M32).to(torch.float32) * s)
     o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
     o2.copy_((b & _M32).to(torch.float32) * s)
+    return b
 
 
 def uniform_cells(cell, o0, o1, o2, key, n_cells: int):
     """Points of a homogeneous Poisson process over n_cells equal cells, number i from counters
     2i, 2i+1 under `key`: cell (int64) uniform in [0, n_cells) from the high 32 bits of the second
     draw by multiply-shift (bias below n_cells / 2^32), o0..o2 = U[0, 1) positions inside the cell
-    (32 bits each, float32 as in `uniform_rows`)."""
-    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
-    a = squares64(2 * i, key)
-    b = squares64(2 * i + 1, key)
-    s = 2.0 ** -32
-    o0.copy_((a & _M32).to(torch.float32) * s)
-    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
-    o2.copy_((b & _M32).to(torch.float32) * s)
+    (32 bits each, the numbers of `uniform_rows`)."""
+    b = _uniform3(o0, o1, o2, key)
     cell.copy_((((b >> 32) & _M32) * n_cells) >> 32)
 
 

@@ -79,9 +79,7 @@ class RodOccupancy:
             self.k.ghost_cut_cells(flag, list(lo.T), list(span.T), list(positions.T), list(axes.T), list(off.T),
                                    torch.zeros(3, dtype=positions.dtype, device=dev), float(half), -1.0,
                                    shape.radius + 0.8661 + margin)
-        sel = torch.nonzero(flag.view(-1)).squeeze(1)
-        rod_id = sel // S
-        cells = lo.index_select(0, rod_id) + off.index_select(0, sel - rod_id * S)
+        rod_id, cells = _flagged_cells(flag, lo, off)
         valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
         for i, L in enumerate(self.dims):
             if periodic[i]:
@@ -349,11 +347,21 @@ def _box_offsets(sx, sy, sz, device):
     return _OFFSETS[key]
 
 
+def _flagged_cells(flag, lo, off):
+    """The cells that kernels.ghost_cut_cells flagged (flag (R, S) over the rods' boxes of cells
+    from lo (R, 3) at the offsets off (S, 3)): their rod (Q,) and integer cell (Q, 3)."""
+    S = flag.shape[1]
+    sel = torch.nonzero(flag.view(-1)).squeeze(1)
+    rod = sel // S
+    return rod, lo.index_select(0, rod) + off.index_select(0, sel - rod * S)
+
+
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
                     counter_rng=None):
     """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): a Poisson
     process of n0 points per cell over the shifted cells that the rod surface may cut
-    (random_numbers.poisson_cell_points), the points kept where the rod contains them (so the rod parts of cut cells are filled at density n0). Velocities: rigid motion +
+    (random_numbers.poisson_cell_points), the points kept where the rod contains them (so the rod
+    parts of cut cells are filled at density n0). Velocities: rigid motion +
     slip at the nearest surface point + Maxwell-Boltzmann noise. Uniform and normal draws come from
     `counter_rng` when given (fused kernels), else from the torch generator. Returns (x (3, G),
     v (3, G), rod index (G,))."""
@@ -381,10 +389,7 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     off = _box_offsets(sx, sy, sz, device)                                      # (S, 3)
     kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
                          list(off.T), s.view(3), float(half), waist - 0.8661, shape.radius + 0.8661)
-    sel = torch.nonzero(flag.view(-1)).squeeze(1)
-    rod_of_cell = sel // S
-    off = off.index_select(0, sel - rod_of_cell * S)
-    corner = lo.index_select(0, rod_of_cell) + off                                # (Q, 3) shifted cells
+    rod_of_cell, corner = _flagged_cells(flag, lo, off)                        # (Q, 3) shifted cells
     cell_of_pt, u = poisson_cell_points(corner.shape[0], n0, dtype, device, gen, kern, counter_rng)
     P = int(cell_of_pt.numel())
     # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);

@@ -44,9 +44,7 @@ def wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon: float, radius: f
     nrod, nsph = pos.shape[0], offsets.shape[0]
     rc = 2.0 * radius
     sigma = rc / 2.0 ** (1.0 / 6.0)                         # σ = 2R/2^{1/6}, thesis L3305
-    lever = offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)            # r_{i,c} = s_i ê
-    xs = pos.to(_ACC).unsqueeze(1) + lever                                  # (R, n, 3)
-    x = xs.reshape(-1, 3)
+    lever, x = _sphere_centres(pos, axis, offsets)
     dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
     r2 = dot3(dx, dx)
     m = valid & (r2 < rc * rc)
@@ -82,12 +80,17 @@ def _max_displacement2(x, x_ref, box, periodic):
     return dot3(d, d).max() if x.shape[0] else torch.zeros((), dtype=_ACC, device=x.device)
 
 
+def _sphere_centres(pos, axis, offsets):
+    """Levers r_{i,c} = s_i ê (R, n, 3) and sphere centres x (R n, 3) in the accumulation dtype."""
+    lever = offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)            # r_{i,c} = s_i ê
+    return lever, (pos.to(_ACC).unsqueeze(1) + lever).reshape(-1, 3)
+
+
 def sphere_displacement2(pos, axis, offsets, x_ref, box, periodic):
     """Largest squared displacement of the rods' sphere centres from x_ref (the Verlet list's
     reference), one fixed-shape function (compiled with the run: 15 small eager operations cost
     0.4 ms per step, measured)."""
-    x = (pos.to(_ACC).unsqueeze(1) + offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)).reshape(-1, 3)
-    return _max_displacement2(x, x_ref, box, periodic)
+    return _max_displacement2(_sphere_centres(pos, axis, offsets)[1], x_ref, box, periodic)
 
 
 def md_substeps(pos, axis, P, L, F, T, offsets, i, j, valid, x_ref, K: int, h: float, mass: float,
