@@ -20,7 +20,7 @@ import types
 import torch
 
 from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
-from engine.rods.squirmer import rod_surface_slip
+from engine.rods.squirmer import rod_surface_slip_rows
 from engine.rods.coupling import rod_bounce_hits, rod_repair_hits  # noqa: F401  (kernels of the rod coupling)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
@@ -230,22 +230,25 @@ def rod_ghost_points(p0, p1, p2, inside, cell_of_pt, corner, u0, u1, u2, s, rod,
 
 
 def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
-    """Kept ghosts (eq. (3.16)): positions pts (G, 3) folded into the periodic box (box[i] = 0:
-    not periodic), velocities = rigid motion of the rod at the ghost + the slip of its radial
-    projection on the surface (engine.rods.squirmer.rod_surface_slip) + thermal noise; written into
-    x, v (3, G)."""
-    d = pts - pos.index_select(0, rod)
-    # minimum image, column by column, without writing into d (in-place column writes made the
-    # compiled function 30 % slower, measured)
-    d = torch.stack([d[:, i] - box[i] * torch.round(d[:, i] / box[i]) if box[i] else d[:, i] for i in range(3)], 1)
-    e = axes.index_select(0, rod)
-    w = omega.index_select(0, rod)
-    rigid = vel.index_select(0, rod) + torch.linalg.cross(w, d, dim=-1)
-    u = rigid + rod_surface_slip(d, torch.zeros_like(d), e, shape) + noise
+    """Kept ghosts (eq. (3.16)): positions pts folded into the periodic box (box[i] = 0: not
+    periodic), velocities = rigid motion of the rod at the ghost + the slip of its radial
+    projection on the surface (engine.rods.squirmer.rod_surface_slip_rows) + thermal noise; written
+    into x, v. Every vector is 3 rows: x, v, pts, noise of the G ghosts, pos, axes, vel, omega of
+    the rods (gathered by `rod`); (G, 3) columns compiled to 3-wide masked vector loops, 3x slower
+    (measured)."""
+    d, e, w, u = [], [], [], []
     for i in range(3):
-        xi = pts[:, i]
-        x[i].copy_(xi - box[i] * torch.floor(xi / box[i]) if box[i] else xi)
-    v.copy_(u.T)
+        di = pts[i] - pos[i].index_select(0, rod)
+        d.append(di - box[i] * torch.round(di * (1.0 / box[i])) if box[i] else di)     # minimum image
+        e.append(axes[i].index_select(0, rod))
+        w.append(omega[i].index_select(0, rod))
+        u.append(vel[i].index_select(0, rod))
+    slip = rod_surface_slip_rows(d, e, shape)
+    rigid = (w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0])   # w x d
+    for i in range(3):
+        v[i].copy_(u[i] + rigid[i] + slip[i] + noise[i])
+        xi = pts[i]
+        x[i].copy_(xi - box[i] * torch.floor(xi * (1.0 / box[i])) if box[i] else xi)
 
 
 def rod_ghost_impulse(out, x0, x1, x2, b0, b1, b2, a0, a1, a2, rod, pos, mass: float, L0: float, L1: float,

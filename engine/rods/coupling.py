@@ -27,7 +27,7 @@ import torch
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import poisson_cell_points
 from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
-from engine.rods.squirmer import rod_surface_slip
+from engine.rods.squirmer import rod_surface_slip_rows
 from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
 
@@ -197,33 +197,100 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
     return rod, clear
 
 
-def surface_velocity(points, rod, positions, axes, velocity, omega, shape: RodShape, box, periodic):
-    """Velocity of the rod surface at points (P, 3) of rods `rod` (P,): V + w x (x - r) + v_s."""
-    r = positions.index_select(0, rod)
-    d = _min_image(points - r, box, periodic)
-    u = velocity.index_select(0, rod) + torch.linalg.cross(omega.index_select(0, rod), d, dim=-1)
-    return u + rod_surface_slip(d, torch.zeros_like(d), axes.index_select(0, rod), shape)
+def _min_image_row(d, L: float, periodic: bool):
+    """Minimum image of one separation row."""
+    return d - L * torch.round(d * (1.0 / L)) if periodic else d
 
 
-def _entry_time(x_old, v, rod, positions, axes, shape: RodShape, box, periodic, dt):
+def _rod_rows(t, rod):
+    """Rows (3 of H) of the per-rod vectors t (R, 3) at the rods `rod` (H,)."""
+    return [t[:, k].index_select(0, rod) for k in range(3)]
+
+
+def _entry_time(x_old, v, r, e, shape: RodShape, box, periodic, dt: float):
     """Time after x_old at which the straight path x_old + v t first enters the union of the
-    rod's spheres (ray-sphere intersections with all N_sq spheres; the rod is at rest during
-    the streaming step). Returns t in [0, dt]."""
-    n = shape.n_spheres
-    offs = shape.offsets(x_old.dtype, x_old.device)                        # (n,)
-    r = positions.index_select(0, rod)
-    e = axes.index_select(0, rod)
-    d0 = _min_image(x_old - r, box, periodic)                              # (P, 3)
-    rel = d0.unsqueeze(1) - offs.view(1, n, 1) * e.unsqueeze(1)            # (P, n, 3)
-    b = dot3(rel, v.unsqueeze(1))
-    a = dot3(v, v).clamp(min=1e-30).unsqueeze(1)
-    c = dot3(rel, rel) - shape.radius ** 2
-    disc = b * b - a * c
-    t = (-b - torch.sqrt(disc.clamp(min=0))) / a                            # first root
-    ok = (disc >= 0) & (t <= dt) & ((t >= 0) | (c <= 0))
-    t = torch.where(ok, t.clamp(min=0), torch.full_like(t, float("inf")))
-    tmin = t.min(1).values
+    rod's spheres (ray-sphere intersections with all N_sq spheres; the rod, centre r and axis e,
+    is at rest during the streaming step). Vectors are 3 rows of the H points. Returns t in [0, dt]."""
+    d0 = [_min_image_row(x_old[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]   # from rod centre
+    a = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).clamp(min=1e-30)
+    tmin = None
+    for off in shape.offsets_list:                    # ray-sphere intersection with each sphere
+        rel = [d0[k] - off * e[k] for k in range(3)]
+        b = rel[0] * v[0] + rel[1] * v[1] + rel[2] * v[2]
+        c = rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2] - shape.radius ** 2
+        disc = b * b - a * c
+        t = (-b - torch.sqrt(disc.clamp(min=0))) / a                        # first root
+        ok = (disc >= 0) & (t <= dt) & ((t >= 0) | (c <= 0))
+        t = torch.where(ok, t.clamp(min=0), torch.full_like(t, float("inf")))
+        tmin = t if tmin is None else torch.minimum(tmin, t)
     return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
+
+
+def _bounce_at(xs, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL):
+    """Bounce-back at surface points xs (3 rows) of rods `rod` (centres r, axes e: rows at the
+    points; vel, omega (R, 3)), eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the momentum change
+    m (v - v') and its torque about the rod centre are added to dP, dL. Returns the rows of v'."""
+    d = [_min_image_row(xs[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]     # arm x - r
+    V, w = _rod_rows(vel, rod), _rod_rows(omega, rod)
+    slip = rod_surface_slip_rows(d, e, shape)
+    rigid = (w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0])
+    vn = [2.0 * (V[k] + rigid[k] + slip[k]) - vp[k] for k in range(3)]
+    imp = [mass * (vp[k] - vn[k]) for k in range(3)]                      # momentum given to the rod
+    dP.index_add_(0, rod, torch.stack(imp, 1))
+    dL.index_add_(0, rod, torch.stack((d[1] * imp[2] - d[2] * imp[1], d[2] * imp[0] - d[0] * imp[2],
+                                       d[0] * imp[1] - d[1] * imp[0]), 1))
+    return vn
+
+
+def _folded(x, box, periodic):
+    """Position rows folded into the periodic box (clamped into a slit), as one (3, H) tensor."""
+    return torch.stack([torch.remainder(x[k], box[k]) if periodic[k] else x[k].clamp(0.0, box[k])
+                        for k in range(3)], 0)
+
+
+def _rigid_velocities(momentum, angular_momentum, axis, M: float, I_perp: float, I_par: float):
+    """V = P / M and w (rigid_body.angular_velocity) of the rods."""
+    from engine.rods.rigid_body import angular_velocity
+    return momentum / M, angular_velocity(angular_momentum, axis, I_perp, I_par)
+
+
+def rod_bounce_hits(x, v, idx, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
+                    dt: float, box, periodic, shape: RodShape):
+    """Bounce-back of the fluid particles idx (H,) found inside the rods `rod` (x, v: (3, N)),
+    eq. (3.15), as one fixed-shape function (a few loops with run.compile, engine.core.kernels):
+    the entry point on the particle's straight path of the last streaming step (_entry_time),
+    the bounce there, the rest of dt streamed with the new velocity. The rods' momentum and
+    angular-momentum changes are added to dP, dL (R, 3). Vectors of the particles are rows (3-wide
+    columns compiled to masked vector loops, measured slower). Returns the new (x, v) (3, H),
+    x folded into the box."""
+    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
+    r, e = _rod_rows(pos, rod), _rod_rows(ax, rod)
+    vp = [v[k].index_select(0, idx) for k in range(3)]
+    x_old = [x[k].index_select(0, idx) - vp[k] * dt for k in range(3)]
+    t = _entry_time(x_old, vp, r, e, shape, box, periodic, dt)
+    xc = [x_old[k] + vp[k] * t for k in range(3)]
+    vn = _bounce_at(xc, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL)
+    return _folded([xc[k] + vn[k] * (dt - t) for k in range(3)], box, periodic), torch.stack(vn, 0)
+
+
+def rod_repair_hits(x, v, idx, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
+                    eps: float, box, periodic, shape: RodShape):
+    """Fluid particles idx (H,) found inside the rods `rod` after the MD moved radially out of
+    their nearest sphere onto the surface (+eps) and bounced there (eq. (3.15)), as one
+    fixed-shape function; momentum to dP, dL as in `rod_bounce_hits`. Returns the new (x, v) (3, H)."""
+    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
+    r, e = _rod_rows(pos, rod), _rod_rows(ax, rod)
+    xp = [x[k].index_select(0, idx) for k in range(3)]
+    d = [_min_image_row(xp[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]
+    sk = (nearest_sphere_index(d[0] * e[0] + d[1] * e[1] + d[2] * e[2], shape).to(d[0].dtype)
+          - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
+    rel = [d[k] - sk * e[k] for k in range(3)]                       # from the nearest sphere centre
+    dist = torch.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
+    f = (shape.radius + eps) / dist.clamp(min=1e-12) - 1.0
+    xn = [xp[k] + rel[k] * f for k in range(3)]
+    vn = _bounce_at(xn, [v[k].index_select(0, idx) for k in range(3)], rod, mass, r, e, vel, omega, shape,
+                    box, periodic, dP, dL)
+    return _folded(xn, box, periodic), torch.stack(vn, 0)
 
 
 def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance=False):
@@ -245,70 +312,15 @@ def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance
     return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit)
 
 
-def _bounce_at(xs, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL):
-    """Bounce-back at surface points xs, eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the
-    momentum change m (v - v') and its torque about the rod centre are added to dP, dL."""
-    us = surface_velocity(xs, rod, pos, ax, vel, omega, shape, box, periodic)
-    vn = -vp + 2.0 * us
-    impulse = mass * (vp - vn)                                           # momentum given to the rod
-    arm = _min_image(xs - pos.index_select(0, rod), box, periodic)
-    dP.index_add_(0, rod, impulse)
-    dL.index_add_(0, rod, torch.linalg.cross(arm, impulse, dim=-1))
-    return vn
-
-
-def _folded(xn, box, periodic):
-    """Positions (P, 3) folded into the periodic box (clamped into a slit)."""
-    cols = []
-    for i in range(3):
-        c = xn[:, i]
-        cols.append(torch.remainder(c, box[i]) if periodic[i] else c.clamp(0.0, box[i]))
-    return torch.stack(cols, 1)
-
-
-def _rigid_velocities(momentum, angular_momentum, axis, M: float, I_perp: float, I_par: float):
-    """V = P / M and w (rigid_body.angular_velocity) of the rods."""
-    from engine.rods.rigid_body import angular_velocity
-    return momentum / M, angular_velocity(angular_momentum, axis, I_perp, I_par)
-
-
-def rod_bounce_hits(xp, vp, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
-                    dt: float, box, periodic, shape: RodShape):
-    """Bounce-back of the fluid particles found inside rods (positions xp, velocities vp (H, 3),
-    their rods `rod`), eq. (3.15), as one fixed-shape function (a few loops with run.compile,
-    engine.core.kernels): the entry point on the particle's straight path of the last streaming
-    step (_entry_time), the bounce there, the rest of dt streamed with the new velocity. The rods'
-    momentum and angular-momentum changes are added to dP, dL (R, 3). Returns the new (x, v) (H, 3),
-    x folded into the box."""
-    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
-    x_old = xp - vp * dt
-    t = _entry_time(x_old, vp, rod, pos, ax, shape, box, periodic, dt)
-    xc = x_old + vp * t.unsqueeze(1)
-    vn = _bounce_at(xc, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL)
-    return _folded(xc + vn * (dt - t).unsqueeze(1), box, periodic), vn
-
-
-def rod_repair_hits(xp, vp, rod, pos, ax, P, L, M: float, I_perp: float, I_par: float, dP, dL, mass: float,
-                    eps: float, box, periodic, shape: RodShape):
-    """Fluid particles found inside rods after the MD (xp, vp (H, 3), rods `rod`) moved radially out
-    of their nearest sphere onto the surface (+eps) and bounced there (eq. (3.15)), as one
-    fixed-shape function; momentum to dP, dL as in `rod_bounce_hits`. Returns the new (x, v)."""
-    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
-    rel, dist, _ = sphere_centre_of(xp, rod, pos, ax, shape, box, periodic)
-    xn = xp + rel * ((shape.radius + eps) / dist.clamp(min=1e-12) - 1.0).unsqueeze(1)
-    vn = _bounce_at(xn, vp, rod, mass, pos, ax, vel, omega, shape, box, periodic, dP, dL)
-    return _folded(xn, box, periodic), vn
-
-
 def _rod_state_args(rods):
     return (rods.position, rods.axis, rods.momentum, rods.angular_momentum, float(rods.mass),
             float(rods.I_perp), float(rods.I_par))
 
 
 def _store(x, v, idx, xn, vn):
-    """Write moved particles (xn, vn (P, 3), folded into the box) back into x, v (3, N)."""
-    x[:, idx] = xn.T
-    v[:, idx] = vn.T
+    """Write moved particles (xn, vn (3, P), folded into the box) back into x, v (3, N)."""
+    x.index_copy_(1, idx, xn)
+    v.index_copy_(1, idx, vn)
 
 
 def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
@@ -325,7 +337,7 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     if idx.numel() == 0:
         return dP, dL, 0, (near, clear)
     clear.masked_fill_(clear < 0, 0.0)       # the bounced particles sit next to the surface
-    xn, vn = occupancy.k.rod_bounce_hits(xp, _columns(v, idx), rod, *_rod_state_args(rods), dP, dL, float(mass),
+    xn, vn = occupancy.k.rod_bounce_hits(x, v, idx, rod, *_rod_state_args(rods), dP, dL, float(mass),
                                          float(dt), tuple(float(b) for b in box), tuple(periodic), shape)
     _store(x, v, idx, xn, vn)
     return dP, dL, int(idx.numel()), (near, clear)
@@ -408,7 +420,7 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
                           *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
     keep = torch.nonzero(inside).squeeze(1)
     G = int(keep.numel())
-    pts, rod = pts.index_select(1, keep).T, rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
+    pts, rod = pts.index_select(1, keep), rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     noise = torch.empty(3, G, dtype=dtype, device=device)
@@ -420,8 +432,8 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     x_g = torch.empty(3, G, dtype=dtype, device=device)
     v_g = torch.empty(3, G, dtype=dtype, device=device)
     pbox = tuple(float(box[i]) if periodic[i] else 0.0 for i in range(3))
-    kern.rod_ghost_state(x_g, v_g, pts, rod, rods.position, e, rods.velocity, rods.angular_velocity,
-                         noise.T, pbox, shape)
+    kern.rod_ghost_state(list(x_g), list(v_g), list(pts), rod, list(rods.position.T), list(e.T),
+                         list(rods.velocity.T), list(rods.angular_velocity.T), list(noise), pbox, shape)
     return x_g, v_g, rod
 
 
@@ -456,7 +468,7 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
         idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
         if idx.numel() == 0:
             return dP, dL, total, 0
-        xn, vn = occupancy.k.rod_repair_hits(pts, _columns(v, idx), rod, *_rod_state_args(rods), dP, dL,
+        xn, vn = occupancy.k.rod_repair_hits(x, v, idx, rod, *_rod_state_args(rods), dP, dL,
                                              float(mass), float(eps), tuple(float(b) for b in box),
                                              tuple(periodic), shape)
         _store(x, v, idx, xn, vn)

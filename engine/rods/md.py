@@ -36,64 +36,89 @@ from engine.core.operation import Operation
 PAIR_BLOCK = 512         # the padded pair list grows in blocks (few distinct compiled shapes)
 
 
-def wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon: float, radius: float, box, periodic,
+def wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon: float, radius: float, box, periodic,
                       walls: bool, x_ref):
     """WCA forces and torques on the rods (R, 3) in the accumulation dtype, energy, the smallest
     squared distance of an interacting pair, and the largest squared sphere displacement from
-    `x_ref`. Pairs (i, j) with `valid` false are padding."""
-    nrod, nsph = pos.shape[0], offsets.shape[0]
+    `x_ref`. Pairs (i, j) with `valid` false are padding; spheres = (rod, offset) of every
+    sphere (S,) (`sphere_table`). The pair terms work on one 1-D row per vector component (sphere
+    centres, separations, forces), gathered through the sphere table: compiled, (P, 3) tensors
+    became 3-wide masked vector loops, and centres computed as an (R, n) reshape an integer
+    modulo per gathered value (measured, see FusedRodMD)."""
+    nrod = pos.shape[0]
+    nsph = spheres[1].shape[0] // max(nrod, 1)
     rc = 2.0 * radius
     sigma = rc / 2.0 ** (1.0 / 6.0)                         # σ = 2R/2^{1/6}, thesis L3305
-    lever, x = _sphere_centres(pos, axis, offsets)
-    dx = _min_image(x.index_select(0, i) - x.index_select(0, j), box, periodic)
-    r2 = dot3(dx, dx)
+    x = _sphere_rows(pos, axis, spheres)
+    d = [x[k].index_select(0, i) - x[k].index_select(0, j) for k in range(3)]
+    d = [d[k] - float(box[k]) * torch.round(d[k] * (1.0 / float(box[k]))) if periodic[k] else d[k]
+         for k in range(3)]
+    r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
     m = valid & (r2 < rc * rc)
     r2s = torch.where(m, r2, torch.full_like(r2, rc * rc))
     v, f = wca_energy_force(r2s, epsilon, sigma)
     v = torch.where(m, v, torch.zeros_like(v))
     f = torch.where(m, f, torch.zeros_like(f))
-    fij = f.unsqueeze(-1) * dx                                               # force on i from j
-    fs = torch.zeros_like(x).index_add(0, i, fij).index_add(0, j, -fij)
+    # force on sphere i from j: f (x_i - x_j), eq. (3.17); -that on j
+    fs = [torch.zeros_like(x[k]).index_add(0, i, f * d[k]).index_add(0, j, -(f * d[k])) for k in range(3)]
     energy = v.sum()
     r2min = torch.where(m, r2, torch.full_like(r2, float("inf"))).min() if r2.numel() else \
         torch.tensor(float("inf"), dtype=_ACC, device=pos.device)
     if walls:
         Lz = float(box[2])
         sw = radius / 2.0 ** (1.0 / 6.0)                 # wall contact (cut-off) at h = R
-        fz = torch.zeros_like(x[:, 2])
-        for h, sign in ((x[:, 2], 1.0), (Lz - x[:, 2], -1.0)):
+        fz = torch.zeros_like(x[2])
+        for h, sign in ((x[2], 1.0), (Lz - x[2], -1.0)):
             mw = h < radius
             hs = torch.where(mw, h, torch.full_like(h, radius))
             vw, fw = wca_energy_force(hs * hs, epsilon, sw)
             energy = energy + torch.where(mw, vw, torch.zeros_like(vw)).sum()
             fz = fz + torch.where(mw, sign * fw * hs, torch.zeros_like(fw))
-        fs = torch.cat((fs[:, :2], fz.unsqueeze(1)), 1)
-    fr = fs.view(nrod, nsph, 3)
-    force = fr.sum(1)
-    torque = torch.linalg.cross(lever, fr, dim=-1).sum(1)                    # eq. (3.18)
+        fs[2] = fz
+    force = torch.stack([fk.view(nrod, nsph).sum(1) for fk in fs], 1)
+    # eq. (3.18): torque = sum_c (s_c e) x f_c = e x sum_c s_c f_c
+    moment = torch.stack([(fk * spheres[1]).view(nrod, nsph).sum(1) for fk in fs], 1)
+    torque = torch.linalg.cross(axis.to(_ACC), moment, dim=-1)
     return force, torque, energy, r2min, _max_displacement2(x, x_ref, box, periodic)
 
 
 def _max_displacement2(x, x_ref, box, periodic):
-    """Largest squared displacement (minimum image) of the sphere centres x (S, 3) from x_ref."""
-    d = _min_image(x - x_ref, box, periodic)
-    return dot3(d, d).max() if x.shape[0] else torch.zeros((), dtype=_ACC, device=x.device)
+    """Largest squared displacement (minimum image) of the sphere centres x (3 rows of S) from
+    x_ref (S, 3)."""
+    if x[0].shape[0] == 0:
+        return torch.zeros((), dtype=_ACC, device=x[0].device)
+    d2 = None
+    for k in range(3):
+        dk = x[k] - x_ref[:, k]
+        if periodic[k]:
+            dk = dk - float(box[k]) * torch.round(dk * (1.0 / float(box[k])))
+        d2 = dk * dk if d2 is None else d2 + dk * dk
+    return d2.max()
 
 
-def _sphere_centres(pos, axis, offsets):
-    """Levers r_{i,c} = s_i ê (R, n, 3) and sphere centres x (R n, 3) in the accumulation dtype."""
-    lever = offsets.view(1, -1, 1) * axis.to(_ACC).unsqueeze(1)            # r_{i,c} = s_i ê
-    return lever, (pos.to(_ACC).unsqueeze(1) + lever).reshape(-1, 3)
+def sphere_table(nrod: int, offsets):
+    """The rod (S,) and axial offset s_c (S,) of every sphere, S = nrod n: sphere c of rod r at
+    r n + c, as steric._spheres."""
+    n = offsets.shape[0]
+    return (torch.arange(nrod, device=offsets.device).repeat_interleave(n), offsets.repeat(nrod))
 
 
-def sphere_displacement2(pos, axis, offsets, x_ref, box, periodic):
+def _sphere_rows(pos, axis, spheres):
+    """Sphere centres x = r + s_c e (eq. (3.18)) of all rods as 3 rows of S in the accumulation
+    dtype (spheres: `sphere_table`)."""
+    rod, off = spheres
+    return [pos[:, k].to(_ACC).index_select(0, rod) + off * axis[:, k].to(_ACC).index_select(0, rod)
+            for k in range(3)]
+
+
+def sphere_displacement2(pos, axis, spheres, x_ref, box, periodic):
     """Largest squared displacement of the rods' sphere centres from x_ref (the Verlet list's
     reference), one fixed-shape function (compiled with the run: 15 small eager operations cost
     0.4 ms per step, measured)."""
-    return _max_displacement2(_sphere_centres(pos, axis, offsets)[1], x_ref, box, periodic)
+    return _max_displacement2(_sphere_rows(pos, axis, spheres), x_ref, box, periodic)
 
 
-def md_substeps(pos, axis, P, L, F, T, offsets, i, j, valid, x_ref, K: int, h: float, mass: float,
+def md_substeps(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: float, mass: float,
                 I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
                 harmonic):
     """K kick-drift-kick substeps of length h (eqs. (3.20)-(3.23)); F, T: forces at the start.
@@ -111,7 +136,7 @@ def md_substeps(pos, axis, P, L, F, T, offsets, i, j, valid, x_ref, K: int, h: f
         ang = L.norm(dim=-1) * (h / I_perp)                                  # eq. (3.22)
         e = rotate_about(axis, L, ang)
         axis = e / e.norm(dim=-1, keepdim=True)
-        f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, offsets, i, j, valid, epsilon, radius, box,
+        f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon, radius, box,
                                                     periodic, walls, x_ref)
         F, T = f.to(dtype), t.to(dtype)
         if harmonic is not None:
@@ -188,17 +213,20 @@ class FusedRodMD:
             return True
         if self._brute:
             return False
-        d2 = self._disp(pos, axis, self._offsets_on(pos.device), self._x_ref, self.box, self.periodic)
+        d2 = self._disp(pos, axis, self._spheres_on(pos), self._x_ref, self.box, self.periodic)
         return bool(d2 > (0.25 * self.skin) ** 2)
 
     def _nsph(self):
         return self.shape.interaction_offsets().shape[0] if self._offsets is None else self._offsets.shape[0]
 
-    def _offsets_on(self, device):
-        """The spheres' axial offsets in the accumulation dtype, built once per device (not per step)."""
-        if self._offsets is None or self._offsets.device != torch.device(device):
-            self._offsets = self.shape.interaction_offsets(_ACC, device)
-        return self._offsets
+    def _spheres_on(self, pos):
+        """The sphere table (`sphere_table`) in the accumulation dtype, built once per device and
+        rod count (not per step)."""
+        if self._offsets is None or self._offsets.device != pos.device or \
+                self._spheres[0].shape[0] != pos.shape[0] * self._offsets.shape[0]:
+            self._offsets = self.shape.interaction_offsets(_ACC, pos.device)
+            self._spheres = sphere_table(pos.shape[0], self._offsets)
+        return self._spheres
 
     def step(self, state):
         """Advance `state` (engine.rods.rigid_body.RodState) by one MPCD step dt."""
@@ -224,8 +252,7 @@ class FusedRodMD:
         return state
 
     def _initial_forces(self, state):
-        offsets = self._offsets_on(state.position.device)
-        f, t, e, _, _ = wca_forces_masked(state.position, state.axis, offsets, *self._pairs, self.epsilon,
+        f, t, e, _, _ = wca_forces_masked(state.position, state.axis, self._spheres_on(state.position), *self._pairs, self.epsilon,
                                           self.shape.radius, self.box, self.periodic, self.walls, self._x_ref)
         F, T = f.to(state.position.dtype), t.to(state.position.dtype)
         if self.harmonic is not None:
@@ -238,9 +265,8 @@ class FusedRodMD:
     def _run(self, state):
         if state.force is None:
             self._initial_forces(state)
-        offsets = self._offsets_on(state.position.device)
         return self._fn(state.position, state.axis, state.momentum, state.angular_momentum, state.force,
-                        state.torque, offsets, *self._pairs, self._x_ref, self.substeps, self.md_dt,
+                        state.torque, self._spheres_on(state.position), *self._pairs, self._x_ref, self.substeps, self.md_dt,
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
                         self.periodic, self.walls, self.constraint is not None, self.harmonic)
 

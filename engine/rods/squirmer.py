@@ -20,14 +20,23 @@ import torch
 
 from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
 
-__all__ = ["sphere_slip", "rod_envelope", "rod_surface_slip", "minimum_image"]
+__all__ = ["sphere_slip", "sphere_slip_rows", "rod_envelope", "rod_surface_slip", "rod_surface_slip_rows",
+           "minimum_image"]
 
 
 def sphere_slip(xhat: torch.Tensor, e: torch.Tensor, B1, beta=0.0) -> torch.Tensor:
     """Squirmer slip v_s = B1 (1 + β ê·x̂)[(ê·x̂) x̂ − ê] for (…, 3) tensors (broadcasting)."""
-    c = (e * xhat).sum(-1, keepdim=True)  # ê·x̂ = cos θ
+    xhat, e = torch.broadcast_tensors(xhat, e)
+    return torch.stack(sphere_slip_rows(xhat.unbind(-1), e.unbind(-1), B1, beta), -1)
+
+
+def sphere_slip_rows(xhat, e, B1, beta=0.0, envelope=1.0):
+    """`sphere_slip` on 3 rows per vector (x̂, ê: sequences of 3 tensors), times `envelope`
+    (the rod's pusher/puller factor, or 1): the form the fused kernels use."""
+    c = xhat[0] * e[0] + xhat[1] * e[1] + xhat[2] * e[2]  # ê·x̂ = cos θ
     # physics.md sec. 2; paper 4 eq. (1), thesis L9230 (β = 0 there)
-    return B1 * (1.0 + beta * c) * (c * xhat - e)
+    amp = B1 * (1.0 + beta * c) * envelope
+    return [amp * (c * xhat[k] - e[k]) for k in range(3)]
 
 
 def rod_envelope(s: torch.Tensor, chi, length) -> torch.Tensor:
@@ -61,13 +70,18 @@ def rod_surface_slip(points: torch.Tensor, rod_centre: torch.Tensor, e: torch.Te
     ``box``: periodic lengths for the minimum image of x − r (see :func:`minimum_image`).
     """
     x = minimum_image(points - rod_centre, box)          # x* from the rod centre
-    s = dot3(x, e)                                       # x*·ê
+    x, e = torch.broadcast_tensors(x, e)
+    return torch.stack(rod_surface_slip_rows(x.unbind(-1), e.unbind(-1), shape), -1)
+
+
+def rod_surface_slip_rows(x, e, shape: RodShape):
+    """`rod_surface_slip` on 3 rows per vector: x = x* (points from the rod centre, minimum image
+    taken) and the unit axis e, sequences of 3 tensors; returns the 3 rows of the slip."""
+    s = x[0] * e[0] + x[1] * e[1] + x[2] * e[2]          # x*·ê
     k = nearest_sphere_index(s, shape)
     n = shape.n_spheres
-    sk = (k.to(points.dtype) - 0.5 * (n - 1)) * shape.spacing
-    rel = x - sk.unsqueeze(-1) * e                       # from the owning sphere centre
-    xhat = rel / norm3(rel).unsqueeze(-1).clamp_min(torch.finfo(points.dtype).tiny)
-    vs = sphere_slip(xhat, e, shape.B1, shape.beta)
-    if shape.chi != 0.0:
-        vs = vs * rod_envelope(s, shape.chi, shape.length).unsqueeze(-1)
-    return vs
+    sk = (k.to(s.dtype) - 0.5 * (n - 1)) * shape.spacing
+    rel = [x[i] - sk * e[i] for i in range(3)]           # from the owning sphere centre
+    inv = 1.0 / torch.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2]).clamp_min(torch.finfo(s.dtype).tiny)
+    env = rod_envelope(s, shape.chi, shape.length) if shape.chi != 0.0 else 1.0
+    return sphere_slip_rows([r * inv for r in rel], e, shape.B1, shape.beta, env)
