@@ -21,6 +21,7 @@ import torch
 
 from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
 from engine.rods.squirmer import rod_surface_slip_rows
+from engine.rods.geometry import min_image_row
 from engine.rods.coupling import rod_bounce_hits, rod_repair_hits  # noqa: F401  (kernels of the rod coupling)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
@@ -238,8 +239,7 @@ def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
     (measured)."""
     d, e, w, u = [], [], [], []
     for i in range(3):
-        di = pts[i] - pos[i].index_select(0, rod)
-        d.append(di - box[i] * torch.round(di * (1.0 / box[i])) if box[i] else di)     # minimum image
+        d.append(min_image_row(pts[i] - pos[i].index_select(0, rod), box[i], bool(box[i])))
         e.append(axes[i].index_select(0, rod))
         w.append(omega[i].index_select(0, rod))
         u.append(vel[i].index_select(0, rod))

@@ -26,7 +26,7 @@ import torch
 
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import poisson_cell_points
-from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
+from engine.rods.geometry import RodShape, dot3, min_image_row, nearest_sphere_index, norm3
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
@@ -197,11 +197,6 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
     return rod, clear
 
 
-def _min_image_row(d, L: float, periodic: bool):
-    """Minimum image of one separation row."""
-    return d - L * torch.round(d * (1.0 / L)) if periodic else d
-
-
 def _rod_rows(t, rod):
     """Rows (3 of H) of the per-rod vectors t (R, 3) at the rods `rod` (H,)."""
     return [t[:, k].index_select(0, rod) for k in range(3)]
@@ -211,7 +206,7 @@ def _entry_time(x_old, v, r, e, shape: RodShape, box, periodic, dt: float):
     """Time after x_old at which the straight path x_old + v t first enters the union of the
     rod's spheres (ray-sphere intersections with all N_sq spheres; the rod, centre r and axis e,
     is at rest during the streaming step). Vectors are 3 rows of the H points. Returns t in [0, dt]."""
-    d0 = [_min_image_row(x_old[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]   # from rod centre
+    d0 = [min_image_row(x_old[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]   # from rod centre
     a = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).clamp(min=1e-30)
     tmin = None
     for off in shape.offsets_list:                    # ray-sphere intersection with each sphere
@@ -230,7 +225,7 @@ def _bounce_at(xs, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL
     """Bounce-back at surface points xs (3 rows) of rods `rod` (centres r, axes e: rows at the
     points; vel, omega (R, 3)), eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the momentum change
     m (v - v') and its torque about the rod centre are added to dP, dL. Returns the rows of v'."""
-    d = [_min_image_row(xs[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]     # arm x - r
+    d = [min_image_row(xs[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]     # arm x - r
     V, w = _rod_rows(vel, rod), _rod_rows(omega, rod)
     slip = rod_surface_slip_rows(d, e, shape)
     rigid = (w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0])
@@ -281,7 +276,7 @@ def rod_repair_hits(x, v, idx, rod, pos, ax, P, L, M: float, I_perp: float, I_pa
     vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
     r, e = _rod_rows(pos, rod), _rod_rows(ax, rod)
     xp = [x[k].index_select(0, idx) for k in range(3)]
-    d = [_min_image_row(xp[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]
+    d = [min_image_row(xp[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]
     sk = (nearest_sphere_index(d[0] * e[0] + d[1] * e[1] + d[2] * e[2], shape).to(d[0].dtype)
           - 0.5 * (shape.n_spheres - 1)) * (shape.spacing or 0.0)
     rel = [d[k] - sk * e[k] for k in range(3)]                       # from the nearest sphere centre

@@ -217,6 +217,12 @@ def dot3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def min_image_row(d: torch.Tensor, L: float, periodic: bool) -> torch.Tensor:
+    """Minimum image of one row of separations along a direction of length L (unchanged where
+    the direction is not periodic); the rows form of the fused kernels."""
+    return d - L * torch.round(d * (1.0 / L)) if periodic else d
+
+
 def nearest_sphere_index(s: torch.Tensor, shape: RodShape) -> torch.Tensor:
     """Index k of the sphere centre nearest to axial coordinate ``s`` (from the rod centre).
 

@@ -30,7 +30,7 @@ import torch
 
 from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, rotate_about
 from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _min_image, _periodic_flags, _spheres, wca_energy_force)
-from engine.rods.geometry import dot3
+from engine.rods.geometry import min_image_row
 from engine.core.operation import Operation
 
 PAIR_BLOCK = 512         # the padded pair list grows in blocks (few distinct compiled shapes)
@@ -51,8 +51,7 @@ def wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon: float, radius: f
     sigma = rc / 2.0 ** (1.0 / 6.0)                         # σ = 2R/2^{1/6}, thesis L3305
     x = _sphere_rows(pos, axis, spheres)
     d = [x[k].index_select(0, i) - x[k].index_select(0, j) for k in range(3)]
-    d = [d[k] - float(box[k]) * torch.round(d[k] * (1.0 / float(box[k]))) if periodic[k] else d[k]
-         for k in range(3)]
+    d = [min_image_row(d[k], float(box[k]), periodic[k]) for k in range(3)]
     r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
     m = valid & (r2 < rc * rc)
     r2s = torch.where(m, r2, torch.full_like(r2, rc * rc))
@@ -89,9 +88,7 @@ def _max_displacement2(x, x_ref, box, periodic):
         return torch.zeros((), dtype=_ACC, device=x[0].device)
     d2 = None
     for k in range(3):
-        dk = x[k] - x_ref[:, k]
-        if periodic[k]:
-            dk = dk - float(box[k]) * torch.round(dk * (1.0 / float(box[k])))
+        dk = min_image_row(x[k] - x_ref[:, k], float(box[k]), periodic[k])
         d2 = dk * dk if d2 is None else d2 + dk * dk
     return d2.max()
 
