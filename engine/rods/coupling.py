@@ -289,22 +289,21 @@ def rod_repair_hits(x, v, idx, rod, pos, ax, P, L, M: float, I_perp: float, I_pa
 
 
 def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance=False):
-    """Indices of fluid particles (columns of x) inside some rod, their positions (P, 3) and
-    rods, testing the particles `near` (default: all in cells of the occupancy). With
+    """Indices of fluid particles (columns of x) inside some rod and their rods, testing the particles `near` (default: all in cells of the occupancy). With
     `clearance`, also (near, clearance of every near particle) as in `inside_rods`."""
     if near is None:
         near = occupancy.near(x)     # a pass over all particles in their cells' candidates was slower
     empty = near[:0]
     if near.numel() == 0:
         none = (near, torch.zeros(0, dtype=x.dtype, device=x.device))
-        return (empty, None, empty, none) if clearance else (empty, None, empty)
+        return (empty, empty, none) if clearance else (empty, empty)
     pts = _columns(x, near)
     res = inside_rods(pts, rods.position, rods.axis, shape, box, periodic, occupancy, clearance=clearance)
     rod, clear = res if clearance else (res, None)
     hit = torch.nonzero(rod >= 0).squeeze(1)
     if clearance:
-        return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit), (near, clear)
-    return near.index_select(0, hit), pts.index_select(0, hit), rod.index_select(0, hit)
+        return near.index_select(0, hit), rod.index_select(0, hit), (near, clear)
+    return near.index_select(0, hit), rod.index_select(0, hit)
 
 
 def _rod_state_args(rods):
@@ -327,7 +326,7 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`."""
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    idx, xp, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
+    idx, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
                                                      clearance=True)
     if idx.numel() == 0:
         return dP, dL, 0, (near, clear)
@@ -460,7 +459,7 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     dL = torch.zeros_like(dP)
     total = 0
     for _ in range(passes):
-        idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+        idx, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
         if idx.numel() == 0:
             return dP, dL, total, 0
         xn, vn = occupancy.k.rod_repair_hits(x, v, idx, rod, *_rod_state_args(rods), dP, dL,
@@ -471,7 +470,7 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
         # the push out of the nearest sphere can land in another rod pressed against this one,
         # or, from deep inside, in a neighbouring sphere of the same rod: test them again
         near = idx
-    idx, pts, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    idx, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
     left = idx
     for _ in range(100):
         if left.numel() == 0:

@@ -29,7 +29,7 @@ import math
 import torch
 
 from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, rotate_about
-from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _min_image, _periodic_flags, _spheres, wca_energy_force)
+from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _periodic_flags, _spheres, wca_energy_force)
 from engine.rods.geometry import min_image_row
 from engine.core.operation import Operation
 
@@ -73,7 +73,7 @@ def wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon: float, radius: f
             vw, fw = wca_energy_force(hs * hs, epsilon, sw)
             energy = energy + torch.where(mw, vw, torch.zeros_like(vw)).sum()
             fz = fz + torch.where(mw, sign * fw * hs, torch.zeros_like(fw))
-        fs[2] = fz
+        fs[2] = fs[2] + fz
     force = torch.stack([fk.view(nrod, nsph).sum(1) for fk in fs], 1)
     # eq. (3.18): torque = sum_c (s_c e) x f_c = e x sum_c s_c f_c
     moment = torch.stack([(fk * spheres[1]).view(nrod, nsph).sum(1) for fk in fs], 1)

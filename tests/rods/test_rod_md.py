@@ -87,3 +87,23 @@ def test_stale_list_inside_a_step_is_redone():
     a = RigidRodIntegrator(0.1, 10, forces=[RodWCA(shape, 1e4, box, walls=True)], constraint=MidplaneConstraint())
     a.step(ref)
     assert torch.allclose(ref.position, st.position, rtol=1e-9, atol=1e-9)
+
+
+def test_fused_md_keeps_pair_forces_along_z_with_walls():
+    """With slit walls and 3-d rod axes, the sphere pairs push along z too: the walls' WCA term is
+    added to the pair forces' z component, not put in its place (the reference integrator's sum)."""
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    box = (40.0, 40.0, 24.0)
+    ref = _state(20, box, shape, 3, False)
+    fus = ref.clone()
+    a = RigidRodIntegrator(0.1, 10, forces=[RodWCA(shape, 1e4, box, walls=True)])
+    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True)
+    along_z = 0.0
+    for _ in range(10):              # before contacts grow stiff enough for round-off to matter
+        a.step(ref)
+        b.step(fus)
+        along_z = max(along_z, float(ref.force[:, 2].abs().max()))
+        for name in ("position", "axis", "momentum", "force", "torque"):
+            x, y = getattr(ref, name), getattr(fus, name)
+            assert torch.allclose(x, y, rtol=1e-9, atol=1e-6 * float(x.abs().max().clamp_min(1.0))), name
+    assert along_z > 1.0             # the test exercises z forces
