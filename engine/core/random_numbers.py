@@ -6,107 +6,129 @@ step. A counter-based generator computes random number i of a call as a pure fun
 (key, i), so it can be fused into one compiled loop (inductor C++/OpenMP on CPU, Triton on
 CUDA) with no generator state to carry between threads.
 
-Generator: the "squares" counter-based RNG of B. Widynski (2020, arXiv:2004.06278), 64-bit
-output version (five rounds of squaring with a 32-bit rotation), which passes BigCrush. Each
-particle uses counters 2i and 2i+1: four 32-bit uniforms, three normals by the Box-Muller
-transform. Uniforms and the transform are evaluated in float32 even for float64 runs (the
-dynamics is float64; the noise needs no more than 32 bits: tails reach 6.7 sigma). A call's
-key is derived from (seed, call number) by splitmix64 and forced odd, so different calls,
-different steps and different seeds draw independent streams; the call number is part of the
-checkpoint, so a resumed run draws the same numbers.
+Generator: Threefry-2x32 with 20 rounds (Salmon, Moraes, Dror & Shaw, "Parallel random numbers:
+as easy as 1, 2, 3", SC11, DOI 10.1145/2063384.2063405; the generator of Random123 and JAX), which
+passes BigCrush. It uses only 32-bit additions, rotations and xors, which every vector unit has:
+AVX2 CPUs have no 64-bit multiply, and GPUs emulate one. Each particle i uses the two counters
+(i, 0) and (i, 1): four 32-bit words, three normals by the Box-Muller transform (radius from 31
+bits, phase from 24). Uniforms and the transform are evaluated in float32 even for float64 runs
+(the dynamics is float64; the noise needs no more than 31 bits: tails reach 6.5 sigma). A call's
+64-bit key is derived from (seed, call number) by splitmix64, so different calls, different
+steps and different seeds draw independent streams; the call number is part of the checkpoint,
+so a resumed run draws the same numbers.
 """
 from __future__ import annotations
 
 import math
+import warnings
 
 import torch
 
 _M32 = 0xFFFFFFFF
 _M64 = (1 << 64) - 1
+GENERATOR = "threefry2x32-20"      # recorded in checkpoints: a resume draws with the same generator
+
+_ROT = (13, 15, 26, 6, 17, 29, 16, 24)     # Threefry-2x32 rotation constants (Random123)
+_PARITY = 0x1BD11BDA                       # key-schedule parity constant
 
 
-def _rot32(x):
-    """Swap the 32-bit halves of int64 x (the arithmetic >> of int64 is masked to be logical)."""
-    return ((x >> 32) & _M32) | (x << 32)
+def _rotl32(x, r: int):
+    """Rotate the 32-bit words x (int32) left by r (the arithmetic >> is masked to be logical)."""
+    return (x << r) | ((x >> (32 - r)) & ((1 << r) - 1))
 
 
-def squares64(ctr, key):
-    """Widynski's squares64: 64 random bits per (counter, key); int64 arithmetic wraps mod 2^64."""
-    x = ctr * key
-    y = x
-    z = y + key
-    x = _rot32(x * x + y)
-    x = _rot32(x * x + z)
-    x = _rot32(x * x + y)
-    t = x * x + z
-    x = _rot32(t)
-    return t ^ (((x * x + y) >> 32) & _M32)
+def threefry2x32(c0, c1, k0, k1):
+    """Threefry-2x32-20: two 32-bit words (int32, wrapping) per counter (c0, c1) under the key
+    (k0, k1); matches Random123's known-answer vectors (tests/core/test_random_numbers.py)."""
+    ks = (k0, k1, k0 ^ k1 ^ _PARITY)
+    x0 = c0 + k0
+    x1 = c1 + k1
+    for r in range(20):
+        x0 = x0 + x1
+        x1 = _rotl32(x1, _ROT[r % 8]) ^ x0
+        if r % 4 == 3:                         # key injection s after every 4 rounds
+            s = r // 4 + 1
+            x0 = x0 + ks[s % 3]
+            x1 = x1 + ks[(s + 1) % 3] + s
+    return x0, x1
+
+
+def _words(n: int, key, device, second: bool = True):
+    """The 32-bit words of counters (i, 0) [and (i, 1)] for i < n under the 64-bit key (0-d
+    int64 tensor): (a0, a1) [+ (b0, b1)], int32."""
+    k0 = (key & _M32).to(torch.int32)
+    k1 = ((key >> 32) & _M32).to(torch.int32)
+    i = torch.arange(n, dtype=torch.int32, device=device)
+    a = threefry2x32(i, torch.zeros_like(i), k0, k1)
+    if not second:
+        return a
+    return a + threefry2x32(i, torch.ones_like(i), k0, k1)
+
+
+_S31 = 2.0 ** -31
+_S24 = 2.0 ** -24
+_TWO_PI = 2.0 * math.pi
+
+
+def _radius_u(w):
+    """(0, 1] from the low 31 bits of w (float32; the smallest value, 2^-31, gives 6.5 sigma)."""
+    return ((w & 0x7FFFFFFF).to(torch.float32) + 1.0) * _S31
+
+
+def _unit(w):
+    """[0, 1) from the high 24 bits of w (exact in float32)."""
+    return ((w >> 8) & 0xFFFFFF).to(torch.float32) * _S24
 
 
 def normal_rows(o0, o1, o2, key, scale: float):
-    """Fill three 1-D tensors with scale * N(0, 1), number i from counters 2i, 2i+1 under `key`
-    (0-d int64 tensor). Written in plain torch ops so that torch.compile fuses it into one loop
-    (engine.core.kernels)."""
-    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
-    a = squares64(2 * i, key)
-    b = squares64(2 * i + 1, key)
-    s = 2.0 ** -32
-    ua = ((a & _M32) + 1).to(torch.float32) * s                 # (0, 1]
-    pa = ((a >> 32) & _M32).to(torch.float32) * (2.0 * math.pi * s)
-    ub = ((b & _M32) + 1).to(torch.float32) * s
-    pb = ((b >> 32) & _M32).to(torch.float32) * (2.0 * math.pi * s)
-    ra = torch.sqrt(-2.0 * torch.log(ua)) * scale
+    """Fill three 1-D tensors with scale * N(0, 1), number i from counters (i, 0), (i, 1) under
+    `key` (0-d int64 tensor). Written in plain torch ops so that torch.compile fuses it into one
+    loop (engine.core.kernels)."""
+    a0, a1, b0, b1 = _words(o0.shape[0], key, o0.device)
+    ra = torch.sqrt(-2.0 * torch.log(_radius_u(a0))) * scale
+    pa = _unit(a1) * _TWO_PI
     o0.copy_(ra * torch.cos(pa))
     o1.copy_(ra * torch.sin(pa))
-    o2.copy_(torch.sqrt(-2.0 * torch.log(ub)) * torch.cos(pb) * scale)
+    o2.copy_(torch.sqrt(-2.0 * torch.log(_radius_u(b0))) * torch.cos(_unit(b1) * _TWO_PI) * scale)
 
 
 def normal_row(o, key, scale: float):
-    """Fill one 1-D tensor with scale * N(0, 1), number i from counter i under `key` (one
-    Box-Muller value per 64-bit draw: radius from the low, phase from the high 32 bits)."""
-    i = torch.arange(o.shape[0], dtype=torch.int64, device=o.device)
-    a = squares64(i, key)
-    s = 2.0 ** -32
-    ua = ((a & _M32) + 1).to(torch.float32) * s                 # (0, 1]
-    pa = ((a >> 32) & _M32).to(torch.float32) * (2.0 * math.pi * s)
-    o.copy_(torch.sqrt(-2.0 * torch.log(ua)) * torch.cos(pa) * scale)
+    """Fill one 1-D tensor with scale * N(0, 1), number i from counter (i, 0) under `key` (one
+    Box-Muller value per counter: radius from the first word, phase from the second)."""
+    a0, a1 = _words(o.shape[0], key, o.device, second=False)
+    o.copy_(torch.sqrt(-2.0 * torch.log(_radius_u(a0))) * torch.cos(_unit(a1) * _TWO_PI) * scale)
 
 
 def uniform_pair(o0, o1, key):
-    """Fill two 1-D tensors with U[0, 1) numbers from one 64-bit draw per index i (counter i
-    under `key`): the low 32 bits into o0, the high 32 bits into o1 (float32 for every dtype)."""
-    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
-    a = squares64(i, key)
-    s = 2.0 ** -32
-    o0.copy_((a & _M32).to(torch.float32) * s)
-    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
+    """Fill two 1-D tensors with U[0, 1) numbers from the two words of counter (i, 0) under
+    `key` (24 bits each, exact in float32, for every dtype)."""
+    a0, a1 = _words(o0.shape[0], key, o0.device, second=False)
+    o0.copy_(_unit(a0))
+    o1.copy_(_unit(a1))
 
 
 def uniform_rows(o0, o1, o2, key):
-    """Fill three 1-D tensors with U[0, 1) numbers, number i from counters 2i, 2i+1 under `key`
-    (32 bits each, in float32 for every dtype)."""
+    """Fill three 1-D tensors with U[0, 1) numbers, number i from counters (i, 0), (i, 1) under
+    `key` (24 bits each, exact in float32, for every dtype)."""
     _uniform3(o0, o1, o2, key)
 
 
 def _uniform3(o0, o1, o2, key):
-    """uniform_rows; returns the second 64-bit draw, whose high 32 bits are left unused."""
-    i = torch.arange(o0.shape[0], dtype=torch.int64, device=o0.device)
-    a = squares64(2 * i, key)
-    b = squares64(2 * i + 1, key)
-    s = 2.0 ** -32
-    o0.copy_((a & _M32).to(torch.float32) * s)
-    o1.copy_(((a >> 32) & _M32).to(torch.float32) * s)
-    o2.copy_((b & _M32).to(torch.float32) * s)
-    return b
+    """uniform_rows; returns the fourth word (b1), which it leaves unused."""
+    a0, a1, b0, b1 = _words(o0.shape[0], key, o0.device)
+    o0.copy_(_unit(a0))
+    o1.copy_(_unit(a1))
+    o2.copy_(_unit(b0))
+    return b1
 
 
 def uniform_cells(cell, o0, o1, o2, key, n_cells: int):
     """Points of a homogeneous Poisson process over n_cells equal cells, number i from counters
-    2i, 2i+1 under `key`: cell (int64) uniform in [0, n_cells) from the high 32 bits of the second
-    draw by multiply-shift (bias below n_cells / 2^32), o0..o2 = U[0, 1) positions inside the cell
-    (32 bits each, the numbers of `uniform_rows`)."""
-    b = _uniform3(o0, o1, o2, key)
-    cell.copy_((((b >> 32) & _M32) * n_cells) >> 32)
+    (i, 0), (i, 1) under `key`: cell (int64) uniform in [0, n_cells) from the fourth word by
+    multiply-shift (bias below n_cells / 2^32), o0..o2 = U[0, 1) positions inside the cell (the
+    numbers of `uniform_rows`)."""
+    b1 = _uniform3(o0, o1, o2, key)
+    cell.copy_(((b1.to(torch.int64) & _M32) * n_cells) >> 32)
 
 
 def poisson_cell_points(n_cells: int, mean: float, dtype, device, gen, kernels=None, counter_rng=None):
@@ -144,7 +166,7 @@ def _splitmix64(z: int) -> int:
 
 
 class CounterRNG:
-    """Keys for successive calls of `normal_rows`: key_k = splitmix64(splitmix64(seed) + k) | 1."""
+    """Keys for successive calls of the draws: key_k = splitmix64(splitmix64(seed) + k)."""
 
     def __init__(self, seed: int, device):
         self.base = _splitmix64(int(seed) & _M64)
@@ -152,14 +174,22 @@ class CounterRNG:
         self.device = device
 
     def next_key(self) -> torch.Tensor:
-        k = _splitmix64((self.base + self.calls) & _M64) | 1
+        k = _splitmix64((self.base + self.calls) & _M64)
         self.calls += 1
         if k >= 1 << 63:                         # as a signed int64 with the same bits
             k -= 1 << 64
         return torch.tensor(k, dtype=torch.int64, device=self.device)
 
     def state(self) -> dict:
-        return {"base": self.base, "calls": self.calls}
+        return {"base": self.base, "calls": self.calls, "generator": GENERATOR}
 
     def load_state(self, st: dict):
+        """Continue the key sequence of a checkpoint. One written before the generator changed
+        (no name: squares64) continues with this generator: the same statistics, but not the
+        numbers that the old version would have drawn, which the warning says."""
         self.base, self.calls = int(st["base"]), int(st["calls"])
+        old = st.get("generator", "squares64")
+        if old != GENERATOR:
+            warnings.warn(f"checkpoint drew with the counter-based generator {old}; this version draws "
+                          f"with {GENERATOR}: the run continues with the same statistics, not bit for bit "
+                          f"as the old version would have", stacklevel=2)

@@ -115,40 +115,74 @@ def sphere_displacement2(pos, axis, spheres, x_ref, box, periodic):
     return _max_displacement2(_sphere_rows(pos, axis, spheres), x_ref, box, periodic)
 
 
+def md_substep(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h: float, mass: float, I_perp: float,
+               epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool, harmonic):
+    """One kick-drift-kick substep of length h (eqs. (3.20)-(3.23)); F, T: forces at its start.
+    Returns the new (pos, axis, P, L, F, T), the energy, the smallest pair distance² and the
+    largest sphere displacement² from x_ref."""
+    dtype = pos.dtype
+    keep_xy = torch.tensor([1.0, 1.0, 0.0], dtype=dtype, device=pos.device)    # constraint masks
+    keep_z = torch.tensor([0.0, 0.0, 1.0], dtype=dtype, device=pos.device)
+    P = P + 0.5 * h * F                                                  # eq. (3.20)
+    L = L + 0.5 * h * T
+    pos = pos + (h / mass) * P                                           # eq. (3.21)
+    ang = L.norm(dim=-1) * (h / I_perp)                                  # eq. (3.22)
+    e = rotate_about(axis, L, ang)
+    axis = e / e.norm(dim=-1, keepdim=True)
+    f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon, radius, box,
+                                                periodic, walls, x_ref)
+    F, T = f.to(dtype), t.to(dtype)
+    if harmonic is not None:
+        fh, th, eh = harmonic(pos, axis)
+        F, T, energy = F + fh, T + th, energy + eh.to(_ACC)
+    if constraint:                          # MidplaneConstraint.project_forces
+        F, T = F * keep_xy, T * keep_z
+    P = P + 0.5 * h * F                                                  # eq. (3.23)
+    L = L + 0.5 * h * T
+    if constraint:                          # MidplaneConstraint.apply
+        P, L = P * keep_xy, L * keep_z
+        axis = axis * keep_xy
+        axis = axis / axis.norm(dim=-1, keepdim=True)
+    return pos, axis, P, L, F, T, energy, r2min, d2
+
+
 def md_substeps(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: float, mass: float,
                 I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
                 harmonic):
-    """K kick-drift-kick substeps of length h (eqs. (3.20)-(3.23)); F, T: forces at the start.
-    Returns the new (pos, axis, P, L, F, T), the energy, the smallest pair distance² and the
-    largest sphere displacement² from x_ref over the substeps."""
-    dtype = pos.dtype
-    disp2 = torch.zeros((), dtype=_ACC, device=pos.device)
-    energy = r2min = disp2
-    keep_xy = torch.tensor([1.0, 1.0, 0.0], dtype=dtype, device=pos.device)    # constraint masks
-    keep_z = torch.tensor([0.0, 0.0, 1.0], dtype=dtype, device=pos.device)
+    """K substeps (`md_substep`) as a Python loop: the eager form. Returns the new (pos, axis,
+    P, L, F, T), the last energy and smallest pair distance², and the largest sphere
+    displacement² from x_ref over the substeps."""
+    disp2 = energy = r2min = torch.zeros((), dtype=_ACC, device=pos.device)
     for _ in range(K):
-        P = P + 0.5 * h * F                                                  # eq. (3.20)
-        L = L + 0.5 * h * T
-        pos = pos + (h / mass) * P                                           # eq. (3.21)
-        ang = L.norm(dim=-1) * (h / I_perp)                                  # eq. (3.22)
-        e = rotate_about(axis, L, ang)
-        axis = e / e.norm(dim=-1, keepdim=True)
-        f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon, radius, box,
-                                                    periodic, walls, x_ref)
-        F, T = f.to(dtype), t.to(dtype)
-        if harmonic is not None:
-            fh, th, eh = harmonic(pos, axis)
-            F, T, energy = F + fh, T + th, energy + eh.to(_ACC)
-        if constraint:                          # MidplaneConstraint.project_forces
-            F, T = F * keep_xy, T * keep_z
+        pos, axis, P, L, F, T, energy, r2min, d2 = md_substep(
+            pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h, mass, I_perp, epsilon, radius, box,
+            periodic, walls, constraint, harmonic)
         disp2 = torch.maximum(disp2, d2)
-        P = P + 0.5 * h * F                                                  # eq. (3.23)
-        L = L + 0.5 * h * T
-        if constraint:                          # MidplaneConstraint.apply
-            P, L = P * keep_xy, L * keep_z
-            axis = axis * keep_xy
-            axis = axis / axis.norm(dim=-1, keepdim=True)
     return pos, axis, P, L, F, T, energy, r2min, disp2
+
+
+def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: float, mass: float,
+                     I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
+                     harmonic):
+    """`md_substeps` as a while_loop, the compiled form: torch.compile builds the substep once
+    instead of unrolling K copies of it (on a 2-core AVX2 VM, 60 rods, K = 10: 21 s of
+    compilation against 235 s, and 3.4 against 3.0 ms per step; benchmarks/results/md_loop.md)."""
+    from torch._higher_order_ops.while_loop import while_loop
+    z = torch.zeros((), dtype=_ACC, device=pos.device)
+    k_end = torch.full((), K, dtype=torch.int64, device=pos.device)
+
+    def cond(k, *_):
+        return k < k_end
+
+    def body(k, pos, axis, P, L, F, T, energy, r2min, disp2):
+        pos, axis, P, L, F, T, energy, r2min, d2 = md_substep(
+            pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h, mass, I_perp, epsilon, radius, box,
+            periodic, walls, constraint, harmonic)
+        return k + 1, pos, axis, P, L, F, T, energy, r2min, torch.maximum(disp2, d2)
+
+    out = while_loop(cond, body, (torch.zeros((), dtype=torch.int64, device=pos.device),
+                                  pos, axis, P, L, F, T, z.clone(), z.clone(), z.clone()))
+    return tuple(out[1:])
 
 
 class FusedRodMD:
@@ -177,7 +211,10 @@ class FusedRodMD:
         self.builds = 0          # Verlet-list builds
         self.redone = 0          # steps redone after the list went stale inside them
         self.last_min_pair_distance = float("inf")
-        self._fn = torch.compile(md_substeps, dynamic=True) if compiled else md_substeps
+        # compiled: static shapes except the padded pair list (marked dynamic in _build); with
+        # dynamic=True inductor 2.13 fails on the while_loop (DataDependentOutputException)
+        self._fn = torch.compile(md_substeps_loop, dynamic=False) if compiled else md_substeps
+        self._compiled = bool(compiled)
         self._disp = torch.compile(sphere_displacement2, dynamic=True) if compiled else sphere_displacement2
 
     @property
@@ -201,6 +238,9 @@ class FusedRodMD:
         z = torch.zeros(pad, dtype=i.dtype, device=i.device)
         # padding pairs point at two spheres of the same rod (masked out; never interacting)
         self._pairs = (torch.cat((i, z)), torch.cat((j, z + min(1, S - 1))), valid)
+        if self._compiled:
+            for t in self._pairs:
+                torch._dynamo.mark_dynamic(t, 0)
         self._x_ref = x.clone()
         self._brute = S <= BRUTE_FORCE_SPHERES
         self.builds += 1

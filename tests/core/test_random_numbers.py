@@ -9,7 +9,7 @@ import torch
 from scipy import stats
 
 from engine import Simulation
-from engine.core.random_numbers import CounterRNG, normal_rows, squares64, uniform_pair
+from engine.core.random_numbers import CounterRNG, normal_rows, threefry2x32, uniform_pair, uniform_rows
 
 
 def _draw(seed=5, n=400_000, calls=1, dtype=torch.float64):
@@ -48,12 +48,45 @@ def test_rows_calls_and_seeds_uncorrelated():
         assert abs(np.corrcoef(u * u, w * w)[0, 1]) < bound
 
 
-def test_squares_bits_uniform():
-    """Each of the 64 output bits is set half of the time (binomial bound)."""
+@pytest.mark.parametrize("ctr, key, expected", [
+    ((0, 0), (0, 0), (0x6B200159, 0x99BA4EFE)),
+    ((0xFFFFFFFF, 0xFFFFFFFF), (0xFFFFFFFF, 0xFFFFFFFF), (0x1CB996FC, 0xBB002BE7)),
+    ((0x243F6A88, 0x85A308D3), (0x13198A2E, 0x03707344), (0xC4923A9C, 0x483DF7A0)),
+])
+def test_threefry_known_answers(ctr, key, expected):
+    """Threefry-2x32-20 against the known-answer vectors of Random123 (kat_vectors)."""
+    def i32(v):
+        return torch.tensor([v - (1 << 32) if v >= 1 << 31 else v], dtype=torch.int32)
+    x0, x1 = threefry2x32(i32(ctr[0]), i32(ctr[1]), i32(key[0])[0], i32(key[1])[0])
+    assert (int(x0) & 0xFFFFFFFF, int(x1) & 0xFFFFFFFF) == expected
+
+
+def test_threefry_bits_uniform():
+    """Each of the 64 output bits of consecutive counters under a key from CounterRNG is set half
+    of the time (binomial bound)."""
     n = 100_000
-    x = squares64(torch.arange(n, dtype=torch.int64), CounterRNG(3, "cpu").next_key())
-    bits = torch.stack([(x >> k) & 1 for k in range(64)]).double().mean(1)
+    key = CounterRNG(3, "cpu").next_key()
+    i = torch.arange(n, dtype=torch.int32)
+    x0, x1 = threefry2x32(i, torch.zeros_like(i), (key & 0xFFFFFFFF).to(torch.int32), (key >> 32).to(torch.int32))
+    bits = torch.stack([(w >> k) & 1 for w in (x0, x1) for k in range(32)]).double().mean(1)
     assert float((bits - 0.5).abs().max()) < 5 * 0.5 / math.sqrt(n)
+
+
+def test_uniform_rows_in_unit_interval_and_uniform():
+    """The ghosts' positions inside a cell: U[0, 1) (never 1.0) and uniform by Kolmogorov-Smirnov."""
+    n = 200_000
+    u = torch.empty(3, n, dtype=torch.float64)
+    uniform_rows(u[0], u[1], u[2], CounterRNG(9, "cpu").next_key())
+    assert float(u.min()) >= 0.0 and float(u.max()) < 1.0
+    for row in u.numpy():
+        assert stats.kstest(row, "uniform").pvalue > 1e-3
+
+
+def test_checkpoint_of_the_old_generator_warns_and_continues():
+    rng = CounterRNG(3, "cpu")
+    with pytest.warns(UserWarning, match="squares64"):
+        rng.load_state({"base": 5, "calls": 7})
+    assert rng.calls == 7 and rng.state()["generator"] == "threefry2x32-20"
 
 
 def test_uniform_pair_uniform_and_independent():

@@ -107,3 +107,25 @@ def test_fused_md_keeps_pair_forces_along_z_with_walls():
             x, y = getattr(ref, name), getattr(fus, name)
             assert torch.allclose(x, y, rtol=1e-9, atol=1e-6 * float(x.abs().max().clamp_min(1.0))), name
     assert along_z > 1.0             # the test exercises z forces
+
+
+def test_substep_loop_forms_agree():
+    """md_substeps_loop (the while_loop that torch.compile builds once) and md_substeps (the
+    Python loop of the eager runs) give the same substeps, run eagerly, contacts included."""
+    from engine.rods import md as M
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    box = (80.0, 80.0, 6.0)
+    st = _state(60, box, shape, 3, True)
+    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    touched = 0
+    for _ in range(40):
+        b.step(st)
+        args = (st.position, st.axis, st.momentum, st.angular_momentum, st.force, st.torque,
+                b._spheres_on(st.position), *b._pairs, b._x_ref, 10, 0.01, float(st.mass), float(st.I_perp),
+                1e4, 1.5, box, b.periodic, True, True, None)
+        a, c = M.md_substeps(*args), M.md_substeps_loop(*args)
+        assert len(a) == len(c) == 9
+        for x, y in zip(a, c):
+            assert torch.equal(x, y)
+        touched += float(a[6]) > 0
+    assert touched >= 3               # substeps with WCA contacts were compared
