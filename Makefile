@@ -14,8 +14,10 @@ $(BIN)/.installed: pyproject.toml
 
 install: $(BIN)/.installed
 
+# two pytest workers (pytest-xdist): most of the suite's time is torch.compile, which runs on one
+# core per process; modules with a module fixture stay on one worker (xdist_group)
 test: $(BIN)/.installed
-	OMP_NUM_THREADS=2 $(BIN)/python -m pytest tests
+	OMP_NUM_THREADS=2 $(BIN)/python -m pytest -n 2 --dist loadgroup tests
 
 # the default study (config/config.yaml): simulate, analyse, tables, state diagram, HTML report
 demo: $(BIN)/.installed

@@ -9,6 +9,9 @@ from analysis.states import (DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED
 from analysis.summary import RunAnalysis
 from analysis.synthetic import synthetic_trajectory
 
+# one xdist worker runs this module (`make test` runs pytest -n 2): its module fixture is set up once
+pytestmark = pytest.mark.xdist_group("test_collective_states")
+
 
 @pytest.fixture(scope="module")
 def runs():

@@ -10,6 +10,9 @@ import yaml
 
 from engine.cli import main
 
+# one xdist worker runs this module (`make test` runs pytest -n 2): its module fixture is set up once
+pytestmark = pytest.mark.xdist_group("test_h5md")
+
 SCENE = {"box": {"cells": [24, 24, 6]}, "boundaries": {"walls": True}, "fluid": {"rule": "at", "n0": 3, "dt": 0.1},
          "rods": {"enabled": True, "count": 3, "radius": 1.5, "aspect_ratio": 2.5, "confinement": "constraint",
                   "trajectory_every": 5},

@@ -86,7 +86,8 @@ def test_two_runs_on_one_directory(tmp_path):
     """The second `mpcd run` on a locked directory exits 2 with one line, whatever the first is
     doing; the first run is unaffected (here stopped by SIGTERM, which checkpoints its step)."""
     import signal
-    p, out = _scene(tmp_path, steps=10 ** 7, checkpoint_every=0), tmp_path / "r"
+    # compile: false, or auto would compile this long run (minutes on a CI core) before it steps
+    p, out = _scene(tmp_path, steps=10 ** 7, checkpoint_every=0, compile=False), tmp_path / "r"
     cmd = [sys.executable, "-m", "engine.cli", "run", str(p), "--out", str(out), "--quiet"]
     first = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     try:

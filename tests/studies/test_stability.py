@@ -9,6 +9,9 @@ import torch
 from studies import stability as S
 from engine import theory
 
+# one xdist worker runs this module (`make test` runs pytest -n 2): its module fixture is set up once
+pytestmark = pytest.mark.xdist_group("test_stability")
+
 
 @pytest.fixture(autouse=True, scope="module")
 def one_thread():

@@ -11,6 +11,9 @@ import pytest
 
 from analysis.states import OUTCOMES, UNDECIDED
 
+# one xdist worker runs this module (`make test` runs pytest -n 2): its module fixture is set up once
+pytestmark = pytest.mark.xdist_group("test_workflow_ci")
+
 ROOT = Path(__file__).resolve().parents[2]
 STATES = set(OUTCOMES)          # the six states or undecided (with its reason)
 RUN_COLUMNS = ["point", "seed", "grid.alpha", "grid.phi", "grid.chi", "n_rods", "n_snapshots", "phi_box",
