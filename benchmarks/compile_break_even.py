@@ -1,12 +1,13 @@
 """Break-even of run.compile: the compilation time against the time a compiled step saves.
 
-    python benchmarks/compile_break_even.py [--threads 1]
+    python benchmarks/compile_break_even.py [--threads 1] [--only SUBSTRING] [--tag _machine]
 
 For each scene, in a fresh process per mode (the inductor cache is emptied, so the compilation is
 paid in full): the wall time of 120 steps and the steady step time (median of the last 40), compiled and eager.
 Compilation time = the compiled run's excess over 120 steady steps minus the eager run's (graphs
 built after the first steps, e.g. at the rods' first full overlap search, count too); break-even steps =
-compilation time / (eager step - compiled step). Writes benchmarks/results/compile_break_even.{md,jsonl}.
+compilation time / (eager step - compiled step). Writes benchmarks/results/compile_break_even{tag}.{md,jsonl}
+(--only: the scenes whose name contains SUBSTRING).
 """
 from __future__ import annotations
 
@@ -60,10 +61,14 @@ def run(scene, compiled, threads, steps=120):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--only", default="", help="only the scenes whose name contains this")
+    ap.add_argument("--tag", default="", help="suffix of the result files (another machine)")
     a = ap.parse_args()
     rows = []
     lines = ["| scene | compilation s | eager ms/step | compiled ms/step | break-even steps |", "|---|---|---|---|---|"]
     for name, scene in SCENES.items():
+        if a.only not in name:
+            continue
         c, e = run(scene, True, a.threads), run(scene, False, a.threads)
         compile_s = (c["total_s"] - c["steps"] * c["step_s"]) - (e["total_s"] - e["steps"] * e["step_s"])
         saved = e["step_s"] - c["step_s"]
@@ -72,11 +77,11 @@ def main():
                      "break_even_steps": be, "threads": a.threads, "machine": platform.node()})
         lines.append(f"| {name} | {compile_s:.1f} | {1e3 * e['step_s']:.2f} | {1e3 * c['step_s']:.2f} | {be:.0f} |")
         print(lines[-1], flush=True)
-    with open(os.path.join(HERE, "results", "compile_break_even.jsonl"), "w") as fh:
+    with open(os.path.join(HERE, "results", f"compile_break_even{a.tag}.jsonl"), "w") as fh:
         for r in rows:
             fh.write(json.dumps(r) + "\n")
-    with open(os.path.join(HERE, "results", "compile_break_even.md"), "w") as fh:
-        fh.write(f"# Break-even of run.compile ({platform.node()}, {a.threads} thread)\n\n"
+    with open(os.path.join(HERE, "results", f"compile_break_even{a.tag}.md"), "w") as fh:
+        fh.write(f"# Break-even of run.compile ({platform.node()}, {platform.machine()} {os.cpu_count()} cores, {a.threads} thread)\n\n"
                  "`python benchmarks/compile_break_even.py`; run.rng auto (torch draws eager, counter draws compiled), as run.compile: auto chooses between them. Each mode starts with an empty inductor cache, so the compilation is paid in full (a warm cache makes it much cheaper).\n\n"
                  + "\n".join(lines) + "\n")
 

@@ -165,8 +165,8 @@ def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int,
                      I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
                      harmonic):
     """`md_substeps` as a while_loop, the compiled form: torch.compile builds the substep once
-    instead of unrolling K copies of it (on a 2-core AVX2 VM, 60 rods, K = 10: 21 s of
-    compilation against 235 s, and 3.4 against 3.0 ms per step; benchmarks/results/md_loop.md)."""
+    instead of unrolling K copies of it (60 rods, K = 10, one AVX2 core: 32 s of compilation
+    against 240 s, 3.1 against 3.0 ms per step; benchmarks/results/md_loop_epyc.md)."""
     from torch._higher_order_ops.while_loop import while_loop
     z = torch.zeros((), dtype=_ACC, device=pos.device)
     k_end = torch.full((), K, dtype=torch.int64, device=pos.device)
@@ -212,8 +212,10 @@ class FusedRodMD:
         self.redone = 0          # steps redone after the list went stale inside them
         self.last_min_pair_distance = float("inf")
         # compiled: static shapes except the padded pair list (marked dynamic in _build); with
-        # dynamic=True inductor 2.13 fails on the while_loop (DataDependentOutputException)
-        self._fn = torch.compile(md_substeps_loop, dynamic=False) if compiled else md_substeps
+        # dynamic=True inductor 2.13 fails on the while_loop (DataDependentOutputException). The
+        # C++ wrapper runs the loop without Python: 3.1 against 3.7 ms per step (benchmarks/bench_md_loop.py)
+        self._fn = torch.compile(md_substeps_loop, dynamic=False, options={"cpp_wrapper": True}) \
+            if compiled else md_substeps
         self._compiled = bool(compiled)
         self._disp = torch.compile(sphere_displacement2, dynamic=True) if compiled else sphere_displacement2
 
