@@ -14,8 +14,10 @@ the cut-off are selected by `nonzero`), so a step of 10 substeps costs ~6 ms on 
   (`rigid_body.MidplaneHarmonic`).
 What differs is the shape of the work: the candidate pairs (all pairs of a small system, or
 the Verlet list of `steric.RodWCA` padded to a fixed capacity) are evaluated with masks
-instead of `nonzero`, per-rod sums are reshapes of the sphere sums, and the K substeps form
-one function that `torch.compile` turns into a few loops (`run.compile`).
+instead of `nonzero`, per-rod sums are reshapes of the sphere sums, and one substep
+(`md_substep`) is one function that `torch.compile` turns into a few loops (`run.compile`); the
+K substeps are a Python loop eagerly and a `while_loop` compiled, so the compilation does not grow
+with K.
 
 The Verlet list (candidates within 2R + skin) stays valid while no sphere moved more than
 skin/2 since it was built. The fused step tracks the largest displacement over its substeps;
