@@ -15,9 +15,10 @@ $(BIN)/.installed: pyproject.toml
 install: $(BIN)/.installed
 
 # two pytest workers (pytest-xdist): most of the suite's time is torch.compile, which runs on one
-# core per process; modules with a module fixture stay on one worker (xdist_group)
+# core per process; modules with a module fixture stay on one worker (xdist_group); one thread
+# per worker and per subprocess (tests/conftest.py), so that the two do not oversubscribe 2 cores
 test: $(BIN)/.installed
-	OMP_NUM_THREADS=2 $(BIN)/python -m pytest -n 2 --dist loadgroup tests
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup tests
 
 # the default study (config/config.yaml): simulate, analyse, tables, state diagram, HTML report
 demo: $(BIN)/.installed

@@ -4,9 +4,19 @@ import sys
 import pytest
 import torch
 
-# MPCD_TEST_THREADS=1 when the machine is busy: two spinning threads on a loaded core pair run
-# the small boxes here 10-20x slower
-torch.set_num_threads(int(os.environ.get("MPCD_TEST_THREADS", min(2, os.cpu_count() or 1))))
+
+def _test_threads() -> int:
+    """Intra-op threads of a test process: MPCD_TEST_THREADS if set (1 when the machine is busy),
+    else the cores shared among the pytest-xdist workers (make test runs two), at most 2. Two
+    spinning threads on a loaded core pair run the small boxes here 10-20x slower, so workers
+    must not oversubscribe the cores; tests of the threaded paths set their own counts."""
+    if "MPCD_TEST_THREADS" in os.environ:
+        return int(os.environ["MPCD_TEST_THREADS"])
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    return max(1, min(2, (os.cpu_count() or 1) // max(1, workers)))
+
+
+torch.set_num_threads(_test_threads())
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 

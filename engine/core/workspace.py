@@ -14,7 +14,8 @@ class Workspace:
         self.counter_rng = None   # engine.core.random_numbers.CounterRNG: fused thermal draws (run.rng)
 
     def get(self, name: str, shape, dtype=None) -> torch.Tensor:
-        """A contiguous tensor of `shape` backed by a buffer that only grows."""
+        """A contiguous tensor of `shape` backed by a buffer that only grows (and is always longer
+        than the view)."""
         dtype = dtype or self.dtype
         n = 1
         for s in shape:
@@ -22,7 +23,10 @@ class Workspace:
         key = (name, dtype)
         buf = self._store.get(key)
         if buf is None or buf.numel() < n:
-            buf = torch.empty(max(n, 1), dtype=dtype, device=self.device)
+            # with headroom: a buffer exactly as long as the view made torch.compile's duck sizing
+            # equate the two sizes and recompile every kernel once the count changed (particle
+            # counts with ghosts change every step)
+            buf = torch.empty(n + n // 16 + 16, dtype=dtype, device=self.device)
             self._store[key] = buf
         return buf[:n].view(*shape)
 

@@ -151,16 +151,13 @@ def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupan
     With `clearance`, also the distance of each point from the nearest candidate rod's surface
     (min over candidates of |x - nearest sphere centre| - R; negative inside, inf without
     candidates): a rod that moves less than it cannot cover the point."""
+    # rows of stride 1 (a copy only for (P, 3) points): rows of stride 3, which a single (1, 3)
+    # point keeps even through .contiguous(), recompiled the kernel up to dynamo's recompile limit
     pts = points.T
+    if pts.stride(-1) != 1:
+        pts = pts.clone(memory_format=torch.contiguous_format)
     rod, clear = inside_rods_rows(pts[0], pts[1], pts[2], positions, axes, shape, box, periodic, occupancy)
     return (rod, clear) if clearance else rod
-
-
-#: above this many points, `inside_rods_rows` tests the first candidate rod of every point in one
-#: pass and the others in a second pass over the few points whose cell lists more (0.65 + 0.2 ms
-#: against 1.4 ms for 43k points of the small slit); below, one pass over all candidates, which
-#: saves a kernel call (0.1 ms)
-SPLIT_CANDIDATES = 4096
 
 
 def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
@@ -180,15 +177,20 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
     more = torch.empty(P, dtype=torch.uint8, device=x0.device)
     K = max(occupancy.max_per_cell, 1)
     try:
-        # candidate 0 for every point, then the others for the points whose cell lists more (a few
-        # points: all candidates in one call, which costs less than a second call)
-        occupancy.k.rod_inside_csr(clear, rod, more, x0, x1, x2, *tables, *geo, 0, 1 if P > SPLIT_CANDIDATES else K)
-        if K > 1 and P > SPLIT_CANDIDATES:
+        # candidate 0 for every point in one pass, then candidates 1 .. Kp - 1 in a second pass over
+        # the points whose cell lists more (0.65 + 0.2 ms against 1.4 ms for 43k points of the small
+        # slit in one pass over the largest count, measured). The candidate loop is unrolled when
+        # compiled, so each candidate range is its own graph: Kp is K rounded up to a power of two
+        # (the kernel skips candidates past a cell's count), which keeps the graphs to a few
+        # instead of one per K and pass, past dynamo's recompile limit.
+        occupancy.k.rod_inside_csr(clear, rod, more, x0, x1, x2, *tables, *geo, 0, 1)
+        if K > 1:
             sub = torch.nonzero(more).squeeze(1)
             if sub.numel():
+                Kp = 1 << (K - 1).bit_length()
                 c_sub, r_sub = clear.index_select(0, sub), rod.index_select(0, sub)
                 occupancy.k.rod_inside_csr(c_sub, r_sub, more[:sub.numel()], x0.index_select(0, sub),
-                                           x1.index_select(0, sub), x2.index_select(0, sub), *tables, *geo, 1, K)
+                                           x1.index_select(0, sub), x2.index_select(0, sub), *tables, *geo, 1, Kp)
                 clear.index_copy_(0, sub, c_sub)
                 rod.index_copy_(0, sub, r_sub)
     except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index

@@ -201,10 +201,10 @@ def test_nan_near_rods_is_a_simulation_error():
 
 def test_inside_rods_split_pass_equals_the_direct_test():
     """inside_rods tests the first candidate rod of each point in one pass and the others in a
-    second pass over the points whose cell lists more (above SPLIT_CANDIDATES points): in a dense
+    second pass over the points whose cell lists more (candidates padded to a power of two): in a dense
     layer of rods, membership and clearance agree with the direct union-of-spheres test over
     every rod, and enough points have several candidates for the second pass to matter."""
-    from engine.rods.coupling import RodOccupancy, SPLIT_CANDIDATES, sphere_centre_of
+    from engine.rods.coupling import RodOccupancy, sphere_centre_of
     sc = Scene.from_dict({"box": {"cells": [40, 40, 6]}, "boundaries": {"walls": True},
                           "fluid": {"rule": "at", "n0": 5}, "run": {"dtype": "float64", "seed": 3},
                           "rods": {"enabled": True, "phi": 0.5, "radius": 1.5, "aspect_ratio": 3.25,
@@ -212,7 +212,7 @@ def test_inside_rods_split_pass_equals_the_direct_test():
     sim = Simulation(sc)
     st = sim.rods
     gen = torch.Generator().manual_seed(1)
-    pts = torch.rand(3 * SPLIT_CANDIDATES, 3, generator=gen, dtype=torch.float64) * torch.tensor(sim.rod_box)
+    pts = torch.rand(12288, 3, generator=gen, dtype=torch.float64) * torch.tensor(sim.rod_box)
     occ = RodOccupancy(st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic)
     rod, clear = inside_rods(pts, st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic, occ,
                              clearance=True)
