@@ -43,7 +43,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.stats import kurtosis, norm, skew
+from scipy.stats import kurtosis, norm, skew, t as student_t
 
 DISORDERED = "disordered"
 DYNAMIC_SWARMS = "dynamic swarms"
@@ -64,7 +64,10 @@ class StateThresholds:
         cv_significance: |C̃_v| below this is noise; a zero crossing is a sign change
             between two bins that both exceed it and ``cv_error_sigmas`` times their
             block standard error.
-        cv_error_sigmas: significance of a C̃_v bin in units of its block error.
+        cv_error_sigmas: significance of a C̃_v bin in units of its block error, as the
+            Gaussian equivalent: with an error from n time blocks the threshold is the
+            Student-t quantile (n − 1 degrees of freedom) of the same confidence, 2.87 block
+            errors for 5 blocks (2 Gaussian sigmas let 12 % of pure-noise bins through).
         cv_crossing_bin_lengths: zero crossings are counted on C̃_v re-binned to bins of
             this many rod lengths (lobes are several l_S wide; wide bins beat the noise).
         turbulent_min_zero_crossings: significant sign changes of C̃_v. The default 1 asks
@@ -204,15 +207,33 @@ def decision_confidence(decision: StateDecision, errors: dict) -> float:
     return float(min(probs)) if probs else float("nan")
 
 
-def count_zero_crossings(c, significance: float, error=None, n_sigma: float = 2.0) -> int:
-    """Sign changes of ``c`` between values that are significant: |c| > significance and,
-    when an ``error`` per value is given, |c| > n_sigma × error (NaN ignored)."""
+def student_sigmas(n_sigma: float, dof):
+    """The threshold in units of a standard error estimated with ``dof`` degrees of freedom
+    (time blocks − 1) that has the confidence of ``n_sigma`` Gaussian sigmas (two-sided): the
+    Student-t quantile; ``n_sigma`` itself where dof is infinite or NaN (a known error)."""
+    dof = np.asarray(dof, dtype=np.float64)
+    q = norm.cdf(n_sigma)
+    with np.errstate(invalid="ignore"):
+        out = student_t.ppf(q, np.where(np.isfinite(dof) & (dof > 0), dof, 1.0))
+    return np.where(np.isfinite(dof) & (dof > 0), out, n_sigma)
+
+
+def significant_values(c, significance: float, error=None, n_sigma=2.0):
+    """Mask of the values of ``c`` that count: finite, |c| > significance and, when an ``error``
+    per value is given, |c| > n_sigma × error (n_sigma: a number or one per value)."""
     c = np.asarray(c, dtype=np.float64)
     keep = np.isfinite(c) & (np.abs(c) > significance)
     if error is not None:
         error = np.asarray(error, dtype=np.float64)
-        keep &= ~(np.abs(c) <= n_sigma * np.where(np.isfinite(error), error, np.inf))
-    signs = np.sign(c[keep])
+        keep &= ~(np.abs(c) <= np.asarray(n_sigma) * np.where(np.isfinite(error), error, np.inf))
+    return keep
+
+
+def count_zero_crossings(c, significance: float, error=None, n_sigma=2.0) -> int:
+    """Sign changes of ``c`` between values that are significant (`significant_values`; NaN
+    ignored)."""
+    c = np.asarray(c, dtype=np.float64)
+    signs = np.sign(c[significant_values(c, significance, error, n_sigma)])
     return int(np.count_nonzero(signs[1:] != signs[:-1]))
 
 

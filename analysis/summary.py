@@ -24,7 +24,7 @@ from .local_area_fraction import LocalAreaFraction
 from .order import OrderParameters
 from .spectrum import PowerSpectrum
 from .states import (StateFeatures, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings,
-                     decision_confidence)
+                     decision_confidence, student_sigmas)
 
 #: per-snapshot measures that get a mean and a block error in the summary row
 SNAPSHOT_MEASURES = ("largest_cluster_fraction", "largest_cluster_polar_order", "clustered_fraction",
@@ -180,7 +180,8 @@ class RunAnalysis:
         C̃_v is re-binned to bins of ``cv_crossing_bin_lengths × l_S`` (the lobes of C̃_v
         are several l_S wide, thesis L9895-L9906) so that the weak return to positive
         values stands above the noise; each coarse bin's error is the standard error over
-        time blocks (or 1/sqrt(pairs/2) with fewer than two blocks).
+        time blocks (or 1/sqrt(pairs/2) with fewer than two blocks), and a bin counts where
+        |C̃_v| exceeds the Student-t threshold of that error (`student_sigmas`).
         """
         t = self.thresholds
         m = max(1, int(round(t.cv_crossing_bin_lengths * self.geometry.length / self.bin_width)))
@@ -192,6 +193,7 @@ class RunAnalysis:
         with np.errstate(invalid="ignore", divide="ignore"):
             c = sums.sum(axis=0) / counts.sum(axis=0) / self._v_sq[idx].mean()
             blocks = [b for b in np.array_split(np.arange(idx.size), min(self.n_blocks, idx.size)) if b.size]
+            sigmas = t.cv_error_sigmas
             if len(blocks) < 2:
                 error = 1.0 / np.sqrt(np.maximum(counts.sum(axis=0) / 2, 1))
             else:
@@ -201,7 +203,8 @@ class RunAnalysis:
                 mean = np.nansum(per_block, axis=0) / n_ok
                 var = np.nansum((per_block - mean) ** 2, axis=0) / (n_ok - 1)
                 error = np.where(n_ok > 1, np.sqrt(var / n_ok), np.inf)
-        return count_zero_crossings(c, t.cv_significance, error, t.cv_error_sigmas)
+                sigmas = student_sigmas(t.cv_error_sigmas, n_ok - 1)    # an error from n_ok blocks
+        return count_zero_crossings(c, t.cv_significance, error, sigmas)
 
     @property
     def state(self) -> str:

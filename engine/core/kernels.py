@@ -291,6 +291,23 @@ def eager_kernels() -> types.SimpleNamespace:
     return make_kernels(False)
 
 
+# The counter-based draws (engine.core.random_numbers): Threefry's 20 rounds make each word a
+# deep graph in which every value is used twice, and inductor, inlining unrealised values, visits
+# it again for every use (~65 000 node visits for normal_rows: 88 s to compile on the 2.0 GHz
+# AVX2 VM). Realising every value of more than 4 operations cuts that to 23.5 s with the same loop
+# speed (39 ns per particle for 3 normals, one thread; the realised values stay temporaries of
+# the one fused loop); measured.
+COUNTER_DRAWS = ("normal_rows", "normal_row", "uniform_cells", "uniform_pair", "uniform_rows")
+_DRAW_OPTIONS = {"realize_opcount_threshold": 4}
+
+
+def _options(name: str):
+    """The inductor options of one compiled kernel (SERIAL, COUNTER_DRAWS)."""
+    if name in SERIAL:
+        return {"cpp.threads": 1}
+    return dict(_DRAW_OPTIONS) if name in COUNTER_DRAWS else None
+
+
 # The serial scatter kernels that run part by part on a multi-core CPU (engine.core.parallel_scatter):
 # positions of their accumulated outputs and of their per-particle inputs.
 SPLIT = {
@@ -312,8 +329,7 @@ def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
     fns = {name: globals()[name] for name in _NAMES}
     if compiled:
         plain = fns
-        fns = {name: torch.compile(f, dynamic=True, options={"cpp.threads": 1} if name in SERIAL else None)
-               for name, f in plain.items()}
+        fns = {name: torch.compile(f, dynamic=True, options=_options(name)) for name, f in plain.items()}
         for name, (outs, parts) in SPLIT.items():
             parallel = torch.compile(plain[name], dynamic=True, options={"cpp.threads": 1, "cpp_wrapper": True})
             fns[name] = SplitScatter(fns[name], parallel, outs, parts)

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from analysis.states import (DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, STATES,
-                             TURBULENT, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings)
+                             TURBULENT, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings,
+                             significant_values, student_sigmas)
 from analysis.summary import RunAnalysis
 from analysis.synthetic import synthetic_trajectory
 
@@ -86,6 +87,24 @@ def test_decisions_follow_the_named_thresholds():
     assert classify_state(_features(**{**small, "phi_loc_std": 0.05})).state == DISORDERED
     d = classify_state(_features(**small))
     assert "0.30" in d.reason and d.features.phi_loc_std == 0.3
+
+
+def test_zero_crossing_significance_is_calibrated_for_block_errors():
+    """A pure-noise C̃_v bin whose error is the standard error of 5 time blocks counts as
+    significant in 4.55 % of cases, the two-sided confidence of 2 Gaussian sigmas, with the
+    Student-t threshold (the mean over its standard error is exactly t-distributed with 4
+    degrees of freedom); 2 block errors would let 12 % through."""
+    from scipy.stats import norm
+    rng = np.random.default_rng(3)
+    n = 40000
+    blocks = rng.normal(0.0, 1.0, (5, n))
+    c, se = blocks.mean(0), blocks.std(0, ddof=1) / np.sqrt(5)
+    expected = 2 * norm.sf(2.0)
+    frac = significant_values(c, 0.0, se, student_sigmas(2.0, np.full(n, 4))).mean()
+    assert abs(frac - expected) < 4 * np.sqrt(expected * (1 - expected) / n)
+    assert significant_values(c, 0.0, se, 2.0).mean() > 0.10
+    assert float(student_sigmas(2.0, 4)) == pytest.approx(2.869, abs=1e-3)
+    assert float(student_sigmas(2.0, np.inf)) == 2.0
 
 
 def test_zero_crossings_and_bimodality():

@@ -168,10 +168,10 @@ def test_walls_keep_particles_inside(make_scene):
 def test_binning_counts_and_position_sums(make_scene, walls, compiled):
     """The binning's per-cell counts and sums of r (used by the extended rule for the centre
     of mass its plane goes through) equal direct index_add_ sums over the binned particles,
-    folded over the periodic images."""
+    folded over the periodic images. (The operations up to the binning only: the compiled
+    collision is tested in tests/fluid/test_compiled_kernels.py.)"""
     sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": compiled})
     sim = Simulation(sc)
-    sim.run(2)
     _prepare(sim)
     b = sim.bins
     assert b.sr is not None

@@ -19,10 +19,11 @@ def split_sums(monkeypatch):
     torch.set_num_threads(n)
 
 
+# (the extended rule with walls and counter-based draws is test_compiled_rods_equal_eager, with rods)
 @pytest.mark.parametrize("rule,boundaries,rng", [
     ("srd", {}, "torch"), ("at", {"walls": True}, "torch"), ("at_a", {"lees_edwards": {"shear_rate": 0.05}}, "torch"),
     ("extended", {}, "torch"), ("at", {"walls": True}, "counter"), ("at_a", {}, "counter"),
-    ("extended", {"walls": True}, "counter"), ("extended-no-L", {}, "counter"),
+    ("extended-no-L", {}, "counter"),
 ])
 def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     """With the torch generator the compiled and eager runs draw the same numbers; the
