@@ -212,10 +212,8 @@ def student_sigmas(n_sigma: float, dof):
     (time blocks − 1) that has the confidence of ``n_sigma`` Gaussian sigmas (two-sided): the
     Student-t quantile; ``n_sigma`` itself where dof is infinite or NaN (a known error)."""
     dof = np.asarray(dof, dtype=np.float64)
-    q = norm.cdf(n_sigma)
-    with np.errstate(invalid="ignore"):
-        out = student_t.ppf(q, np.where(np.isfinite(dof) & (dof > 0), dof, 1.0))
-    return np.where(np.isfinite(dof) & (dof > 0), out, n_sigma)
+    known = ~(np.isfinite(dof) & (dof > 0))
+    return np.where(known, n_sigma, student_t.ppf(norm.cdf(n_sigma), np.where(known, 1.0, dof)))
 
 
 def significant_values(c, significance: float, error=None, n_sigma=2.0):
