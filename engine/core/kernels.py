@@ -192,11 +192,13 @@ def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1:
     counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))
 
 
-def ghost_cut_cells(flag, lo, span, pos, ax, off, s, half: float, r_in: float, r_out: float):
+def ghost_cut_cells(flag, lo, span, pos, ax, off, s, band, half: float):
     """Candidate ghost cells of the rods (eq. (3.16)): flag (uint8, (R, S)) = 1 where cell
     lo[rod] + off[slot] of the rod's box of shifted cells lies inside the box (off < span) and its
-    centre (lab frame, minus the grid shift s) is between r_in and r_out from the rod's axis
-    segment (centre +- half e): cells the surface may cut. lo, span, pos, ax: rows (3 lists of R)
+    centre (lab frame, minus the grid shift s) is between band[0] and band[1] from the rod's axis
+    segment (centre +- half e): cells the surface may cut. The band is a tensor: its two callers
+    (ghosts, the rods' cell list) pass different values, which as floats would specialise twice
+    (CompiledKernel). lo, span, pos, ax: rows (3 lists of R)
     per rod; off: rows (3 lists of S) of the offsets of the S = sx sy sz cells of the largest box
     (a broadcast over rods x slots: no integer division per slot)."""
     valid = None
@@ -210,7 +212,7 @@ def ghost_cut_cells(flag, lo, span, pos, ax, off, s, half: float, r_in: float, r
     t = (q[0] * e0 + q[1] * e1 + q[2] * e2).clamp(-half, half)
     q0, q1, q2 = q[0] - t * e0, q[1] - t * e1, q[2] - t * e2
     dist = torch.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-    flag.copy_(torch.where(valid & (dist < r_out) & (dist > r_in), 1, 0).to(torch.uint8))
+    flag.copy_(torch.where(valid & (dist < band[1]) & (dist > band[0]), 1, 0).to(torch.uint8))
 
 
 def rod_ghost_points(p0, p1, p2, inside, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
@@ -321,6 +323,29 @@ SPLIT = {
 # against 2.3-2.6 ms in one pass at L = 64, 1.6e5 particles into 17 rows; measured)
 
 
+class CompiledKernel:
+    """`torch.compile(fn, dynamic=True)` whose float arguments are compiled in as constants.
+
+    With dynamic shapes, dynamo turns every float argument into a symbolic float that each call
+    wraps in a 0-d tensor: ~14 us per float and call on the 2.0 GHz VM, e.g. 202 against 91 us for
+    a kernel with 8 float arguments (measured; the bounce-back and ghost kernels take 10-16). The
+    kernels' floats are run constants (box, dt, mass, radius), so the first call, which compiles,
+    specialises them (dynamo's specialize_float); should one change later, the recompilation then
+    makes it symbolic, without this patch, so values that vary never recompile more than once."""
+
+    def __init__(self, fn, options=None):
+        self.fn = torch.compile(fn, dynamic=True, options=options)
+        self._first = True
+
+    def __call__(self, *args, **kwargs):
+        if self._first:
+            with torch._dynamo.config.patch(specialize_float=True):
+                out = self.fn(*args, **kwargs)
+            self._first = False
+            return out
+        return self.fn(*args, **kwargs)
+
+
 def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
     """The kernel set: the plain functions, or the same functions through torch.compile
     (dynamic shapes, so the particle count may change between calls without recompiling).
@@ -329,8 +354,8 @@ def make_kernels(compiled: bool = False) -> types.SimpleNamespace:
     fns = {name: globals()[name] for name in _NAMES}
     if compiled:
         plain = fns
-        fns = {name: torch.compile(f, dynamic=True, options=_options(name)) for name, f in plain.items()}
+        fns = {name: CompiledKernel(f, _options(name)) for name, f in plain.items()}
         for name, (outs, parts) in SPLIT.items():
-            parallel = torch.compile(plain[name], dynamic=True, options={"cpp.threads": 1, "cpp_wrapper": True})
+            parallel = CompiledKernel(plain[name], {"cpp.threads": 1, "cpp_wrapper": True})
             fns[name] = SplitScatter(fns[name], parallel, outs, parts)
     return types.SimpleNamespace(compiled=compiled, **fns)

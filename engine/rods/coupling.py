@@ -77,8 +77,9 @@ class RodOccupancy:
         flag = torch.empty(R, S, dtype=torch.uint8, device=dev)
         if R:
             self.k.ghost_cut_cells(flag, list(lo.T), list(span.T), list(positions.T), list(axes.T), list(off.T),
-                                   torch.zeros(3, dtype=positions.dtype, device=dev), float(half), -1.0,
-                                   shape.radius + 0.8661 + margin)
+                                   torch.zeros(3, dtype=positions.dtype, device=dev),
+                                   torch.tensor([-1.0, shape.radius + 0.8661 + margin], dtype=positions.dtype,
+                                                device=dev), float(half))
         rod_id, cells = _flagged_cells(flag, lo, off)
         valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
         for i, L in enumerate(self.dims):
@@ -396,7 +397,9 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     flag = torch.empty(Rn, S, dtype=torch.uint8, device=device)
     off = _box_offsets(sx, sy, sz, device)                                      # (S, 3)
     kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
-                         list(off.T), s.view(3), float(half), waist - 0.8661, shape.radius + 0.8661)
+                         list(off.T), s.view(3),
+                         torch.tensor([waist - 0.8661, shape.radius + 0.8661], dtype=dtype, device=device),
+                         float(half))
     rod_of_cell, corner = _flagged_cells(flag, lo, off)                        # (Q, 3) shifted cells
     cell_of_pt, u = poisson_cell_points(corner.shape[0], n0, dtype, device, gen, kern, counter_rng)
     P = int(cell_of_pt.numel())

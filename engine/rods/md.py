@@ -219,7 +219,8 @@ class FusedRodMD:
         self._fn = torch.compile(md_substeps_loop, dynamic=False, options={"cpp_wrapper": True}) \
             if compiled else md_substeps
         self._compiled = bool(compiled)
-        self._disp = torch.compile(sphere_displacement2, dynamic=True) if compiled else sphere_displacement2
+        from engine.core.kernels import CompiledKernel
+        self._disp = CompiledKernel(sphere_displacement2) if compiled else sphere_displacement2
 
     @property
     def md_dt(self):
