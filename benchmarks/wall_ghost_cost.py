@@ -1,5 +1,6 @@
 """Cost of the no-slip mirror ghosts by parts, on the small slit without rods (eager, 1 thread):
-the ghost fill, the wall-layer average (run every WALL_FLOW_EVERY steps) and the reflection.
+the ghost fill with the reflection, without it, and the wall-layer average (run every
+WALL_FLOW_EVERY steps).
 
     python benchmarks/wall_ghost_cost.py
 """
@@ -19,7 +20,7 @@ d["rods"]["enabled"] = False
 d["run"]["compile"] = False
 sim = Simulation(Scene.from_dict(d))
 sim.run(10)
-f, shift = sim.scene.fluid, sim._shift.tolist()
+f, shift = sim.scene.fluid, sim._shift
 
 
 def ms(fn, n=50):
@@ -30,7 +31,8 @@ def ms(fn, n=50):
 
 
 t_fill, (gx, gv) = ms(lambda: W.fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device))
+t_mir, _ = ms(lambda: W.fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
+                                         flow=sim.wall_flow))
 t_avg, _ = ms(lambda: W.update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, False, W.wall_flow_weight(f.dt)))
-t_mir, _ = ms(lambda: W.mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells))
-print(f"{sim.n_fluid} fluid particles, {gx.shape[1]} ghosts: fill {t_fill:.2f} ms, wall-layer average "
-      f"{t_avg:.2f} ms (every {W.WALL_FLOW_EVERY} steps), reflection {t_mir:.2f} ms")
+print(f"{sim.n_fluid} fluid particles, {gx.shape[1]} ghosts: fill {t_fill:.2f} ms, with the reflection "
+      f"{t_mir:.2f} ms, wall-layer average {t_avg:.2f} ms (every {W.WALL_FLOW_EVERY} steps)")

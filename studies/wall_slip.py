@@ -1,6 +1,6 @@
 """Slip at the slit walls: Poiseuille flow between walls z = 0 and z = Lz for each collision rule,
 with the papers' zero-mean ghosts (`boundaries.walls.ghosts: thermal`, thesis eq. 3.16) and with
-the reflected-mean ghosts (`mirror`, engine.boundaries.walls.mirror_ghost_velocities).
+the reflected-mean ghosts (`mirror`, engine.boundaries.walls.wall_ghost_state).
 
     python studies/wall_slip.py [--rules srd at at_a extended] [--seeds 1 2] [--time 600] [--table]
 

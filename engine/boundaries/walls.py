@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from engine.core.errors import SimulationError
-from engine.core.random_numbers import poisson_cell_points
+from engine.core.random_numbers import poisson_group_points
 from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
 
@@ -22,37 +22,72 @@ def wall_ghost_layers(cells, shift_z: float):
     return out
 
 
+def wall_ghost_state(x, v, cell, u, s, flow, n_bottom, Lx: int, Ly: int, Lz: float):
+    """Wall ghosts of both cut layers in one pass (eq. (3.16), thesis L3260): the first n_bottom
+    points (a 0-d tensor) lie in the bottom layer's wall part z in [-s_z, 0), the others in the
+    top layer's, z in [Lz, Lz + 1 - s_z); point i at place u in its column cell (cell (i, j)
+    covers x in [i - s_x, i + 1 - s_x), y likewise; s the grid shift (3,)). Positions into the
+    rows x. v holds the thermal velocities; with the mirror ghosts (`flow`: 3 rows of the
+    time-averaged near-wall flow over 2 Lx Ly columns, else an empty list) the odd reflection of
+    the near-wall flow is added (no slip): -2 u_layer d at depth d behind the wall, where u_layer (update_wall_flow) is the time-averaged
+    fluid velocity of the cell layer next to the wall of the ghost's column (a flow that vanishes
+    at the wall and is linear across the layer has mean u_layer there, gradient 2 u_layer).
+    Why: with zero-mean ghosts the mean velocity of a cut cell in a shear flow v = g z exceeds the
+    no-slip (odd) extension at the cell's centre by g s^2 / 2 (the fluid part [0, 1 - s) has mean
+    g (1 - s) / 2 and weight 1 - s; the odd extension gives g (1/2 - s)), so collisions drag the
+    wall layer: a slip length of 0.16 a0 for MPCD-AT (measured). The reflected flow makes the cut
+    cell's mean that of the odd extension, exact for flows linear near the wall."""
+    top = torch.arange(cell.shape[0], device=cell.device) >= n_bottom
+    sz = s[2]
+    gx = torch.remainder(cell, Lx).to(u[0].dtype) + u[0] - s[0]
+    gy = torch.div(cell, Lx, rounding_mode="floor").to(u[0].dtype) + u[1] - s[1]
+    gz = torch.where(top, Lz + (1.0 - sz) * u[2], sz * u[2] - sz)
+    x[0].copy_(gx)
+    x[1].copy_(gy)
+    x[2].copy_(gz)
+    if flow:
+        col = (torch.remainder(torch.floor(gx).to(torch.int64), Lx)
+               + Lx * torch.remainder(torch.floor(gy).to(torch.int64), Ly) + (Lx * Ly) * top.to(torch.int64))
+        depth = torch.where(top, gz - Lz, -gz)                   # > 0 behind the wall
+        for k in range(3):
+            v[k].copy_(v[k] - 2.0 * depth * flow[k].index_select(0, col))
+
+
 def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
-                     gen: torch.Generator, dtype, device, kernels=None, counter_rng=None):
+                     gen: torch.Generator, dtype, device, kernels=None, counter_rng=None, flow=None):
     """Ghost particles in the wall parts of cut cells: Poisson(n0 * wall volume) per cell,
     uniform positions in the wall part, Maxwell-Boltzmann velocities of a wall at rest
-    (thesis eq. 3.16, L3260). The draws come from `counter_rng` through the fused kernels when
-    given (engine.core.random_numbers), else from the torch generator. Returns (x, v) of shape (3, Ng)."""
+    (thesis eq. 3.16, L3260); with `flow` (2, 3, Lx Ly), the mirror ghosts' reflected near-wall
+    flow added (`wall_ghost_state`). Both layers are drawn together
+    (random_numbers.poisson_group_points) and built by one fused pass (`wall_ghost_state`). The
+    draws come from `counter_rng` through the fused kernels when given (engine.core.random_numbers),
+    else from the torch generator. `shift`: the grid shift (3,) tensor. Returns (x, v) (3, Ng)."""
+    from engine.core.kernels import eager_kernels
+    kern = kernels or eager_kernels()
     Lx, Ly, _ = cells
-    sx, sy, sz = (float(s) for s in shift)
-    xs, vs = [], []
-    for _, z_lo, z_hi in wall_ghost_layers(cells, sz):
-        frac = z_hi - z_lo
-        col, u = poisson_cell_points(Lx * Ly, n0 * frac, dtype, device, gen, kernels, counter_rng)
-        ng = col.shape[0]
-        if ng == 0:
-            continue
-        v = torch.empty(3, ng, dtype=dtype, device=device)
-        if counter_rng is not None:
-            kernels.normal_rows(v[0], v[1], v[2], counter_rng.next_key(), (kT / mass) ** 0.5)
-        else:
-            torch.randn(3, ng, generator=gen, dtype=dtype, device=device, out=v)
-            v.mul_((kT / mass) ** 0.5)
-        # cell (i, j) of the layer covers x in [i - s_x, i + 1 - s_x), y likewise
-        gx = (col % Lx).to(dtype) + u[0] - sx
-        gy = (col // Lx).to(dtype) + u[1] - sy
-        gz = z_lo + frac * u[2]
-        xs.append(torch.stack([gx, gy, gz]))
-        vs.append(v)
-    if not xs:
+    s = shift.to(dtype)
+    sz = float(s[2])
+    if not wall_ghost_layers(cells, sz):
         z = torch.zeros(3, 0, dtype=dtype, device=device)
         return z, z.clone()
-    return torch.cat(xs, 1), torch.cat(vs, 1)
+    cell, u, counts = poisson_group_points(Lx * Ly, (n0 * sz, n0 * (1.0 - sz)), dtype, device, gen, kern,
+                                           counter_rng)
+    ng = cell.shape[0]
+    x = torch.empty(3, ng, dtype=dtype, device=device)
+    v = torch.empty(3, ng, dtype=dtype, device=device)
+    if ng == 0:
+        return x, v
+    sigma = (kT / mass) ** 0.5
+    if counter_rng is not None:
+        kern.normal_rows(v[0], v[1], v[2], counter_rng.next_key(), sigma)
+    else:
+        torch.randn(3, ng, generator=gen, dtype=dtype, device=device, out=v)
+        v.mul_(sigma)
+    rows = list(flow.transpose(0, 1).reshape(3, 2 * Lx * Ly)) if flow is not None else []
+    kern.wall_ghost_state(list(x), list(v), cell, list(u), s, rows,
+                          torch.tensor(counts[0], dtype=torch.int64, device=device), int(Lx), int(Ly),
+                          float(cells[2]))
+    return x, v
 
 
 #: relaxation time, in time units, of the time-averaged near-wall flow that mirror ghosts reflect:
@@ -94,27 +129,6 @@ def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float):
     mean = (sums[:, :3] / cnt.clamp(min=1.0).unsqueeze(1)).T.reshape(3, 2, Lx * Ly).transpose(0, 1)
     have = (cnt > 0).reshape(2, 1, Lx * Ly)
     flow.copy_(torch.where(have, flow + w * (mean - flow), flow))
-
-
-def mirror_ghost_velocities(gx, gv, flow, cells):
-    """No-slip ghosts: each ghost's thermal velocity plus the odd reflection of the near-wall flow,
-    -2 u_layer d at depth d behind the wall, where u_layer (update_wall_flow) is the time-averaged
-    fluid velocity of the cell layer next to the wall of the ghost's column (a flow that vanishes
-    at the wall and is linear across the layer has mean u_layer there, gradient 2 u_layer).
-    Why: with zero-mean ghosts the mean velocity of a cut cell in a shear flow v = g z exceeds the
-    no-slip (odd) extension at the cell's centre by g s^2 / 2 (the fluid part [0, 1 - s) has mean
-    g (1 - s) / 2 and weight 1 - s; the odd extension gives g (1/2 - s)), so collisions drag the
-    wall layer: a slip length of 0.16 a0 for MPCD-AT (measured). The reflected flow makes the cut
-    cell's mean that of the odd extension, exact for flows linear near the wall."""
-    if gx.shape[1] == 0:
-        return
-    Lx, Ly, Lz = cells
-    top = gx[2] >= 0.5 * Lz
-    col = ((torch.floor(gx[0]).to(torch.int64) % Lx) + Lx * (torch.floor(gx[1]).to(torch.int64) % Ly)
-           + Lx * Ly * top.to(torch.int64))
-    depth = torch.where(top, gx[2] - Lz, -gx[2])                 # > 0 behind the wall
-    u = flow.transpose(0, 1).reshape(3, 2 * Lx * Ly).index_select(1, col)   # (3, G)
-    gv.add_(u * (-2.0 * depth))
 
 
 def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
@@ -183,9 +197,7 @@ class WallGhosts(Operation):
 
     def __call__(self, sim):
         f = sim.scene.fluid
-        shift = sim._shift.tolist()
-        gx, gv = fill_wall_ghosts(sim.cells, shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
-                                  kernels=sim.ws.k, counter_rng=sim.ws.counter_rng)
+        flow = None
         if sim.scene.boundaries.walls.ghosts == "mirror":
             Lx, Ly, _ = sim.cells
             first = sim.wall_flow is None
@@ -194,7 +206,9 @@ class WallGhosts(Operation):
             if first or sim.step_count % WALL_FLOW_EVERY == 0:
                 update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first,
                                  wall_flow_weight(f.dt))
-            mirror_ghost_velocities(gx, gv, sim.wall_flow, sim.cells)
+            flow = sim.wall_flow
+        gx, gv = fill_wall_ghosts(sim.cells, sim._shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
+                                  kernels=sim.ws.k, counter_rng=sim.ws.counter_rng, flow=flow)
         ng = gx.shape[1]
         cap = sim._x.shape[1] - sim.n_fluid
         if ng > cap:

@@ -139,23 +139,33 @@ def poisson_cell_points(n_cells: int, mean: float, dtype, device, gen, kernels=N
     instead of n_cells and no repeat_interleave. Cells and places come from `counter_rng` through
     the fused kernels (`uniform_cells`) when given, else from the torch generator; the count is
     always drawn with the generator. Returns (cell (P,) int64, u (3, P) in [0, 1))."""
+    cell, u, _ = poisson_group_points(n_cells, (mean,), dtype, device, gen, kernels, counter_rng)
+    return cell, u
+
+
+def poisson_group_points(n_cells: int, means, dtype, device, gen, kernels=None, counter_rng=None):
+    """`poisson_cell_points` for several groups of n_cells cells at once, group g at means[g]
+    points per cell (the two wall layers of a slit): one Poisson count per group, then the
+    cells and places of all points in one draw, group by group in order. Returns (cell (P,),
+    u (3, P), counts per group (list of int))."""
     if int(n_cells) >= 2 ** 31:          # uniform_cells' multiply-shift needs cell * 2^32 < 2^63
         raise ValueError(f"poisson_cell_points: {n_cells} cells (at most 2^31 - 1)")
-    total = float(mean) * int(n_cells)
-    P = 0
-    if total > 0:
-        lam = torch.tensor([total], dtype=torch.float64, device=gen.device)
-        P = int(torch.poisson(lam, generator=gen).item())
+    totals = [max(float(m), 0.0) * int(n_cells) for m in means]
+    counts = [0] * len(totals)
+    if any(t > 0 for t in totals):
+        lam = torch.tensor(totals, dtype=torch.float64, device=gen.device)
+        counts = [int(c) for c in torch.poisson(lam, generator=gen).tolist()]
+    P = sum(counts)
     cell = torch.empty(P, dtype=torch.int64, device=device)
     u = torch.empty(3, P, dtype=dtype, device=device)
     if P == 0:
-        return cell, u
+        return cell, u, counts
     if counter_rng is not None:
         kernels.uniform_cells(cell, u[0], u[1], u[2], counter_rng.next_key(), int(n_cells))
     else:
         cell = torch.randint(0, int(n_cells), (P,), generator=gen, device=device)
         torch.rand(3, P, generator=gen, dtype=dtype, device=device, out=u)
-    return cell, u
+    return cell, u, counts
 
 
 def _splitmix64(z: int) -> int:
