@@ -216,41 +216,77 @@ def ghost_cut_cells(flag, lo, span, pos, ax, off, s, band, half: float):
     flag.copy_(torch.where(valid & (dist < band[1]) & (dist > band[0]), 1, 0).to(torch.uint8))
 
 
-def rod_ghost_points(p0, p1, p2, inside, cell_of_pt, corner, u0, u1, u2, s, rod, pos, ax, L0: float, L1: float,
-                     L2: float, m0: float, m1: float, m2: float, spacing: float, half_n: float, n_max: float,
-                     radius: float):
-    """Candidate ghost points (eq. (3.16)): uniform points u in their shifted cells (corner rows
-    gathered by cell_of_pt, minus the grid shift s (3,)) in the lab frame, and inside (uint8) = 1
-    where the point lies in its cell's rod (kernels.rod_clearance < 0; the ghost is kept). pos, ax:
-    rod centre and axis rows indexed by `rod` (the caller passes per-cell rows and cell_of_pt)."""
-    x0 = corner[0].index_select(0, cell_of_pt) + u0 - s[0]
-    x1 = corner[1].index_select(0, cell_of_pt) + u1 - s[1]
-    x2 = corner[2].index_select(0, cell_of_pt) + u2 - s[2]
+def rod_ghost_candidates(p0, p1, p2, keep, rod, u0, u1, u2, s, pos, ax, f_cyl: float, half: float, radius: float,
+                         spacing: float, half_n: float, n_max: float, r_core: float):
+    """Candidate ghosts (eq. (3.16)) uniform in the capsule of their rod `rod` (the cylinder of
+    radius R around the axis segment centre +- half e, and the two hemispheres on its ends; a
+    fraction f_cyl of its volume is the cylinder), from the uniform numbers u in [0, 1): u0 picks
+    the part and the axial place, u1 the radius, u2 the angle. Lab-frame positions (not folded)
+    into p; keep (uint8) = 1 where the point lies in the union of spheres (nearest sphere centre
+    along the axis within R, as kernels.rod_clearance) and its shifted cell (grid shift s (3,)) is
+    not entirely inside the rod, i.e. the cell's centre is farther than r_core from the axis
+    segment. pos, ax: rows (3 lists) of the rods' centres and axes."""
+    e0, e1, e2 = ax[0].index_select(0, rod), ax[1].index_select(0, rod), ax[2].index_select(0, rod)
+    c0, c1, c2 = pos[0].index_select(0, rod), pos[1].index_select(0, rod), pos[2].index_select(0, rod)
+    # an orthonormal pair (b, e x b) normal to e: b from x-hat (y-hat where e is close to x-hat)
+    use_x = torch.abs(e0) < 0.9
+    a0, a1 = torch.where(use_x, 1.0, 0.0), torch.where(use_x, 0.0, 1.0)
+    ae = a0 * e0 + a1 * e1
+    b0, b1, b2 = a0 - ae * e0, a1 - ae * e1, -ae * e2
+    inv = 1.0 / torch.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+    b0, b1, b2 = b0 * inv, b1 * inv, b2 * inv
+    n0, n1, n2 = e1 * b2 - e2 * b1, e2 * b0 - e0 * b2, e0 * b1 - e1 * b0
+    cyl = u0 < f_cyl
+    # cylinder: axial place uniform on the segment, radius R sqrt(u1); hemispheres: a ball point
+    # (radius R w^(1/3), cos(theta) = 2 u1 - 1) moved to the end on its side
+    w = ((u0 - f_cyl) / max(1.0 - f_cyl, 1e-30)).clamp(0.0, 1.0)
+    rb = radius * torch.pow(w, 1.0 / 3.0)
+    ct = 2.0 * u1 - 1.0
+    ab = rb * ct
+    t = torch.where(cyl, (u0 / max(f_cyl, 1e-30) - 0.5) * (2.0 * half), ab + torch.where(ab >= 0.0, half, -half))
+    rho = torch.where(cyl, radius * torch.sqrt(u1), rb * torch.sqrt((1.0 - ct * ct).clamp(min=0.0)))
+    phi = 6.283185307179586 * u2
+    q1, q2 = rho * torch.cos(phi), rho * torch.sin(phi)
+    x0 = c0 + t * e0 + q1 * b0 + q2 * n0
+    x1 = c1 + t * e1 + q1 * b1 + q2 * n1
+    x2 = c2 + t * e2 + q1 * b2 + q2 * n2
     p0.copy_(x0)
     p1.copy_(x1)
     p2.copy_(x2)
-    c = rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius)
-    inside.copy_(torch.where(c < 0.0, 1, 0).to(torch.uint8))
+    k = torch.round(t * (1.0 / max(spacing, 1e-30)) + half_n).clamp(0.0, n_max)
+    dt = t - (k - half_n) * spacing
+    inside = dt * dt + rho * rho < radius * radius
+    # the centre of the point's shifted cell, from the rod centre, and its distance from the axis segment
+    g0 = torch.floor(x0 + s[0]) + (0.5 - s[0]) - c0
+    g1 = torch.floor(x1 + s[1]) + (0.5 - s[1]) - c1
+    g2 = torch.floor(x2 + s[2]) + (0.5 - s[2]) - c2
+    tc = (g0 * e0 + g1 * e1 + g2 * e2).clamp(-half, half)
+    h0, h1, h2 = g0 - tc * e0, g1 - tc * e1, g2 - tc * e2
+    keep.copy_(torch.where(inside & (h0 * h0 + h1 * h1 + h2 * h2 > r_core * abs(r_core)), 1, 0).to(torch.uint8))
 
 
-def rod_ghost_state(x, v, pts, rod, pos, axes, vel, omega, noise, box, shape):
-    """Kept ghosts (eq. (3.16)): positions pts folded into the periodic box (box[i] = 0: not
-    periodic), velocities = rigid motion of the rod at the ghost + the slip of its radial
-    projection on the surface (engine.rods.squirmer.rod_surface_slip_rows) + thermal noise; written
-    into x, v. Every vector is 3 rows: x, v, pts, noise of the G ghosts, pos, axes, vel, omega of
-    the rods (gathered by `rod`); (G, 3) columns compiled to 3-wide masked vector loops, 3x slower
-    (measured)."""
-    d, e, w, u = [], [], [], []
+def rod_ghost_state(x, v, pts, sel, rod, rod_out, pos, axes, vel, omega, noise, box, shape):
+    """Kept ghosts (eq. (3.16)): the candidates `sel` (G,) of the points pts (rods `rod`), their
+    rods into rod_out (G,), positions folded into the periodic box (box[i] = 0: not periodic),
+    velocities = rigid motion of the rod at the ghost + the slip of its radial projection on the
+    surface (engine.rods.squirmer.rod_surface_slip_rows) + thermal noise (G); written into x, v.
+    Every vector is 3 rows: x, v, noise of the G ghosts, pts of the candidates, pos, axes, vel,
+    omega of the rods (gathered by the ghosts' rods); (G, 3) columns compiled to 3-wide masked
+    vector loops, 3x slower (measured)."""
+    r = rod.index_select(0, sel)
+    rod_out.copy_(r)
+    d, e, w, u, p = [], [], [], [], []
     for i in range(3):
-        d.append(min_image_row(pts[i] - pos[i].index_select(0, rod), box[i], bool(box[i])))
-        e.append(axes[i].index_select(0, rod))
-        w.append(omega[i].index_select(0, rod))
-        u.append(vel[i].index_select(0, rod))
+        p.append(pts[i].index_select(0, sel))
+        d.append(min_image_row(p[i] - pos[i].index_select(0, r), box[i], bool(box[i])))
+        e.append(axes[i].index_select(0, r))
+        w.append(omega[i].index_select(0, r))
+        u.append(vel[i].index_select(0, r))
     slip = rod_surface_slip_rows(d, e, shape)
     rigid = (w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0])   # w x d
     for i in range(3):
         v[i].copy_(u[i] + rigid[i] + slip[i] + noise[i])
-        xi = pts[i]
+        xi = p[i]
         x[i].copy_(xi - box[i] * torch.floor(xi * (1.0 / box[i])) if box[i] else xi)
 
 
@@ -273,7 +309,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_points", "rod_ghost_state",
+          "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_candidates", "rod_ghost_state",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state")
 
 

@@ -365,61 +365,53 @@ def _flagged_cells(flag, lo, off):
     return rod, lo.index_select(0, rod) + off.index_select(0, sel - rod * S)
 
 
+def rod_capsule(shape: RodShape):
+    """The capsule around a rod's union of spheres: (half, volume, cylinder fraction), half the
+    distance of the end-sphere centres (at +- half along the axis), the volume pi R^2 2 half +
+    4 pi R^3 / 3 and the fraction of it that is the cylinder."""
+    half = 0.5 * shape.length - shape.radius
+    R = shape.radius
+    v_cyl = math.pi * R * R * 2.0 * half
+    volume = v_cyl + 4.0 / 3.0 * math.pi * R ** 3
+    return half, volume, v_cyl / volume
+
+
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
                     counter_rng=None):
-    """Ghost particles in the rod parts of the shifted collision cells, eq. (3.16): a Poisson
-    process of n0 points per cell over the shifted cells that the rod surface may cut
-    (random_numbers.poisson_cell_points), the points kept where the rod contains them (so the rod
-    parts of cut cells are filled at density n0). Velocities: rigid motion +
-    slip at the nearest surface point + Maxwell-Boltzmann noise. Uniform and normal draws come from
-    `counter_rng` when given (fused kernels), else from the torch generator. Returns (x (3, G),
-    v (3, G), rod index (G,))."""
+    """Ghost particles in the rod parts of the shifted collision cells that the rod surface may
+    cut, eq. (3.16): a Poisson process of n0 points per unit volume in each rod's capsule
+    (`rod_capsule`; the rods' capsules have one volume, so random_numbers.poisson_cell_points
+    draws them as equal "cells", one rod per point), kept where the union of spheres contains the
+    point and the point's cell is not entirely inside the rod (kernels.rod_ghost_candidates). The
+    rod parts of the cut cells are so filled at density n0, with 1.2 candidates per ghost (the
+    small slit's rods; 2.9 when the points were drawn in the cut cells, measured). Cells entirely inside the
+    rod hold no fluid: their ghosts would only collide among themselves and add spurious torque
+    noise. Points of two overlapping rods are drawn for each, so a point counts for each rod that
+    contains it. Velocities: rigid motion + slip at the nearest surface point + Maxwell-Boltzmann
+    noise. Uniform and normal draws come from `counter_rng` when given (fused kernels), else from
+    the torch generator. Returns (x (3, G), v (3, G), rod index (G,))."""
     Rn = rods.position.shape[0]
     if Rn == 0:
         z = torch.zeros(3, 0, dtype=dtype, device=device)
         return z, z.clone(), torch.zeros(0, dtype=torch.int64, device=device)
-    half = 0.5 * shape.length - shape.radius
-    e = rods.axis
-    ends = torch.stack((rods.position - half * e, rods.position + half * e))
-    s = shift.view(1, 3).to(dtype)
-    lo = torch.floor(ends.min(0).values - shape.radius + s).to(torch.int64)     # shifted cells
-    hi = torch.floor(ends.max(0).values + shape.radius + s).to(torch.int64)
-    span = hi - lo + 1
-    sx, sy, sz = (int(span[:, i].max()) for i in range(3))
-    S = sx * sy * sz
     from engine.core.kernels import eager_kernels
     kern = kernels or eager_kernels()
-    # only cells that can intersect the rod: centre within R + sqrt(3)/2 of the axis segment.
-    # Cells entirely inside the rod hold no fluid: their ghosts would only collide among
-    # themselves and add spurious torque noise, so they are skipped. The union of spheres is
-    # at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis.
+    half, volume, f_cyl = rod_capsule(shape)
+    # the union of spheres is at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis:
+    # a cell whose centre is within that minus half a cell diagonal of the axis segment is inside
     waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))
-    flag = torch.empty(Rn, S, dtype=torch.uint8, device=device)
-    off = _box_offsets(sx, sy, sz, device)                                      # (S, 3)
-    kern.ghost_cut_cells(flag, list(lo.T), list(span.T), list(rods.position.T.to(dtype)), list(e.T.to(dtype)),
-                         list(off.T), s.view(3),
-                         torch.tensor([waist - 0.8661, shape.radius + 0.8661], dtype=dtype, device=device),
-                         float(half))
-    rod_of_cell, corner = _flagged_cells(flag, lo, off)                        # (Q, 3) shifted cells
-    cell_of_pt, u = poisson_cell_points(corner.shape[0], n0, dtype, device, gen, kern, counter_rng)
-    P = int(cell_of_pt.numel())
-    # keep the points inside their cell's rod (fused with the distance test, as in inside_rods);
-    # a point inside two overlapping rods' boxes is generated once per box, so it counts for
-    # each rod that contains it. The kernel gathers its rod's centre and axis through per-cell
-    # tables (Q rows), so no per-candidate rod index is built (an eager gather over all P)
-    pos_q = rods.position.index_select(0, rod_of_cell).T
-    ax_q = e.index_select(0, rod_of_cell).T
-    flags = [1.0 if p else 0.0 for p in periodic]
+    rod_of_pt, u = poisson_cell_points(Rn, n0 * volume, dtype, device, gen, kern, counter_rng)
+    P = int(rod_of_pt.numel())
     n = shape.n_spheres if shape.spacing else 1
     pts = torch.empty(3, P, dtype=dtype, device=device)
-    inside = torch.empty(P, dtype=torch.uint8, device=device)
-    ct = corner.to(dtype).T.contiguous()
-    kern.rod_ghost_points(pts[0], pts[1], pts[2], inside, cell_of_pt, list(ct), u[0], u[1], u[2], s.view(3),
-                          cell_of_pt, list(pos_q), list(ax_q), float(box[0]), float(box[1]), float(box[2]),
-                          *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
-    keep = torch.nonzero(inside).squeeze(1)
-    G = int(keep.numel())
-    pts, rod = pts.index_select(1, keep), rod_of_cell.index_select(0, cell_of_pt.index_select(0, keep))
+    keep = torch.empty(P, dtype=torch.uint8, device=device)
+    e = rods.axis
+    pos_rows, ax_rows = list(rods.position.T.to(dtype)), list(e.T.to(dtype))
+    kern.rod_ghost_candidates(pts[0], pts[1], pts[2], keep, rod_of_pt, u[0], u[1], u[2], shift.to(dtype).view(3),
+                              pos_rows, ax_rows, float(f_cyl), float(half), float(shape.radius),
+                              float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), waist - 0.8661)
+    sel = torch.nonzero(keep).squeeze(1)
+    G = int(sel.numel())
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     noise = torch.empty(3, G, dtype=dtype, device=device)
@@ -430,8 +422,9 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
         noise.mul_(math.sqrt(kT / mass))
     x_g = torch.empty(3, G, dtype=dtype, device=device)
     v_g = torch.empty(3, G, dtype=dtype, device=device)
+    rod = torch.empty(G, dtype=torch.int64, device=device)
     pbox = tuple(float(box[i]) if periodic[i] else 0.0 for i in range(3))
-    kern.rod_ghost_state(list(x_g), list(v_g), list(pts), rod, list(rods.position.T), list(e.T),
+    kern.rod_ghost_state(list(x_g), list(v_g), list(pts), sel, rod_of_pt, rod, pos_rows, ax_rows,
                          list(rods.velocity.T), list(rods.angular_velocity.T), list(noise), pbox, shape)
     return x_g, v_g, rod
 

@@ -328,3 +328,61 @@ def test_rod_ghosts_fill_cut_cells_with_rigid_motion_plus_noise(rng):
     w = torch.cat(dev)
     assert float(w.mean(0).abs().max()) < 4 * math.sqrt(kT / w.shape[0])
     assert abs(float(w.var(0).mean()) / kT - 1) < 4 * math.sqrt(2 / (3 * w.shape[0]))
+
+
+@pytest.mark.parametrize("rng", ["torch", "counter"])
+def test_rod_ghosts_have_density_n0_in_the_rod_part_of_cut_cells(rng):
+    """The ghosts (eq. 3.16) are a Poisson process of density n0 in the part of the rod that lies
+    in shifted cells not entirely inside it: over 30 grid shifts their number agrees with n0 times
+    that volume, measured apart by Monte Carlo (uniform points in the rod's bounding box, membership
+    by inside_rods, each point's cell centre against the rod's waist), within the Poisson error;
+    and their axial places and distances from the axis have the Monte Carlo points' distributions."""
+    import math
+    import numpy as np
+    from scipy import stats
+    from engine.core.random_numbers import CounterRNG
+    from engine.rods.coupling import fill_rod_ghosts
+    from engine.core.kernels import make_kernels
+    sc = Scene.from_dict({"box": {"cells": [30, 24, 24]}, "fluid": {"rule": "at", "n0": 8},
+                          "rods": {"enabled": True, "count": 1, "radius": 1.5, "aspect_ratio": 3.0, "B1": 0.0,
+                                   "axis": [0.48, 0.6, 0.64]}, "run": {"dtype": "float64", "seed": 3}})
+    sim = Simulation(sc)
+    st, shape = sim.rods, sim.rod_shape
+    c, e = st.position[0].numpy(), st.axis[0].numpy()
+    half = 0.5 * shape.length - shape.radius
+    r_core = math.sqrt(shape.radius ** 2 - 0.25 * shape.spacing ** 2) - 0.8661
+    gen = torch.Generator().manual_seed(8)
+    mc = np.random.default_rng(1)
+    crng = CounterRNG(5, "cpu") if rng == "counter" else None
+    occ = sim._rod_occupancy()
+    expected, var_mc, got, ax_g, ax_m, rad_g, rad_m = 0.0, 0.0, 0, [], [], [], []
+    ext = half + shape.radius
+    for rep in range(30):
+        shift = torch.rand(3, generator=gen, dtype=torch.float64) - 0.5
+        x, _, rod = fill_rod_ghosts(shift, 8.0, 1.0, 1.0, st, shape, sim.rod_box, sim.rod_periodic, gen,
+                                    torch.float64, "cpu", kernels=make_kernels(False), counter_rng=crng)
+        assert (rod == 0).all()
+        d = x.T.numpy() - c
+        d -= np.array(sim.rod_box) * np.round(d / np.array(sim.rod_box))
+        got += d.shape[0]
+        ax_g.append(d @ e)
+        rad_g.append(np.linalg.norm(d - np.outer(d @ e, e), axis=1))
+        # Monte Carlo: uniform points in the cube around the rod
+        m = 40_000
+        q = c + mc.uniform(-ext, ext, (m, 3))
+        ins = inside_rods(torch.from_numpy(q), st.position, st.axis, shape, sim.rod_box, sim.rod_periodic, occ) >= 0
+        s = shift.numpy()
+        g = np.floor(q + s) + 0.5 - s - c
+        t = np.clip(g @ e, -half, half)
+        cut = np.linalg.norm(g - np.outer(t, e), axis=1) > r_core
+        ok = ins.numpy() & cut
+        scale = 8.0 * (2 * ext) ** 3                  # n0 x the cube's volume
+        expected += scale * ok.mean()
+        var_mc += scale ** 2 * ok.mean() * (1 - ok.mean()) / m
+        dq = q[ok] - c
+        ax_m.append(dq @ e)
+        rad_m.append(np.linalg.norm(dq - np.outer(dq @ e, e), axis=1))
+    sigma = math.sqrt(expected + var_mc)             # Poisson count + Monte Carlo error
+    assert abs(got - expected) < 4 * sigma, (got, expected, sigma)
+    assert stats.ks_2samp(np.concatenate(ax_g), np.concatenate(ax_m)).pvalue > 1e-3
+    assert stats.ks_2samp(np.concatenate(rad_g), np.concatenate(rad_m)).pvalue > 1e-3
