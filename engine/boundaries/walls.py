@@ -7,7 +7,6 @@ import torch
 
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import poisson_group_points
-from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
 
 
@@ -131,42 +130,54 @@ def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float):
     flow.copy_(torch.where(have, flow + w * (mean - flow), flow))
 
 
+def wall_bounce_hits(x, v, idx, a, Lz: float, dt: float):
+    """The particles idx (H,) that left [0, Lz] in the last free flight, bounced at the wall
+    (thesis L3225, v' = -v at the wall), as one fused pass: taken back to the crossing point,
+    their velocity reversed there, streamed for the remaining time. `a`: the body-force
+    acceleration along x (a 1-element or per-particle tensor, or None), which does not change the
+    crossing time because it has no z component. Returns the new (x, v) (3, H)."""
+    xs = [x[k].index_select(0, idx) for k in range(3)]
+    vs = [v[k].index_select(0, idx) for k in range(3)]
+    over = torch.where(xs[2] < 0, xs[2], xs[2] - Lz)          # distance beyond the wall (signed like v_z)
+    t = (over / vs[2]).clamp(min=0.0, max=dt)                 # time since the crossing
+    xc = [xs[k] - vs[k] * t for k in range(3)]
+    vn = [-vs[k] for k in range(3)]
+    if a is not None:
+        ai = a if a.shape[0] == 1 else a.index_select(0, idx)
+        xc[0] = xc[0] + 0.5 * ai * t * t
+        vn[0] = vn[0] + ai * t
+    xn = [xc[k] + vn[k] * t for k in range(3)]
+    if a is not None:
+        xn[0] = xn[0] + 0.5 * ai * t * t
+        vn[0] = vn[0] + ai * t
+    xn[2] = xn[2].clamp(0.0, Lz)
+    return torch.stack(xn, 0), torch.stack(vn, 0)
+
+
 def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     """No-slip bounce-back at walls z = 0 and z = Lz at the exact crossing point (thesis L3225,
-    v' = -v at the wall). Particles that left [0, Lz] during the last free flight are taken back to
-    the crossing point, their velocity reversed there, and streamed for the remaining time.
-    `accel_x` is the body-force acceleration along x (a scalar or a per-particle tensor), which
-    does not change the crossing time because it has no z component. `ws`: the run's workspace,
-    for the fused search of the crossing particles.
+    v' = -v at the wall): the particles that left [0, Lz] (kernels.wall_flag) bounced by
+    `wall_bounce_hits`. `accel_x` is the body-force acceleration along x (a scalar or a
+    per-particle tensor). `ws`: the run's workspace (its kernels, compiled or not).
     Returns the indices of the bounced particles (their momentum change goes to the walls)."""
+    from engine.core.kernels import eager_kernels
     z = x[2]
-    if ws is not None:                      # fused flag (engine.core.kernels.wall_flag)
+    if ws is not None:
+        k = ws.k
         flag = ws.get("wall_flag", (z.shape[0],), dtype=torch.uint8)
-        ws.k.wall_flag(flag, z, float(Lz))
-        out = torch.nonzero(flag).squeeze(1)
     else:
-        out = torch.nonzero((z < 0) | (z > Lz)).squeeze(1)
+        k = eager_kernels()
+        flag = torch.empty(z.shape[0], dtype=torch.uint8, device=z.device)
+    k.wall_flag(flag, z, float(Lz))
+    out = torch.nonzero(flag).squeeze(1)
     if out.numel() == 0:
         return out
-    zs = z.index_select(0, out)
-    vs = gather_columns(v, out)
-    over = torch.where(zs < 0, zs, zs - Lz)            # distance beyond the wall (signed like v_z)
-    t_o = (over / vs[2]).clamp(min=0.0, max=dt)          # time since the crossing
-    xs = gather_columns(x, out)
-    xc = xs - vs * t_o
-    vc = vs.clone()
+    a = None
     if accel_x is not None:
-        a = accel_x if not torch.is_tensor(accel_x) or accel_x.dim() == 0 else accel_x.index_select(0, out)
-        xc[0] += 0.5 * a * t_o * t_o
-        vc[0] -= a * t_o
-    vn = -vc
-    xn = xc + vn * t_o
-    if accel_x is not None:
-        xn[0] += 0.5 * a * t_o * t_o
-        vn[0] += a * t_o
-    xn[2] = xn[2].clamp(0.0, Lz)
-    x[:, out] = xn
-    v[:, out] = vn
+        a = torch.as_tensor(accel_x, dtype=x.dtype, device=x.device).reshape(-1)
+    xn, vn = k.wall_bounce_hits(x, v, out, a, float(Lz), float(dt))
+    x.index_copy_(1, out, xn)
+    v.index_copy_(1, out, vn)
     return out
 
 

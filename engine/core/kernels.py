@@ -23,7 +23,7 @@ from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, u
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.rods.geometry import min_image_row
 from engine.rods.coupling import rod_bounce_hits, rod_repair_hits  # noqa: F401  (kernels of the rod coupling)
-from engine.boundaries.walls import wall_ghost_state  # noqa: F401  (kernel of the wall ghosts)
+from engine.boundaries.walls import wall_bounce_hits, wall_ghost_state  # noqa: F401  (kernels of the walls)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at import at_sums, at_finish  # noqa: F401,E402  (kernels of the rule)
@@ -310,7 +310,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_candidates", "rod_ghost_state",
-          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state")
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state", "wall_bounce_hits")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
