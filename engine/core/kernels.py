@@ -163,6 +163,25 @@ def rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0
     more.copy_(torch.where(cnt > K, 1, 0).to(torch.uint8))
 
 
+def rod_inside_first(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int,
+                     L0: float, L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float,
+                     half_n: float, n_max: float, radius: float):
+    """`rod_inside_csr` with candidate 0, the pass over all points. The two passes are separate
+    functions, so that each has its own compiled variants: dynamo looks a call's variant up among
+    those of its function, and with both passes (and their single-point variants) in one list a
+    lookup took ~100 us (measured)."""
+    rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0, C1, C2, L0, L1, L2, m0, m1, m2,
+                   spacing, half_n, n_max, radius, 0, 1)
+
+
+def rod_inside_more(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int,
+                    L0: float, L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float,
+                    half_n: float, n_max: float, radius: float, K: int):
+    """`rod_inside_csr` with candidates 1 .. K - 1, the pass over the points whose cell lists more."""
+    rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0, C1, C2, L0, L1, L2, m0, m1, m2,
+                   spacing, half_n, n_max, radius, 1, K)
+
+
 def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
                     m0: float, m1: float, m2: float, r_max: float, n_r: int, n_a: int, slit: bool):
     """Co-moving flow-field accumulator (engine.observables.FlowField): per fluid particle the
@@ -309,7 +328,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "rod_inside_csr", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_candidates", "rod_ghost_state",
+          "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_candidates", "rod_ghost_state",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state", "wall_bounce_hits")
 
 

@@ -163,7 +163,8 @@ def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupan
 
 def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
     """`inside_rods` of the points with coordinate rows x0, x1, x2, in one fused pass over the
-    points and their cells' candidate rods (kernels.rod_inside_csr). Returns (rod, clearance)."""
+    points and their cells' candidate rods (kernels.rod_inside_first, rod_inside_more: kernels.rod_inside_csr).
+    Returns (rod, clearance)."""
     P = x0.shape[0]
     rod = torch.full((P,), -1, dtype=torch.int64, device=x0.device)
     clear = torch.full((P,), float("inf"), dtype=x0.dtype, device=x0.device)
@@ -184,14 +185,14 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
         # compiled, so each candidate range is its own graph: Kp is K rounded up to a power of two
         # (the kernel skips candidates past a cell's count), which keeps the graphs to a few
         # instead of one per K and pass, past dynamo's recompile limit.
-        occupancy.k.rod_inside_csr(clear, rod, more, x0, x1, x2, *tables, *geo, 0, 1)
+        occupancy.k.rod_inside_first(clear, rod, more, x0, x1, x2, *tables, *geo)
         if K > 1:
             sub = torch.nonzero(more).squeeze(1)
             if sub.numel():
                 Kp = 1 << (K - 1).bit_length()
                 c_sub, r_sub = clear.index_select(0, sub), rod.index_select(0, sub)
-                occupancy.k.rod_inside_csr(c_sub, r_sub, more[:sub.numel()], x0.index_select(0, sub),
-                                           x1.index_select(0, sub), x2.index_select(0, sub), *tables, *geo, 1, Kp)
+                occupancy.k.rod_inside_more(c_sub, r_sub, more[:sub.numel()], x0.index_select(0, sub),
+                                            x1.index_select(0, sub), x2.index_select(0, sub), *tables, *geo, Kp)
                 clear.index_copy_(0, sub, c_sub)
                 rod.index_copy_(0, sub, r_sub)
     except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
