@@ -61,6 +61,8 @@ class RodOccupancy:
         self.box, self.periodic, self.margin = [float(b) for b in box], periodic, float(margin)
         self.dims = [int(round(b)) for b in box]
         Lx, Ly, Lz = self.dims
+        if Lx * Ly * Lz >= 2 ** 31:          # the fused lookups index cells with int32
+            raise ValueError(f"RodOccupancy: {Lx * Ly * Lz} cells (at most 2^31 - 1)")
         half = 0.5 * shape.length - shape.radius            # end-sphere centres at +-half
         ext = shape.radius + margin
         ends = torch.stack((positions - half * axes, positions + half * axes))   # (2, R, 3)
