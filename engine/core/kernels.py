@@ -214,27 +214,24 @@ def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1:
     counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))
 
 
-def ghost_cut_cells(flag, lo, span, pos, ax, off, s, band, half: float):
-    """Candidate ghost cells of the rods (eq. (3.16)): flag (uint8, (R, S)) = 1 where cell
-    lo[rod] + off[slot] of the rod's box of shifted cells lies inside the box (off < span) and its
-    centre (lab frame, minus the grid shift s) is between band[0] and band[1] from the rod's axis
-    segment (centre +- half e): cells the surface may cut. The band is a tensor: its two callers
-    (ghosts, the rods' cell list) pass different values, which as floats would specialise twice
-    (CompiledKernel). lo, span, pos, ax: rows (3 lists of R)
-    per rod; off: rows (3 lists of S) of the offsets of the S = sx sy sz cells of the largest box
-    (a broadcast over rods x slots: no integer division per slot)."""
+def rod_cell_flags(flag, lo, span, pos, ax, off, half: float, r_out: float):
+    """Cells of the rods' cell list (engine.rods.coupling.RodOccupancy): flag (uint8, (R, S)) = 1
+    where cell lo[rod] + off[slot] of the rod's box of unit cells lies inside the box (off < span)
+    and its centre is within r_out of the rod's axis segment (centre +- half e). lo, span, pos, ax:
+    rows (3 lists of R) per rod; off: rows (3 lists of S) of the offsets of the S = sx sy sz cells
+    of the largest box (a broadcast over rods x slots: no integer division per slot)."""
     valid = None
     q = []
     for k in range(3):
         o = off[k].unsqueeze(0)
         ok = o < span[k].unsqueeze(1)
         valid = ok if valid is None else valid & ok
-        q.append((lo[k].unsqueeze(1) + o).to(s.dtype) + (0.5 - s[k]) - pos[k].unsqueeze(1))
+        q.append((lo[k].unsqueeze(1) + o).to(pos[k].dtype) + 0.5 - pos[k].unsqueeze(1))
     e0, e1, e2 = ax[0].unsqueeze(1), ax[1].unsqueeze(1), ax[2].unsqueeze(1)
     t = (q[0] * e0 + q[1] * e1 + q[2] * e2).clamp(-half, half)
     q0, q1, q2 = q[0] - t * e0, q[1] - t * e1, q[2] - t * e2
     dist = torch.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
-    flag.copy_(torch.where(valid & (dist < band[1]) & (dist > band[0]), 1, 0).to(torch.uint8))
+    flag.copy_(torch.where(valid & (dist < r_out), 1, 0).to(torch.uint8))
 
 
 def rod_ghost_candidates(p0, p1, p2, keep, rod, u0, u1, u2, s, pos, ax, f_cyl: float, half: float, radius: float,
@@ -330,7 +327,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_gather",
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
-          "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "ghost_cut_cells", "rod_ghost_candidates", "rod_ghost_state",
+          "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "rod_cell_flags", "rod_ghost_candidates", "rod_ghost_state",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state", "wall_bounce_hits")
 
 
@@ -392,7 +389,7 @@ class CompiledKernel:
     recompilation then makes it symbolic, without this patch, so values that vary never recompile
     more than once. Only the first call is patched (a patch costs ~80 us per call): a variant
     compiled later (a single-point input, a new float value) has symbolic floats. A float that
-    differs between two callers of one kernel goes in a tensor (ghost_cut_cells' band)."""
+    differs between two callers of one kernel belongs in a tensor argument."""
 
     def __init__(self, fn, options=None):
         self.fn = torch.compile(fn, dynamic=True, options=options)

@@ -164,7 +164,7 @@ class Simulation:
         for i in range(3):
             if self.rod_periodic[i]:
                 moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
-        s_max = 0.5 * self.rod_shape.length - self.rod_shape.radius
+        s_max = self.rod_shape.half_span
         return float((moved.norm(dim=1) + s_max * (self.rods.axis - axis_ref).norm(dim=1)).max())
 
     def _rod_reach(self) -> float:

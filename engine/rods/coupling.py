@@ -63,7 +63,7 @@ class RodOccupancy:
         Lx, Ly, Lz = self.dims
         if Lx * Ly * Lz >= 2 ** 31:          # the fused lookups index cells with int32
             raise ValueError(f"RodOccupancy: {Lx * Ly * Lz} cells (at most 2^31 - 1)")
-        half = 0.5 * shape.length - shape.radius            # end-sphere centres at +-half
+        half = shape.half_span                              # end-sphere centres at +-half
         ext = shape.radius + margin
         ends = torch.stack((positions - half * axes, positions + half * axes))   # (2, R, 3)
         lo = torch.floor(ends.min(0).values - ext).to(torch.int64)                 # (R, 3)
@@ -75,13 +75,11 @@ class RodOccupancy:
         off = _box_offsets(sx, sy, sz, dev)                                          # (S, 3)
         # keep only cells whose centre lies within R + sqrt(3)/2 + margin of the rod's axis
         # segment (a capsule): every point inside the rod, and every point within `margin`
-        # of it, lies in such a cell (the candidate-cell kernel of the ghosts, unshifted grid)
+        # of it, lies in such a cell (kernels.rod_cell_flags)
         flag = torch.empty(R, S, dtype=torch.uint8, device=dev)
         if R:
-            self.k.ghost_cut_cells(flag, list(lo.T), list(span.T), list(positions.T), list(axes.T), list(off.T),
-                                   torch.zeros(3, dtype=positions.dtype, device=dev),
-                                   torch.tensor([-1.0, shape.radius + 0.8661 + margin], dtype=positions.dtype,
-                                                device=dev), float(half))
+            self.k.rod_cell_flags(flag, list(lo.T), list(span.T), list(positions.T), list(axes.T), list(off.T),
+                                  float(half), shape.radius + 0.8661 + margin)
         rod_id, cells = _flagged_cells(flag, lo, off)
         valid = torch.ones(cells.shape[0], dtype=torch.bool, device=dev)
         for i, L in enumerate(self.dims):
@@ -360,7 +358,7 @@ def _box_offsets(sx, sy, sz, device):
 
 
 def _flagged_cells(flag, lo, off):
-    """The cells that kernels.ghost_cut_cells flagged (flag (R, S) over the rods' boxes of cells
+    """The cells that kernels.rod_cell_flags flagged (flag (R, S) over the rods' boxes of cells
     from lo (R, 3) at the offsets off (S, 3)): their rod (Q,) and integer cell (Q, 3)."""
     S = flag.shape[1]
     sel = torch.nonzero(flag.view(-1)).squeeze(1)
@@ -368,22 +366,11 @@ def _flagged_cells(flag, lo, off):
     return rod, lo.index_select(0, rod) + off.index_select(0, sel - rod * S)
 
 
-def rod_capsule(shape: RodShape):
-    """The capsule around a rod's union of spheres: (half, volume, cylinder fraction), half the
-    distance of the end-sphere centres (at +- half along the axis), the volume pi R^2 2 half +
-    4 pi R^3 / 3 and the fraction of it that is the cylinder."""
-    half = 0.5 * shape.length - shape.radius
-    R = shape.radius
-    v_cyl = math.pi * R * R * 2.0 * half
-    volume = v_cyl + 4.0 / 3.0 * math.pi * R ** 3
-    return half, volume, v_cyl / volume
-
-
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
                     counter_rng=None):
     """Ghost particles in the rod parts of the shifted collision cells that the rod surface may
     cut, eq. (3.16): a Poisson process of n0 points per unit volume in each rod's capsule
-    (`rod_capsule`; the rods' capsules have one volume, so random_numbers.poisson_cell_points
+    (RodShape.capsule; the rods' capsules have one volume, so random_numbers.poisson_cell_points
     draws them as equal "cells", one rod per point), kept where the union of spheres contains the
     point and the point's cell is not entirely inside the rod (kernels.rod_ghost_candidates). The
     rod parts of the cut cells are so filled at density n0, with 1.2 candidates per ghost (the
@@ -399,7 +386,8 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
         return z, z.clone(), torch.zeros(0, dtype=torch.int64, device=device)
     from engine.core.kernels import eager_kernels
     kern = kernels or eager_kernels()
-    half, volume, f_cyl = rod_capsule(shape)
+    half = shape.half_span
+    volume, f_cyl = shape.capsule
     # the union of spheres is at least sqrt(R^2 - (d/2)^2) thick everywhere along the inner axis:
     # a cell whose centre is within that minus half a cell diagonal of the axis segment is inside
     waist = math.sqrt(max(shape.radius ** 2 - 0.25 * (shape.spacing or 0.0) ** 2, 0.0))

@@ -123,6 +123,20 @@ class RodShape:
         return (self.n_spheres - 1) * self.spacing + 2.0 * self.radius
 
     @property
+    def half_span(self) -> float:
+        """Distance of the end-sphere centres from the rod centre, (N_sq − 1) d / 2."""
+        return 0.5 * self.length - self.radius
+
+    @property
+    def capsule(self):
+        """The capsule around the union of spheres (the cylinder of radius R on the axis segment
+        +- half_span and two end hemispheres): (volume, fraction of it that is the cylinder)."""
+        R = self.radius
+        v_cyl = math.pi * R * R * 2.0 * self.half_span
+        volume = v_cyl + 4.0 / 3.0 * math.pi * R ** 3
+        return volume, v_cyl / volume
+
+    @property
     def offsets_list(self) -> list:
         """Axial offsets s_k = (k − (N_sq − 1)/2) d of the sphere centres (python floats)."""
         n, d = self.n_spheres, self.spacing
