@@ -105,7 +105,7 @@ def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
     """Per point, whether some rod's occupancy covers its unshifted unit cell
     (engine.rods.coupling.RodOccupancy; x = L, which rounding can give, counts in the last cell)."""
     # int32 cell indices (the box has < 2^31 cells, RodOccupancy): AVX2 converts floats to int32
-    # in one instruction, to int64 not (0.63 against 0.95 ms for 9.2e4 points, measured)
+    # in one instruction, to int64 not (0.72 against 1.05 ms per call for 9.2e4 points, measured)
     c0 = torch.floor(x0).clamp(0.0, L0 - 1.0).to(torch.int32)
     c1 = torch.floor(x1).clamp(0.0, L1 - 1.0).to(torch.int32)
     c2 = torch.floor(x2).clamp(0.0, L2 - 1.0).to(torch.int32)
