@@ -61,7 +61,10 @@ def wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon: float, radius: f
     v = torch.where(m, v, torch.zeros_like(v))
     f = torch.where(m, f, torch.zeros_like(f))
     # force on sphere i from j: f (x_i - x_j), eq. (3.17); -that on j
-    fs = [torch.zeros_like(x[k]).index_add(0, i, f * d[k]).index_add(0, j, -(f * d[k])) for k in range(3)]
+    # the i and j sums in separate buffers: no scatter waits for another, so the compiled step
+    # evaluates every pair once (one loop) instead of once per dependent scatter (four loops)
+    fs = [torch.zeros_like(x[k]).index_add(0, i, f * d[k]) - torch.zeros_like(x[k]).index_add(0, j, f * d[k])
+          for k in range(3)]
     energy = v.sum()
     r2min = torch.where(m, r2, torch.full_like(r2, float("inf"))).min() if r2.numel() else \
         torch.tensor(float("inf"), dtype=_ACC, device=pos.device)

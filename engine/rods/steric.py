@@ -132,13 +132,19 @@ def _cell_list_pairs(x: torch.Tensor, rod_id: torch.Tensor, box, periodic, rc: f
     start = torch.cumsum(counts, 0) - counts
     maxocc = int(counts.max().item()) if S > 0 else 0
     slots = torch.arange(maxocc, device=dev)
-    ar = torch.arange(S, device=dev)
+    sphere = torch.arange(S, device=dev)
+    offsets = list(itertools.product(*offs))
+    # all neighbour cells of a sphere at once, in groups of offsets that keep the (S, O, maxocc)
+    # tables below ~4M entries (one pass of ~20 operations instead of one per offset: 5.4 ->
+    # ~1 ms for the 530 spheres of the small slit, measured)
+    group = max(1, (1 << 22) // max(1, S * maxocc))
     ii, jj = [], []
-    for ox, oy, oz in itertools.product(*offs):
-        valid = torch.ones(S, dtype=torch.bool, device=dev)
+    for g in range(0, len(offsets), group):
+        off = torch.tensor(offsets[g:g + group], dtype=torch.int64, device=dev)        # (O, 3)
+        valid = torch.ones(S, off.shape[0], dtype=torch.bool, device=dev)
         nc = []
-        for d, o in enumerate((ox, oy, oz)):
-            c = coords[d] + o
+        for d in range(3):
+            c = coords[d].unsqueeze(1) + off[:, d]                                      # (S, O)
             if periodic[d]:
                 c = torch.remainder(c, ncell[d])
             else:
@@ -146,12 +152,10 @@ def _cell_list_pairs(x: torch.Tensor, rod_id: torch.Tensor, box, periodic, rc: f
                 c = c.clamp(0, ncell[d] - 1)
             nc.append(c)
         ncid = (nc[0] * ny + nc[1]) * nz + nc[2]
-        st = start[ncid]
-        ct = torch.where(valid, counts[ncid], torch.zeros_like(counts[ncid]))
-        m = slots.unsqueeze(0) < ct.unsqueeze(1)                        # (S, maxocc)
-        pos = (st.unsqueeze(1) + slots.unsqueeze(0))[m]
-        j = order[pos]
-        i = ar.unsqueeze(1).expand(S, maxocc)[m]
+        ct = torch.where(valid, counts[ncid], torch.zeros_like(ncid))
+        m = slots < ct.unsqueeze(-1)                                                    # (S, O, maxocc)
+        j = order[(start[ncid].unsqueeze(-1) + slots)[m]]
+        i = sphere.view(S, 1, 1).expand(m.shape)[m]
         keep = (i < j) & (rod_id[i] != rod_id[j])
         ii.append(i[keep])
         jj.append(j[keep])
