@@ -22,7 +22,8 @@ import torch
 from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, uniform_pair, uniform_rows  # noqa: F401  (kernels: counter-based draws
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.rods.geometry import min_image_row
-from engine.rods.coupling import rod_bounce_hits, rod_repair_hits  # noqa: F401  (kernels of the rod coupling)
+from engine.rods.coupling import rod_bounce_hits  # noqa: F401  (kernels of the rod coupling)
+from engine.rods.coupling import _folded, _rigid_velocities, _rod_rows, rod_repair_rows
 from engine.boundaries.walls import wall_bounce_hits, wall_ghost_state  # noqa: F401  (kernels of the walls)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
@@ -184,6 +185,44 @@ def rod_inside_more(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C
                    spacing, half_n, n_max, radius, 1, K)
 
 
+def rod_repair_passes(x, v, idx, rod, count, start, rods, pos, ax, P, L, M: float, I_perp: float, I_par: float,
+                      dP, dL, mass: float, eps: float, box, periodic, shape, C0: int, C1: int, C2: int, K: int,
+                      passes: int):
+    """The repair passes (engine.rods.coupling.repair_overlaps) of the fluid particles idx (H,)
+    found inside the rods `rod` after the MD, as one fixed-shape function: each pass moves the
+    particles still inside out of their rod's nearest sphere and bounces them
+    (coupling.rod_repair_rows; rods' momentum changes to dP, dL), then tests them again against
+    the candidates 0 .. K - 1 of their cell (rod_inside_csr with the occupancy's count, start,
+    rods), so that a push into a neighbouring rod or sphere is repaired by the next pass. Points
+    outside all rods stay as they are (weight 0). Returns the new (x, v) (3, H), folded into the
+    box, the rod that still contains each point after the last pass (-1: none) and the number of
+    repairs (0-d)."""
+    vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
+    xp = [x[k].index_select(0, idx) for k in range(3)]
+    vp = [v[k].index_select(0, idx) for k in range(3)]
+    dt_ = xp[0].dtype
+    pos_rows, ax_rows = [pos[:, k].to(dt_) for k in range(3)], [ax[:, k].to(dt_) for k in range(3)]
+    flags = [1.0 if p else 0.0 for p in periodic]
+    n_sq = shape.n_spheres if shape.spacing else 1
+    n = torch.zeros((), dtype=torch.int64, device=x.device)
+    for _ in range(passes):
+        hit = rod >= 0
+        rc = rod.clamp(min=0)
+        xn, vn = rod_repair_rows(xp, vp, rc, _rod_rows(pos, rc), _rod_rows(ax, rc), vel, omega, mass, eps, box,
+                                 periodic, shape, dP, dL, weight=hit.to(dt_))
+        xn = _folded(xn, box, periodic)
+        xp = [torch.where(hit, xn[k], xp[k]) for k in range(3)]
+        vp = [torch.where(hit, vn[k], vp[k]) for k in range(3)]
+        n = n + hit.sum()
+        clear = torch.full_like(xp[0], float("inf"))
+        rod = torch.full_like(rod, -1)
+        more = torch.empty(rod.shape, dtype=torch.uint8, device=x.device)
+        rod_inside_csr(clear, rod, more, xp[0], xp[1], xp[2], count, start, rods, pos_rows, ax_rows, C0, C1, C2,
+                       float(box[0]), float(box[1]), float(box[2]), *flags, float(shape.spacing or 0.0),
+                       0.5 * (n_sq - 1), float(n_sq - 1), float(shape.radius), 0, K)
+    return torch.stack(xp, 0), torch.stack(vp, 0), rod, n
+
+
 def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
                     m0: float, m1: float, m2: float, r_max: float, n_r: int, n_a: int, slit: bool):
     """Co-moving flow-field accumulator (engine.observables.FlowField): per fluid particle the
@@ -328,7 +367,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "rod_cell_flags", "rod_ghost_candidates", "rod_ghost_state",
-          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits", "wall_ghost_state", "wall_bounce_hits")
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_passes", "wall_ghost_state", "wall_bounce_hits")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
@@ -338,7 +377,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # run one such serial part per CPU thread (engine.core.parallel_scatter).
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
           "extended_restore_sums",
-          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_hits",
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_passes",
           "flow_field_bins")
 
 
