@@ -213,6 +213,7 @@ class FusedRodMD:
         self._pairs = None       # (i, j, valid), padded
         self._offsets = None
         self._x_ref = None
+        self._last = (None, 0.0)     # positions after the last step, its largest sphere displacement²
         self.builds = 0          # Verlet-list builds
         self.redone = 0          # steps redone after the list went stale inside them
         self.last_min_pair_distance = float("inf")
@@ -258,8 +259,16 @@ class FusedRodMD:
             return True
         if self._brute:
             return False
-        d2 = self._disp(pos, axis, self._spheres_on(pos), self._x_ref, self.box, self.periodic)
-        return bool(d2 > (0.25 * self.skin) ** 2)
+        if pos is self._last[0]:
+            # the rods are where the last step left them (the fluid's impulses change momenta
+            # only, the periodic wrap moves by whole periods, the constraint renormalises the
+            # axes): its largest displacement over the substeps stands for the present one,
+            # without another pass over the spheres. A step that the estimate lets run on a list
+            # gone stale is still caught by its own displacement check and redone (`step`).
+            d2 = self._last[1]
+        else:
+            d2 = float(self._disp(pos, axis, self._spheres_on(pos), self._x_ref, self.box, self.periodic))
+        return d2 > (0.25 * self.skin) ** 2
 
     def _nsph(self):
         return self.shape.interaction_offsets().shape[0] if self._offsets is None else self._offsets.shape[0]
@@ -292,6 +301,7 @@ class FusedRodMD:
                 raise SimulationError(f"a rod sphere moved more than {0.5 * self.skin:.3g} a0 in one step "
                                       f"(rods far too fast for dt = {self.dt:g})")
         state.position, state.axis, state.momentum, state.angular_momentum = out[0], out[1], out[2], out[3]
+        self._last = (out[0], float(out[8]))
         state.force, state.torque, state.potential = out[4], out[5], out[6].to(state.position.dtype)
         self.last_min_pair_distance = float(out[7].sqrt())
         return state
