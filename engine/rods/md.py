@@ -290,11 +290,14 @@ class FusedRodMD:
             self.constraint.apply(state)        # momenta handed over by the fluid, paper II L8100
         if self._stale(state.position, state.axis):
             self._build(state.position, state.axis)
+        initial = state.force is None          # forces at the start are computed from the list
         out = self._run(state)
         if not self._brute and float(out[8]) > (0.5 * self.skin) ** 2:
             # a sphere left the list's range inside this step: redo it with a fresh list
             self.redone += 1
             self._build(state.position, state.axis)
+            if initial:
+                state.force = None             # they came from the stale list
             out = self._run(state)
             if float(out[8]) > (0.5 * self.skin) ** 2:
                 from engine.core.errors import SimulationError

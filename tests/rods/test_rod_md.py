@@ -89,6 +89,39 @@ def test_stale_list_inside_a_step_is_redone():
     assert torch.allclose(ref.position, st.position, rtol=1e-9, atol=1e-9)
 
 
+def test_rods_moved_in_place_between_steps_are_caught():
+    """The list's staleness at a step's start comes from the last step's largest displacement
+    while the positions are the tensor that step returned. A rod moved in place in between (which
+    that estimate cannot see) onto another one is caught by the step's own displacement check: the
+    step is redone with a fresh list and its contact forces equal the reference integrator's."""
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    box = (80.0, 80.0, 6.0)
+    st = _state(60, box, shape, 5, True)
+    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    md.step(st)
+    builds, redone = md.builds, md.redone
+    # rod 0 put in place beside rod 1, parallel, 2.98 apart (inside the WCA range 2R = 3) and
+    # moving towards it: a contact from the step's start that the old list does not hold (its
+    # initial forces, computed from that list, must be recomputed for the redo)
+    side = torch.stack((-st.axis[1, 1], st.axis[1, 0], torch.zeros((), dtype=F64)))    # in-plane normal
+    st.position[0] = st.position[1] + 2.98 * side
+    st.axis[0] = st.axis[1]
+    st.momentum[:2] = 0.0
+    st.angular_momentum[:2] = 0.0
+    st.momentum[0] = -0.2 * st.mass * side
+    st.force = None
+    ref = st.clone()
+    md.step(st)
+    assert md.redone == redone + 1 and md.builds == builds + 1
+    a = RigidRodIntegrator(0.1, 10, forces=[RodWCA(shape, 1e4, box, walls=True)], constraint=MidplaneConstraint())
+    a.step(ref)
+    p0 = -0.2 * st.mass * side
+    assert float((ref.momentum[0] - p0).norm()) > 1.0        # the contact pushed rod 0
+    for name in ("position", "axis", "momentum", "angular_momentum"):
+        assert torch.allclose(getattr(ref, name), getattr(st, name), rtol=1e-9, atol=1e-9), name
+    assert torch.allclose(ref.force, st.force, rtol=1e-9, atol=1e-6)
+
+
 def test_fused_md_keeps_pair_forces_along_z_with_walls():
     """With slit walls and 3-d rod axes, the sphere pairs push along z too: the walls' WCA term is
     added to the pair forces' z component, not put in its place (the reference integrator's sum)."""
