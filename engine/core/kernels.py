@@ -23,7 +23,7 @@ from engine.core.random_numbers import normal_row, normal_rows, uniform_cells, u
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.rods.geometry import min_image_row
 from engine.rods.coupling import rod_bounce_hits  # noqa: F401  (kernels of the rod coupling)
-from engine.rods.coupling import _folded, _rigid_velocities, _rod_rows, rod_repair_rows
+from engine.rods.coupling import _folded, _rigid_velocities, _rod_rows, membership_constants, rod_repair_rows
 from engine.boundaries.walls import wall_bounce_hits, wall_ghost_state  # noqa: F401  (kernels of the walls)
 from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
@@ -202,8 +202,7 @@ def rod_repair_passes(x, v, idx, rod, count, start, rods, pos, ax, P, L, M: floa
     vp = [v[k].index_select(0, idx) for k in range(3)]
     dt_ = xp[0].dtype
     pos_rows, ax_rows = [pos[:, k].to(dt_) for k in range(3)], [ax[:, k].to(dt_) for k in range(3)]
-    flags = [1.0 if p else 0.0 for p in periodic]
-    n_sq = shape.n_spheres if shape.spacing else 1
+    consts = membership_constants(box, periodic, shape)
     n = torch.zeros((), dtype=torch.int64, device=x.device)
     for _ in range(passes):
         hit = rod >= 0
@@ -218,8 +217,7 @@ def rod_repair_passes(x, v, idx, rod, count, start, rods, pos, ax, P, L, M: floa
         rod = torch.full_like(rod, -1)
         more = torch.empty(rod.shape, dtype=torch.uint8, device=x.device)
         rod_inside_csr(clear, rod, more, xp[0], xp[1], xp[2], count, start, rods, pos_rows, ax_rows, C0, C1, C2,
-                       float(box[0]), float(box[1]), float(box[2]), *flags, float(shape.spacing or 0.0),
-                       0.5 * (n_sq - 1), float(n_sq - 1), float(shape.radius), 0, K)
+                       *consts, 0, K)
     return torch.stack(xp, 0), torch.stack(vp, 0), rod, n
 
 

@@ -161,6 +161,15 @@ def inside_rods(points, positions, axes, shape: RodShape, box, periodic, occupan
     return (rod, clear) if clearance else rod
 
 
+def membership_constants(box, periodic, shape: RodShape):
+    """The float arguments of the membership kernels (kernels.rod_clearance, rod_inside_csr) after
+    the cell counts: box L0..L2, periodic flags m0..m2 (1.0 = minimum image), sphere spacing,
+    half_n = (N_sq - 1)/2, n_max = N_sq - 1 (spacing 0: one sphere) and R."""
+    n = shape.n_spheres if shape.spacing else 1
+    return (float(box[0]), float(box[1]), float(box[2]), *(1.0 if p else 0.0 for p in periodic),
+            float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1), float(shape.radius))
+
+
 def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic, occupancy: RodOccupancy):
     """`inside_rods` of the points with coordinate rows x0, x1, x2, in one fused pass over the
     points and their cells' candidate rods (kernels.rod_inside_first, rod_inside_more: kernels.rod_inside_csr).
@@ -170,11 +179,8 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
     clear = torch.full((P,), float("inf"), dtype=x0.dtype, device=x0.device)
     if P == 0 or positions.shape[0] == 0 or occupancy.rods.numel() == 0:
         return rod, clear
-    flags = [1.0 if p else 0.0 for p in periodic]
-    n = shape.n_spheres if shape.spacing else 1
-    geo = (list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims, float(box[0]),
-           float(box[1]), float(box[2]), *flags, float(shape.spacing or 0.0), 0.5 * (n - 1), float(n - 1),
-           float(shape.radius))
+    geo = (list(positions.T.to(x0.dtype)), list(axes.T.to(x0.dtype)), *occupancy.dims,
+           *membership_constants(box, periodic, shape))
     tables = (occupancy.count, occupancy.start, occupancy.rods)
     more = torch.empty(P, dtype=torch.uint8, device=x0.device)
     K = max(occupancy.max_per_cell, 1)
@@ -451,7 +457,7 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     # the passes over the particles found inside, in one fixed-shape function: the push out of the
     # nearest sphere can land in another rod pressed against this one, or, from deep inside, in a
     # neighbouring sphere of the same rod, so each pass tests its particles again
-    # (kernels.rod_repair_passes; 2.7 -> ~1 ms per step in the small slit, measured)
+    # (kernels.rod_repair_passes: repair 3.3-3.5 -> 2.9 ms per step in the small slit, measured)
     K = max(occupancy.max_per_cell, 1)
     xn, vn, left_rod, n = occupancy.k.rod_repair_passes(
         x, v, idx, rod, occupancy.count, occupancy.start, occupancy.rods, *_rod_state_args(rods), dP, dL,

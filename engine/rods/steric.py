@@ -135,8 +135,8 @@ def _cell_list_pairs(x: torch.Tensor, rod_id: torch.Tensor, box, periodic, rc: f
     sphere = torch.arange(S, device=dev)
     offsets = list(itertools.product(*offs))
     # all neighbour cells of a sphere at once, in groups of offsets that keep the (S, O, maxocc)
-    # tables below ~4M entries (one pass of ~20 operations instead of one per offset: 5.4 ->
-    # ~1 ms for the 530 spheres of the small slit, measured)
+    # tables below ~4M entries (one pass of ~20 operations instead of one per offset: a list
+    # build for the 530 spheres of the small slit 5.5 -> 2.8 ms, measured)
     group = max(1, (1 << 22) // max(1, S * maxocc))
     ii, jj = [], []
     for g in range(0, len(offsets), group):
