@@ -7,6 +7,7 @@ import torch
 
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import poisson_group_points
+from engine.core.workspace import flat_rows
 from engine.core.operation import Operation
 
 
@@ -53,14 +54,17 @@ def wall_ghost_state(x, v, cell, u, s, flow, n_bottom, Lx: int, Ly: int, Lz: flo
 
 
 def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
-                     gen: torch.Generator, dtype, device, kernels=None, counter_rng=None, flow=None):
+                     gen: torch.Generator, dtype, device, kernels=None, counter_rng=None, flow=None,
+                     thermal: bool = True):
     """Ghost particles in the wall parts of cut cells: Poisson(n0 * wall volume) per cell,
     uniform positions in the wall part, Maxwell-Boltzmann velocities of a wall at rest
     (thesis eq. 3.16, L3260); with `flow` (2, 3, Lx Ly), the mirror ghosts' reflected near-wall
     flow added (`wall_ghost_state`). Both layers are drawn together
     (random_numbers.poisson_group_points) and built by one fused pass (`wall_ghost_state`). The
     draws come from `counter_rng` through the fused kernels when given (engine.core.random_numbers),
-    else from the torch generator. `shift`: the grid shift (3,) tensor. Returns (x, v) (3, Ng)."""
+    else from the torch generator. `shift`: the grid shift (3,) tensor. `thermal=False`: the mean
+    velocities only, for a collision that draws the ghosts' thermal part
+    (fluid.cells.GHOST_NOISE_IN_COLLISION). Returns (x, v) (3, Ng)."""
     from engine.core.kernels import eager_kernels
     kern = kernels or eager_kernels()
     Lx, Ly, _ = cells
@@ -73,11 +77,13 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
                                            counter_rng)
     ng = cell.shape[0]
     x = torch.empty(3, ng, dtype=dtype, device=device)
-    v = torch.empty(3, ng, dtype=dtype, device=device)
+    v = flat_rows((3, ng), dtype, device)           # rows to normal_rows as the workspace's
     if ng == 0:
         return x, v
     sigma = (kT / mass) ** 0.5
-    if counter_rng is not None:
+    if not thermal:
+        v.zero_()
+    elif counter_rng is not None:
         kern.normal_rows(v[0], v[1], v[2], counter_rng.next_key(), sigma)
     else:
         torch.randn(3, ng, generator=gen, dtype=dtype, device=device, out=v)
@@ -219,7 +225,8 @@ class WallGhosts(Operation):
                                  wall_flow_weight(f.dt))
             flow = sim.wall_flow
         gx, gv = fill_wall_ghosts(sim.cells, sim._shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
-                                  kernels=sim.ws.k, counter_rng=sim.ws.counter_rng, flow=flow)
+                                  kernels=sim.ws.k, counter_rng=sim.ws.counter_rng, flow=flow,
+                                  thermal=not sim.ghost_noise_in_collision)
         ng = gx.shape[1]
         cap = sim._x.shape[1] - sim.n_fluid
         if ng > cap:

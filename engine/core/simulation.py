@@ -84,6 +84,9 @@ class Simulation:
         if init:
             self._initialise()
         self._rule_kw = dict(kT=f.kT, mass=f.mass)
+        from engine.fluid.cells import GHOST_NOISE_IN_COLLISION
+        # the collision draws the ghosts' thermal velocities (fluid.cells.GHOST_NOISE_IN_COLLISION)
+        self.ghost_noise_in_collision = f.rule in GHOST_NOISE_IN_COLLISION
 
     # ---------------------------------------------------------------- rods
     def _setup_rods(self):

@@ -4,6 +4,24 @@ from __future__ import annotations
 import torch
 
 
+def headroom(n: int) -> int:
+    """The length of a flat buffer for views of n elements: longer than the view (a buffer exactly
+    as long made torch.compile's duck sizing equate the two sizes and recompile every kernel once
+    the count changed; particle counts with ghosts change every step)."""
+    return n + n // 16 + 16
+
+
+def flat_rows(shape, dtype, device) -> torch.Tensor:
+    """A fresh contiguous tensor of `shape` as a view of a longer flat buffer, the layout of
+    Workspace.get: rows of both go to the same compiled kernels (random_numbers.normal_rows),
+    whose guards read the rows' base, so a kernel fed rows of a plain (3, G) tensor by one caller
+    and of a workspace buffer by another compiled twice (a guard on the base's second dimension)."""
+    n = 1
+    for s in shape:
+        n *= int(s)
+    return torch.empty(headroom(n), dtype=dtype, device=device)[:n].view(*shape)
+
+
 class Workspace:
     def __init__(self, device, dtype, kernels=None):
         from engine.core.kernels import eager_kernels
@@ -23,10 +41,7 @@ class Workspace:
         key = (name, dtype)
         buf = self._store.get(key)
         if buf is None or buf.numel() < n:
-            # with headroom: a buffer exactly as long as the view made torch.compile's duck sizing
-            # equate the two sizes and recompile every kernel once the count changed (particle
-            # counts with ghosts change every step)
-            buf = torch.empty(n + n // 16 + 16, dtype=dtype, device=self.device)
+            buf = torch.empty(headroom(n), dtype=dtype, device=self.device)     # (headroom: see there)
             self._store[key] = buf
         return buf[:n].view(*shape)
 

@@ -21,11 +21,12 @@ def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
     v2.copy_(d2 + mean[2].index_select(0, cell))
 
 
-def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
+def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0, n_fluid: int | None = None):
     """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
-    Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather."""
+    Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather. `n_fluid`: the columns
+    from it on are ghosts that carry their mean velocity only (cells.GHOST_NOISE_IN_COLLISION)."""
     C, M = b.n_cells, v.shape[1]
-    dv = thermal_draws(ws, gen, M, kT, mass)
+    dv = thermal_draws(ws, gen, M, kT, mass, n_fluid)
     mean = ws.zeros("at_mean", (3, C))
     rows = list(mean.unbind(0))
     ws.k.at_sums(rows, b.cell, v[0], v[1], v[2], dv[0], dv[1], dv[2])
@@ -47,4 +48,4 @@ class CollideAT(Operation):
         return {"thermal draws (3, N+G)": 3 * s.M * s.isz, "cell means (3, C)": 3 * s.C * s.isz}
 
     def __call__(self, sim):
-        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)
+        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)

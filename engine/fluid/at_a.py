@@ -28,11 +28,13 @@ def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     v2.copy_(d2 + W2 + (o0 * c1 - o1 * c0))
 
 
-def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0):
+def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0,
+                 n_fluid: int | None = None):
     """MPCD-AT+a, thesis L2797: v' = u + dv - <dv> + omega x x_c with
-    I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged)."""
+    I_xi omega = L_xi - L_rand (angular momentum about the cell centre of mass is unchanged).
+    `n_fluid` as in at.collide_at."""
     C, M = b.n_cells, v.shape[1]
-    dv = thermal_draws(ws, gen, M, kT, mass)
+    dv = thermal_draws(ws, gen, M, kT, mass, n_fluid)
     r = b.r
     s = ws.zeros("ata_sums", (15, C))
     ws.k.at_a_sums(list(s.unbind(0)), b.cell, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
@@ -59,4 +61,4 @@ class CollideATa(Operation):
                 "cell mean, omega, centre (9, C)": 9 * s.C * s.isz}
 
     def __call__(self, sim):
-        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, **sim._rule_kw)
+        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)

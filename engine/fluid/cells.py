@@ -128,17 +128,33 @@ def _inv_counts(b: Binning, dtype):
     return 1.0 / b.counts.to(dtype).clamp(min=1)
 
 
-def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float) -> torch.Tensor:
+#: The rules whose collision draws a thermal velocity dv for every particle of a cell, ghosts
+#: included (MPCD-AT eq. (3.3), MPCD-AT+a). A ghost enters such a collision only through v - dv:
+#: the cell sums take v - dv, and its new velocity dv + <v - dv> (+ omega x r for AT+a), so its
+#: momentum change v' - v handed to a rod (eq. 3.16), depends on v and dv only through dv - v.
+#: A ghost's velocity is its mean u_g (rigid motion + slip, the mirror flow) plus a Maxwell-Boltzmann
+#: part eta, so dv - v = (dv - eta) - u_g with dv - eta ~ N(0, 2 kT/m). The ghosts of these rules
+#: therefore get their mean velocity only, and the collision draws their dv with twice the
+#: variance (thermal_draws, n_fluid): every fluid velocity and rod impulse has the same
+#: distribution, from one draw per ghost instead of two (1.9 ms of the small slit's step, measured).
+#: SRD and the extended rule draw no dv and keep the ghosts' own thermal velocities.
+GHOST_NOISE_IN_COLLISION = ("at", "at_a")
+
+
+def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float, n_fluid: int | None = None) -> torch.Tensor:
     """Maxwell-Boltzmann velocities dv ~ N(0, kT/m) per component, (3, M), in a reused buffer:
     from the counter-based generator (fused kernel) when the run has one (run.rng), else from
-    the torch generator."""
+    the torch generator. With `n_fluid`, the columns from n_fluid on are ghosts without a thermal
+    velocity of their own, whose dv has variance 2 kT/m (GHOST_NOISE_IN_COLLISION)."""
     dv = ws.get("at_dv", (3, M))
     if ws.counter_rng is not None:
         ws.k.normal_rows(dv[0], dv[1], dv[2], ws.counter_rng.next_key(), math.sqrt(kT / mass))
-        return dv
-    torch.randn(3, M, generator=gen, out=dv)
-    if kT != mass:
-        dv.mul_(math.sqrt(kT / mass))
+    else:
+        torch.randn(3, M, generator=gen, out=dv)
+        if kT != mass:
+            dv.mul_(math.sqrt(kT / mass))
+    if n_fluid is not None and n_fluid < M:
+        dv[:, n_fluid:].mul_(math.sqrt(2.0))
     return dv
 
 

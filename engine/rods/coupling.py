@@ -26,6 +26,7 @@ import torch
 
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import poisson_cell_points
+from engine.core.workspace import flat_rows
 from engine.rods.geometry import RodShape, dot3, min_image_row, nearest_sphere_index, norm3
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.fluid.streaming import gather_columns
@@ -372,7 +373,7 @@ def _flagged_cells(flag, lo, off):
 
 
 def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, gen, dtype, device, kernels=None,
-                    counter_rng=None):
+                    counter_rng=None, thermal: bool = True):
     """Ghost particles in the rod parts of the shifted collision cells that the rod surface may
     cut, eq. (3.16): a Poisson process of n0 points per unit volume in each rod's capsule
     (RodShape.capsule; the rods' capsules have one volume, so random_numbers.poisson_cell_points
@@ -384,7 +385,9 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     noise. Points of two overlapping rods are drawn for each, so a point counts for each rod that
     contains it. Velocities: rigid motion + slip at the nearest surface point + Maxwell-Boltzmann
     noise. Uniform and normal draws come from `counter_rng` when given (fused kernels), else from
-    the torch generator. Returns (x (3, G), v (3, G), rod index (G,))."""
+    the torch generator. `thermal=False`: no noise (the mean velocities only, for a collision that
+    draws the ghosts' thermal part, fluid.cells.GHOST_NOISE_IN_COLLISION). Returns (x (3, G),
+    v (3, G), rod index (G,))."""
     Rn = rods.position.shape[0]
     if Rn == 0:
         z = torch.zeros(3, 0, dtype=dtype, device=device)
@@ -410,8 +413,10 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     G = int(sel.numel())
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
-    noise = torch.empty(3, G, dtype=dtype, device=device)
-    if counter_rng is not None:
+    noise = flat_rows((3, G), dtype, device)        # rows to normal_rows as the workspace's
+    if not thermal:
+        noise.zero_()
+    elif counter_rng is not None:
         kern.normal_rows(noise[0], noise[1], noise[2], counter_rng.next_key(), math.sqrt(kT / mass))
     else:
         torch.randn(3, G, generator=gen, dtype=dtype, device=device, out=noise)
@@ -558,7 +563,7 @@ class RodGhosts(Operation):
         f = sim.scene.fluid
         gx, gv, rod = fill_rod_ghosts(sim._shift, f.n0, f.kT, f.mass, sim.rods, sim.rod_shape, sim.rod_box,
                                       sim.rod_periodic, sim.gen, sim.dtype, sim.device, kernels=sim.ws.k,
-                                      counter_rng=sim.ws.counter_rng)
+                                      counter_rng=sim.ws.counter_rng, thermal=not sim.ghost_noise_in_collision)
         start = sim.n_fluid + sim.n_ghost
         sim._ensure_capacity(start + gx.shape[1])
         sim._x[:, start:start + gx.shape[1]] = gx

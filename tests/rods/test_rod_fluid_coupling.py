@@ -386,3 +386,41 @@ def test_rod_ghosts_have_density_n0_in_the_rod_part_of_cut_cells(rng):
     assert abs(got - expected) < 4 * sigma, (got, expected, sigma)
     assert stats.ks_2samp(np.concatenate(ax_g), np.concatenate(ax_m)).pvalue > 1e-3
     assert stats.ks_2samp(np.concatenate(rad_g), np.concatenate(rad_m)).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("rule, ghosts", [("at", "mirror"), ("at_a", "mirror"), ("srd", "thermal")])
+def test_fluid_sharing_cells_with_ghosts_is_at_kT(rule, ghosts):
+    """The ghosts' thermal part: for MPCD-AT and AT+a the collision draws it (the ghosts carry
+    their mean velocity only, and their dv has variance 2 kT/m: fluid.cells.GHOST_NOISE_IN_COLLISION);
+    SRD keeps the ghosts' own Maxwell-Boltzmann velocities. Either way, the fluid particles that
+    share a cell with wall ghosts or with rod ghosts (a passive rod in a slit) are at kT after
+    the collision. Too little ghost noise (dv of variance kT/m) cools a fluid particle of a cell
+    with n_g ghosts among N by kT n_g / N^2, ~8 % here, far beyond the error. (SRD, which has no
+    thermostat, runs 2.7 % hot in this slit with the mirror ghosts, whose reflected wall-flow
+    average carries noise; with the zero-mean ghosts at 1.000, measured.)"""
+    import math
+    kT = 1.3
+    sc = Scene.from_dict({"box": {"cells": [16, 10, 6]}, "fluid": {"rule": rule, "n0": 5, "dt": 0.1, "kT": kT},
+                          "boundaries": {"walls": {"enabled": True, "ghosts": ghosts}},
+                          "rods": {"enabled": True, "count": 1, "radius": 1.5, "aspect_ratio": 3.25, "B1": 0.0,
+                                   "confinement": "constraint", "axis": [1.0, 0.0, 0.0]},
+                          "run": {"dtype": "float64", "seed": 3}})
+    sim = Simulation(sc)
+    assert sim.ghost_noise_in_collision == (rule != "srd")
+    sim.run(10)
+    temps = {"wall": [], "rod": []}
+    for _ in range(60):
+        sim.run(2)
+        N = sim.n_fluid
+        cell = sim.bins.cell[N:]                              # the last collision's ghosts: cells
+        z = sim._x[2, N:N + cell.shape[0]]                    # and heights
+        behind = (z < 0) | (z > 6)                            # wall ghosts: behind a wall
+        v = sim.v_fluid
+        for kind, mine in (("wall", behind), ("rod", ~behind)):
+            near = torch.isin(sim.bins.cell[:N], torch.unique(cell[mine]))
+            temps[kind].append(float((v[:, near] ** 2).mean()) / kT)     # mass 1, fluid at rest
+    for kind, t in temps.items():
+        t = torch.tensor(t)
+        err = float(t.std()) / math.sqrt(len(t))
+        assert 0 < err < 0.01
+        assert abs(float(t.mean()) - 1.0) < 4 * err + 0.003, (kind, float(t.mean()), err)
