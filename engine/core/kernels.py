@@ -390,7 +390,8 @@ def eager_kernels() -> types.SimpleNamespace:
 # it again for every use (~65 000 node visits for normal_rows: 88 s to compile on the 2.0 GHz
 # AVX2 VM). Realising every value of more than 4 operations cuts that to 23.5 s with the same loop
 # speed (39 ns per particle for 3 normals, one thread; the realised values stay temporaries of
-# the one fused loop); measured.
+# the one fused loop); measured. With 1.5 Threefry blocks per particle (random_numbers.normal_rows)
+# it compiles in 11.5 s and draws in 35 ns per particle.
 COUNTER_DRAWS = ("normal_rows", "normal_row", "uniform_cells", "uniform_pair", "uniform_rows")
 _DRAW_OPTIONS = {"realize_opcount_threshold": 4}
 

@@ -9,9 +9,9 @@ CUDA) with no generator state to carry between threads.
 Generator: Threefry-2x32 with 20 rounds (Salmon, Moraes, Dror & Shaw, "Parallel random numbers:
 as easy as 1, 2, 3", SC11, DOI 10.1145/2063384.2063405; the generator of Random123 and JAX), which
 passes BigCrush. It uses only 32-bit additions, rotations and xors, which every vector unit has:
-AVX2 CPUs have no 64-bit multiply, and GPUs emulate one. Each particle i uses the two counters
-(i, 0) and (i, 1): four 32-bit words, three normals by the Box-Muller transform (radius from 31
-bits, phase from 24). Uniforms and the transform are evaluated in float32 even for float64 runs
+AVX2 CPUs have no 64-bit multiply, and GPUs emulate one. Three normals per particle take 1.5
+counters (`normal_rows`: the pair of counter (i, 0) for two, half a pair of counter (j, 1) for
+the third), by the Box-Muller transform (radius from 31 bits, phase from 24). Uniforms and the transform are evaluated in float32 even for float64 runs
 (the dynamics is float64; the noise needs no more than 31 bits: tails reach 6.5 sigma). A call's
 64-bit key is derived from (seed, call number) by splitmix64, so different calls, different
 steps and different seeds draw independent streams; the call number is part of the checkpoint,
@@ -53,11 +53,15 @@ def threefry2x32(c0, c1, k0, k1):
     return x0, x1
 
 
+def _key_words(key):
+    """The two 32-bit key words (int32) of the 64-bit key (0-d int64 tensor)."""
+    return (key & _M32).to(torch.int32), ((key >> 32) & _M32).to(torch.int32)
+
+
 def _words(n: int, key, device, second: bool = True):
     """The 32-bit words of counters (i, 0) [and (i, 1)] for i < n under the 64-bit key (0-d
     int64 tensor): (a0, a1) [+ (b0, b1)], int32."""
-    k0 = (key & _M32).to(torch.int32)
-    k1 = ((key >> 32) & _M32).to(torch.int32)
+    k0, k1 = _key_words(key)
     i = torch.arange(n, dtype=torch.int32, device=device)
     a = threefry2x32(i, torch.zeros_like(i), k0, k1)
     if not second:
@@ -81,15 +85,28 @@ def _unit(w):
 
 
 def normal_rows(o0, o1, o2, key, scale: float):
-    """Fill three 1-D tensors with scale * N(0, 1), number i from counters (i, 0), (i, 1) under
-    `key` (0-d int64 tensor). Written in plain torch ops so that torch.compile fuses it into one
-    loop (engine.core.kernels)."""
-    a0, a1, b0, b1 = _words(o0.shape[0], key, o0.device)
+    """Fill three 1-D tensors of length n with scale * N(0, 1) under `key` (0-d int64 tensor), by
+    the Box-Muller transform: o0[i], o1[i] from the pair of counter (i, 0); o2 from the pairs of
+    counters (j, 1), j < h = ceil(n/2), whose cosine goes to o2[j] and sine to o2[h + j]. 1.5
+    Threefry blocks per particle instead of 2, with no value thrown away: 4.4 against 5.2 ms for
+    1.24e5 particles, and 11.5 against 23.6 s to compile (one thread, the 2.0 GHz AVX2 VM,
+    measured). Written in plain torch ops so that torch.compile fuses it into two loops
+    (engine.core.kernels)."""
+    n = o0.shape[0]
+    h = (n + 1) // 2
+    k0, k1 = _key_words(key)
+    i = torch.arange(n, dtype=torch.int32, device=o0.device)
+    a0, a1 = threefry2x32(i, torch.zeros_like(i), k0, k1)
     ra = torch.sqrt(-2.0 * torch.log(_radius_u(a0))) * scale
     pa = _unit(a1) * _TWO_PI
     o0.copy_(ra * torch.cos(pa))
     o1.copy_(ra * torch.sin(pa))
-    o2.copy_(torch.sqrt(-2.0 * torch.log(_radius_u(b0))) * torch.cos(_unit(b1) * _TWO_PI) * scale)
+    j = torch.arange(h, dtype=torch.int32, device=o0.device)
+    b0, b1 = threefry2x32(j, torch.ones_like(j), k0, k1)
+    rb = torch.sqrt(-2.0 * torch.log(_radius_u(b0))) * scale
+    pb = _unit(b1) * _TWO_PI
+    o2[:h].copy_(rb * torch.cos(pb))
+    o2[h:].copy_((rb * torch.sin(pb))[:n - h])
 
 
 def normal_row(o, key, scale: float):

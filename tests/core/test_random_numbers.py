@@ -46,6 +46,12 @@ def test_rows_calls_and_seeds_uncorrelated():
     # squared values too (Box-Muller pairs share a radius: rows 0 and 1 of a particle)
     for u, w in pairs[1:]:
         assert abs(np.corrcoef(u * u, w * w)[0, 1]) < bound
+    # row 2's halves of one call are the cosines and sines of the same pairs (normal_rows)
+    h = n // 2
+    u, w = a[2, :h], a[2, h:n]
+    assert abs(np.corrcoef(u, w)[0, 1]) < 5 / math.sqrt(h)
+    assert abs(np.corrcoef(u * u, w * w)[0, 1]) < 5 / math.sqrt(h)
+    assert stats.kstest(u * u + w * w, "chi2", args=(2,)).pvalue > 1e-3
 
 
 @pytest.mark.parametrize("ctr, key, expected", [
