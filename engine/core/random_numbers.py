@@ -87,12 +87,23 @@ def _unit(w):
 def normal_rows(o0, o1, o2, key, scale: float):
     """Fill three 1-D tensors of length n with scale * N(0, 1) under `key` (0-d int64 tensor), by
     the Box-Muller transform: o0[i], o1[i] from the pair of counter (i, 0); o2 from the pairs of
-    counters (j, 1), j < h = ceil(n/2), whose cosine goes to o2[j] and sine to o2[h + j]. 1.5
+    counters (j, 1), j < h = ceil(n/2), whose cosine goes to o2[j] and sine to o2[h + j] (n < 4:
+    o2[i] from the cosine of counter (i, 1)). 1.5
     Threefry blocks per particle instead of 2, with no value thrown away: 4.4 against 5.2 ms for
     1.24e5 particles, and 11.5 against 23.6 s to compile (one thread, the 2.0 GHz AVX2 VM,
     measured). Written in plain torch ops so that torch.compile fuses it into two loops
     (engine.core.kernels)."""
     n = o0.shape[0]
+    if n < 4:
+        # a tiny draw, two blocks a particle: with the halves below, sizes n - h of 0 and 1 and
+        # h = 1 would each specialise a compiled graph (one compilation of ~10 s each, measured)
+        a0, a1, b0, b1 = _words(n, key, o0.device)
+        ra = torch.sqrt(-2.0 * torch.log(_radius_u(a0))) * scale
+        pa = _unit(a1) * _TWO_PI
+        o0.copy_(ra * torch.cos(pa))
+        o1.copy_(ra * torch.sin(pa))
+        o2.copy_(torch.sqrt(-2.0 * torch.log(_radius_u(b0))) * torch.cos(_unit(b1) * _TWO_PI) * scale)
+        return
     h = (n + 1) // 2
     k0, k1 = _key_words(key)
     i = torch.arange(n, dtype=torch.int32, device=o0.device)
