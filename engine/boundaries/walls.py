@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 
 from engine.core.errors import SimulationError
-from engine.core.random_numbers import poisson_group_points
+from engine.core.random_numbers import fill_normal_rows, poisson_group_points
 from engine.core.workspace import flat_rows
 from engine.core.operation import Operation
 
@@ -80,14 +80,10 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
     v = flat_rows((3, ng), dtype, device)           # rows to normal_rows as the workspace's
     if ng == 0:
         return x, v
-    sigma = (kT / mass) ** 0.5
-    if not thermal:
-        v.zero_()
-    elif counter_rng is not None:
-        kern.normal_rows(v[0], v[1], v[2], counter_rng.next_key(), sigma)
+    if thermal:
+        fill_normal_rows(v, (kT / mass) ** 0.5, gen, kern, counter_rng)
     else:
-        torch.randn(3, ng, generator=gen, dtype=dtype, device=device, out=v)
-        v.mul_(sigma)
+        v.zero_()
     rows = list(flow.transpose(0, 1).reshape(3, 2 * Lx * Ly)) if flow is not None else []
     kern.wall_ghost_state(list(x), list(v), cell, list(u), s, rows,
                           torch.tensor(counts[0], dtype=torch.int64, device=device), int(Lx), int(Ly),

@@ -120,6 +120,19 @@ def normal_rows(o0, o1, o2, key, scale: float):
     o2[h:].copy_((rb * torch.sin(pb))[:n - h])
 
 
+def fill_normal_rows(out, sigma: float, gen, kernels, counter_rng=None):
+    """Fill the (3, n) tensor `out` with sigma * N(0, 1): from `counter_rng` through the fused
+    kernel (`normal_rows`) when given, else from the torch generator `gen`. The one place for the
+    thermal draws of the collision and the ghosts."""
+    if counter_rng is not None:
+        kernels.normal_rows(out[0], out[1], out[2], counter_rng.next_key(), sigma)
+        return out
+    torch.randn(tuple(out.shape), generator=gen, dtype=out.dtype, device=out.device, out=out)
+    if sigma != 1.0:
+        out.mul_(sigma)
+    return out
+
+
 def normal_row(o, key, scale: float):
     """Fill one 1-D tensor with scale * N(0, 1), number i from counter (i, 0) under `key` (one
     Box-Muller value per counter: radius from the first word, phase from the second)."""

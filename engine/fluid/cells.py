@@ -146,13 +146,8 @@ def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float, n_fluid: i
     from the counter-based generator (fused kernel) when the run has one (run.rng), else from
     the torch generator. With `n_fluid`, the columns from n_fluid on are ghosts without a thermal
     velocity of their own, whose dv has variance 2 kT/m (GHOST_NOISE_IN_COLLISION)."""
-    dv = ws.get("at_dv", (3, M))
-    if ws.counter_rng is not None:
-        ws.k.normal_rows(dv[0], dv[1], dv[2], ws.counter_rng.next_key(), math.sqrt(kT / mass))
-    else:
-        torch.randn(3, M, generator=gen, out=dv)
-        if kT != mass:
-            dv.mul_(math.sqrt(kT / mass))
+    from engine.core.random_numbers import fill_normal_rows
+    dv = fill_normal_rows(ws.get("at_dv", (3, M)), math.sqrt(kT / mass), gen, ws.k, ws.counter_rng)
     if n_fluid is not None and n_fluid < M:
         dv[:, n_fluid:].mul_(math.sqrt(2.0))
     return dv

@@ -25,7 +25,7 @@ import math
 import torch
 
 from engine.core.errors import SimulationError
-from engine.core.random_numbers import poisson_cell_points
+from engine.core.random_numbers import fill_normal_rows, poisson_cell_points
 from engine.core.workspace import flat_rows
 from engine.rods.geometry import RodShape, dot3, min_image_row, nearest_sphere_index, norm3
 from engine.rods.squirmer import rod_surface_slip_rows
@@ -414,13 +414,10 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     # eq. (3.16): rigid motion at the ghost + slip of its radial projection on the surface
     # (rod_surface_slip takes x-hat from the nearest sphere centre) + thermal noise
     noise = flat_rows((3, G), dtype, device)        # rows to normal_rows as the workspace's
-    if not thermal:
-        noise.zero_()
-    elif counter_rng is not None:
-        kern.normal_rows(noise[0], noise[1], noise[2], counter_rng.next_key(), math.sqrt(kT / mass))
+    if thermal:
+        fill_normal_rows(noise, math.sqrt(kT / mass), gen, kern, counter_rng)
     else:
-        torch.randn(3, G, generator=gen, dtype=dtype, device=device, out=noise)
-        noise.mul_(math.sqrt(kT / mass))
+        noise.zero_()
     x_g = torch.empty(3, G, dtype=dtype, device=device)
     v_g = torch.empty(3, G, dtype=dtype, device=device)
     rod = torch.empty(G, dtype=torch.int64, device=device)
