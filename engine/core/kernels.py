@@ -185,40 +185,31 @@ def rod_inside_more(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C
                    spacing, half_n, n_max, radius, 1, K)
 
 
-def rod_repair_passes(x, v, idx, rod, count, start, rods, pos, ax, P, L, M: float, I_perp: float, I_par: float,
-                      dP, dL, mass: float, eps: float, box, periodic, shape, C0: int, C1: int, C2: int, K: int,
-                      passes: int):
-    """The repair passes (engine.rods.coupling.repair_overlaps) of the fluid particles idx (H,)
-    found inside the rods `rod` after the MD, as one fixed-shape function: each pass moves the
-    particles still inside out of their rod's nearest sphere and bounces them
-    (coupling.rod_repair_rows; rods' momentum changes to dP, dL), then tests them again against
-    the candidates 0 .. K - 1 of their cell (rod_inside_csr with the occupancy's count, start,
-    rods), so that a push into a neighbouring rod or sphere is repaired by the next pass. Points
-    outside all rods stay as they are (weight 0). Returns the new (x, v) (3, H), folded into the
-    box, the rod that still contains each point after the last pass (-1: none) and the number of
-    repairs (0-d)."""
+def rod_repair_pass(x, v, idx, rod, count, start, rods, pos, ax, P, L, M: float, I_perp: float, I_par: float,
+                    dP, dL, mass: float, eps: float, box, periodic, shape, C0: int, C1: int, C2: int, K: int):
+    """One repair pass (engine.rods.coupling.repair_overlaps) over the fluid particles idx (H,)
+    found inside the rods `rod`: each is moved out of its rod's nearest sphere and bounced
+    (coupling.rod_repair_rows; the rods' momentum changes go to dP, dL), then tested again
+    against the candidates 0 .. K - 1 of its cell (rod_inside_csr with the occupancy's count,
+    start, rods), so that the caller can repeat the pass for a push into a neighbouring rod or
+    sphere. Returns the new (x, v) (3, H), folded into the box, and the rod that still contains
+    each point (-1: none). One pass per call: the three passes unrolled into one function took
+    160 s to compile for the first variant (measured), for ~13 particles a step in the small slit,
+    and the second pass is rarely needed."""
     vel, omega = _rigid_velocities(P, L, ax, M, I_perp, I_par)
     xp = [x[k].index_select(0, idx) for k in range(3)]
     vp = [v[k].index_select(0, idx) for k in range(3)]
     dt_ = xp[0].dtype
     pos_rows, ax_rows = [pos[:, k].to(dt_) for k in range(3)], [ax[:, k].to(dt_) for k in range(3)]
-    consts = membership_constants(box, periodic, shape)
-    n = torch.zeros((), dtype=torch.int64, device=x.device)
-    for _ in range(passes):
-        hit = rod >= 0
-        rc = rod.clamp(min=0)
-        xn, vn = rod_repair_rows(xp, vp, rc, _rod_rows(pos, rc), _rod_rows(ax, rc), vel, omega, mass, eps, box,
-                                 periodic, shape, dP, dL, weight=hit.to(dt_))
-        xn = _folded(xn, box, periodic)
-        xp = [torch.where(hit, xn[k], xp[k]) for k in range(3)]
-        vp = [torch.where(hit, vn[k], vp[k]) for k in range(3)]
-        n = n + hit.sum()
-        clear = torch.full_like(xp[0], float("inf"))
-        rod = torch.full_like(rod, -1)
-        more = torch.empty(rod.shape, dtype=torch.uint8, device=x.device)
-        rod_inside_csr(clear, rod, more, xp[0], xp[1], xp[2], count, start, rods, pos_rows, ax_rows, C0, C1, C2,
-                       *consts, 0, K)
-    return torch.stack(xp, 0), torch.stack(vp, 0), rod, n
+    xn, vn = rod_repair_rows(xp, vp, rod, _rod_rows(pos, rod), _rod_rows(ax, rod), vel, omega, mass, eps, box,
+                             periodic, shape, dP, dL)
+    xn = _folded(xn, box, periodic)
+    clear = torch.full_like(xn[0], float("inf"))
+    left = torch.full_like(rod, -1)
+    more = torch.empty(rod.shape, dtype=torch.uint8, device=x.device)
+    rod_inside_csr(clear, left, more, xn[0], xn[1], xn[2], count, start, rods, pos_rows, ax_rows, C0, C1, C2,
+                   *membership_constants(box, periodic, shape), 0, K)
+    return xn, torch.stack(vn, 0), left
 
 
 def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
@@ -365,7 +356,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "rod_cell_flags", "rod_ghost_candidates", "rod_ghost_state",
-          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_passes", "wall_ghost_state", "wall_bounce_hits")
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_pass", "wall_ghost_state", "wall_bounce_hits")
 
 
 # Kernels that scatter (index_add_) into per-cell sums. Compiled for CPU, a parallel loop makes
@@ -375,7 +366,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
 # run one such serial part per CPU thread (engine.core.parallel_scatter).
 SERIAL = ("count_cells", "scatter_rows", "at_sums", "at_a_sums", "extended_side_sums", "extended_sums",
           "extended_restore_sums",
-          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_passes",
+          "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_pass",
           "flow_field_bins")
 
 

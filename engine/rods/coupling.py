@@ -232,19 +232,16 @@ def _entry_time(x_old, v, r, e, shape: RodShape, box, periodic, dt: float):
     return torch.where(torch.isfinite(tmin), tmin, torch.zeros_like(tmin)).clamp(0, dt)
 
 
-def _bounce_at(xs, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL, weight=None):
+def _bounce_at(xs, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL):
     """Bounce-back at surface points xs (3 rows) of rods `rod` (centres r, axes e: rows at the
     points; vel, omega (R, 3)), eq. (3.15): v' = -v + 2[V + w x (x - r) + v_s]; the momentum change
-    m (v - v') and its torque about the rod centre are added to dP, dL (times `weight` per point:
-    0 for the padding of a fixed-shape pass). Returns the rows of v'."""
+    m (v - v') and its torque about the rod centre are added to dP, dL. Returns the rows of v'."""
     d = [min_image_row(xs[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]     # arm x - r
     V, w = _rod_rows(vel, rod), _rod_rows(omega, rod)
     slip = rod_surface_slip_rows(d, e, shape)
     rigid = (w[1] * d[2] - w[2] * d[1], w[2] * d[0] - w[0] * d[2], w[0] * d[1] - w[1] * d[0])
     vn = [2.0 * (V[k] + rigid[k] + slip[k]) - vp[k] for k in range(3)]
     imp = [mass * (vp[k] - vn[k]) for k in range(3)]                      # momentum given to the rod
-    if weight is not None:
-        imp = [i * weight for i in imp]
     dP.index_add_(0, rod, torch.stack(imp, 1))
     dL.index_add_(0, rod, torch.stack((d[1] * imp[2] - d[2] * imp[1], d[2] * imp[0] - d[0] * imp[2],
                                        d[0] * imp[1] - d[1] * imp[0]), 1))
@@ -282,11 +279,10 @@ def rod_bounce_hits(x, v, idx, rod, pos, ax, P, L, M: float, I_perp: float, I_pa
     return _folded([xc[k] + vn[k] * (dt - t) for k in range(3)], box, periodic), torch.stack(vn, 0)
 
 
-def rod_repair_rows(xp, vp, rod, r, e, vel, omega, mass: float, eps: float, box, periodic, shape: RodShape, dP, dL,
-                    weight=None):
+def rod_repair_rows(xp, vp, rod, r, e, vel, omega, mass: float, eps: float, box, periodic, shape: RodShape, dP, dL):
     """The repair of points xp (3 rows; velocities vp) inside the rods `rod` (centres r, axes e:
     rows at the points) after the MD: moved radially out of their nearest sphere onto the surface
-    (+eps) and bounced there, eq. (3.15) (`_bounce_at`, momentum to dP, dL times `weight`).
+    (+eps) and bounced there, eq. (3.15) (`_bounce_at`, momentum to dP, dL).
     Returns the rows of the new x (not folded) and v."""
     d = [min_image_row(xp[k] - r[k], float(box[k]), periodic[k]) for k in range(3)]
     sk = (nearest_sphere_index(d[0] * e[0] + d[1] * e[1] + d[2] * e[2], shape).to(d[0].dtype)
@@ -295,7 +291,7 @@ def rod_repair_rows(xp, vp, rod, r, e, vel, omega, mass: float, eps: float, box,
     dist = torch.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
     f = (shape.radius + eps) / dist.clamp(min=1e-12) - 1.0
     xn = [xp[k] + rel[k] * f for k in range(3)]
-    return xn, _bounce_at(xn, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL, weight)
+    return xn, _bounce_at(xn, vp, rod, mass, r, e, vel, omega, shape, box, periodic, dP, dL)
 
 
 def _particles_in_rods(x, rods, shape, box, periodic, occupancy, near, clearance=False):
@@ -456,18 +452,24 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     idx, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
     if idx.numel() == 0:
         return dP, dL, 0, 0
-    # the passes over the particles found inside, in one fixed-shape function: the push out of the
-    # nearest sphere can land in another rod pressed against this one, or, from deep inside, in a
-    # neighbouring sphere of the same rod, so each pass tests its particles again
-    # (kernels.rod_repair_passes: repair 3.3-3.5 -> 2.9 ms per step in the small slit, measured)
+    # the passes over the particles found inside, one compiled pass per call
+    # (kernels.rod_repair_pass): the push out of the nearest sphere can land in another rod
+    # pressed against this one, or, from deep inside, in a neighbouring sphere of the same rod,
+    # so each pass tests its particles again, and the next pass takes those still inside
     K = max(occupancy.max_per_cell, 1)
-    xn, vn, left_rod, n = occupancy.k.rod_repair_passes(
-        x, v, idx, rod, occupancy.count, occupancy.start, occupancy.rods, *_rod_state_args(rods), dP, dL,
-        float(mass), float(eps), tuple(float(b) for b in box), tuple(periodic), shape, *occupancy.dims,
-        1 << (K - 1).bit_length(), int(passes))
-    _store(x, v, idx, xn, vn)
-    total, n_left = (int(c) for c in torch.stack((n, (left_rod >= 0).sum())).tolist())
-    left = idx[left_rod >= 0] if n_left else idx[:0]
+    args = (occupancy.count, occupancy.start, occupancy.rods, *_rod_state_args(rods), dP, dL, float(mass),
+            float(eps), tuple(float(b) for b in box), tuple(periodic), shape, *occupancy.dims,
+            1 << (K - 1).bit_length())
+    total = 0
+    for _ in range(int(passes)):
+        xn, vn, left_rod = occupancy.k.rod_repair_pass(x, v, idx, rod, *args)
+        _store(x, v, idx, xn, vn)
+        total += int(idx.numel())
+        still = torch.nonzero(left_rod >= 0).squeeze(1)
+        idx, rod = idx.index_select(0, still), left_rod.index_select(0, still)
+        if idx.numel() == 0:
+            break
+    left = idx
     relocated = int(left.numel())
     for _ in range(100):
         if left.numel() == 0:

@@ -19,11 +19,11 @@ def split_sums(monkeypatch):
     torch.set_num_threads(n)
 
 
-# (the extended rule with walls and counter-based draws is test_compiled_rods_equal_eager, with rods)
+# (MPCD-AT with walls and counter-based draws, the study's rule, is test_compiled_rods_equal_eager,
+# with rods)
 @pytest.mark.parametrize("rule,boundaries,rng", [
     ("srd", {}, "torch"), ("at", {"walls": True}, "torch"), ("at_a", {"lees_edwards": {"shear_rate": 0.05}}, "torch"),
-    ("extended", {}, "torch"), ("at", {"walls": True}, "counter"), ("at_a", {}, "counter"),
-    ("extended-no-L", {}, "counter"),
+    ("extended", {}, "torch"), ("at_a", {}, "counter"), ("extended-no-L", {"walls": True}, "counter"),
 ])
 def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     """With the torch generator the compiled and eager runs draw the same numbers; the
@@ -46,13 +46,15 @@ def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
 
 
 def test_compiled_rods_equal_eager():
-    """A slit with swimming rods (bounce-back skin, fused ghosts, extended rule, counter-based
-    draws): compiled and eager steps give the same trajectory to float round-off."""
+    """A slit with swimming rods (bounce-back with the clearance skin, repair passes, fused
+    ghosts, MPCD-AT as in the study, counter-based draws): compiled and eager steps give the
+    same trajectory to float round-off. dt = 0.025 keeps the skin on (Simulation._rod_skin_on)
+    and still has repairs in 5 steps."""
     from engine import Scene
     runs = []
     for compiled in (False, True):
         sc = Scene.from_dict({"box": {"cells": [24, 24, 10]}, "boundaries": {"walls": True},
-                              "fluid": {"rule": "extended", "n0": 6, "dt": 0.005, "c": 0.3},
+                              "fluid": {"rule": "at", "n0": 6, "dt": 0.025},
                               "rods": {"enabled": True, "count": 3, "aspect_ratio": 1.75, "B1": 0.1, "chi": 0.5,
                                        "confinement": "constraint"},
                               "run": {"dtype": "float64", "seed": 4, "compile": compiled, "rng": "counter"}})
@@ -61,6 +63,8 @@ def test_compiled_rods_equal_eager():
         runs.append(sim)
     a, b = runs
     assert a.rod_stats["bounced"] == b.rod_stats["bounced"] > 0
+    assert a.rod_stats["repaired"] == b.rod_stats["repaired"] > 0
+    assert a._rod_skin_on and b._rod_skin_on
     assert torch.allclose(a.x_fluid, b.x_fluid, rtol=0, atol=1e-5)
     assert torch.allclose(a.v_fluid, b.v_fluid, rtol=0, atol=1e-5)
     assert torch.allclose(a.rods.position, b.rods.position, rtol=0, atol=1e-8)
