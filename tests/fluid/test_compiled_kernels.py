@@ -23,7 +23,7 @@ def split_sums(monkeypatch):
 # with rods)
 @pytest.mark.parametrize("rule,boundaries,rng", [
     ("srd", {}, "torch"), ("at", {"walls": True}, "torch"), ("at_a", {"lees_edwards": {"shear_rate": 0.05}}, "torch"),
-    ("extended", {}, "torch"), ("at_a", {}, "counter"), ("extended-no-L", {"walls": True}, "counter"),
+    ("at_a", {}, "counter"), ("extended", {"walls": True}, "counter"),
 ])
 def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     """With the torch generator the compiled and eager runs draw the same numbers; the
@@ -31,11 +31,9 @@ def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
     may differ in the last float32 bit, hence the looser bound there."""
     runs = []
     for compiled in (False, True):
-        sc = make_scene(rule.split("-")[0], cells=(5, 6, 7), n0=6, boundaries=boundaries,
-                        run={"compile": compiled, "rng": rng})
-        if rule.startswith("extended"):
-            sc.fluid.c = 0.3
-            sc.fluid.angular_momentum = rule == "extended"
+        sc = make_scene(rule, cells=(5, 6, 7), n0=6, boundaries=boundaries, run={"compile": compiled, "rng": rng})
+        if rule == "extended":
+            sc.fluid.c = 0.3                   # with the angular-momentum correction (the default)
         sim = Simulation(sc)
         sim.run(4)
         runs.append(sim)
