@@ -1,4 +1,4 @@
-# Tiny end-to-end config for CI (tests/workflow): 2 grid points x 2 seeds, a few hundred steps.
+# Tiny end-to-end config for CI (tests/workflow): 2 grid points x 2 seeds, 240 steps (~20 s a run on one core, eager).
 study: ci
 grid:
   alpha: [2.5]
@@ -8,9 +8,9 @@ scene:
   box: {cells: [32, 32, 6]}
   boundaries: {walls: true}
   fluid: {rule: at, n0: 3, dt: 0.1}
-  rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 40}
-  run: {steps: 400}
-segment_steps: 250       # each run as two chained jobs (250 + 150 steps), as on a cluster
+  rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 24}
+  run: {steps: 240}
+segment_steps: 150       # each run as two chained jobs (150 + 90 steps), as on a cluster
 analysis: {start: 1, blocks: 3}
 resources:
   simulate: {mem_mb: 1000, runtime: 10}

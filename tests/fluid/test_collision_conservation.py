@@ -164,13 +164,13 @@ def test_walls_keep_particles_inside(make_scene):
 
 
 @pytest.mark.parametrize("walls", [False, True])
-@pytest.mark.parametrize("compiled", [False, True])
-def test_binning_counts_and_position_sums(make_scene, walls, compiled):
+def test_binning_counts_and_position_sums(make_scene, walls):
     """The binning's per-cell counts and sums of r (used by the extended rule for the centre
     of mass its plane goes through) equal direct index_add_ sums over the binned particles,
-    folded over the periodic images. (The operations up to the binning only: the compiled
-    collision is tested in tests/fluid/test_compiled_kernels.py.)"""
-    sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": compiled})
+    folded over the periodic images. (The operations up to the binning only. The compiled
+    binning is tested through the compiled extended rule with walls, whose trajectory equals
+    the eager one, tests/fluid/test_compiled_kernels.py.)"""
+    sc = scene_for(make_scene, "extended", boundaries={"walls": walls}, run={"compile": False})
     sim = Simulation(sc)
     _prepare(sim)
     b = sim.bins

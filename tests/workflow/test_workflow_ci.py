@@ -1,4 +1,4 @@
-"""CI: the tiny end-to-end study config/ci.yaml (2 grid points x 2 seeds, 400 steps) through
+"""CI: the tiny end-to-end study config/ci.yaml (2 grid points x 2 seeds, 240 steps) through
 simulate -> analyse -> aggregate -> figures; the tables have their columns, every run has a
 state, and a second run has nothing to do."""
 import json
@@ -86,16 +86,16 @@ def test_figures_and_rerun_does_nothing(ci_run):
 
 
 def test_runs_in_chained_segments_are_complete(ci_run):
-    """config/ci.yaml sets segment_steps = 250: each 400-step run is two jobs (mpcd run --until
-    250, then the rest, resumed from the checkpoint); the run is complete and its trajectory holds
+    """config/ci.yaml sets segment_steps = 150: each 240-step run is two jobs (mpcd run --until
+    150, then the rest, resumed from the checkpoint); the run is complete and its trajectory holds
     every snapshot of both segments."""
     import h5py
     for run in (ci_run / "runs/ci").glob("*/seed~*"):
         assert (run / "segment~1.done").exists()
         meta = json.loads((run / "run.json").read_text())
-        assert meta["status"] == "complete" and meta["step"] == 400
+        assert meta["status"] == "complete" and meta["step"] == 240
         with h5py.File(run / "trajectory.h5") as h5:
-            assert list(h5["particles/rods/position/step"][:]) == list(range(40, 401, 40))
+            assert list(h5["particles/rods/position/step"][:]) == list(range(24, 241, 24))
             assert h5["h5md"].attrs["complete"]
     logs = sorted(p.name for p in (ci_run / "results/logs/ci/simulate").iterdir())
     assert sum("_segment~1" in n for n in logs) == 4
