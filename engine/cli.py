@@ -163,8 +163,10 @@ def _run(args, stopped):
         if have is not None and need > have:
             raise InputError("scene", f"a run that fits in memory: the plan needs {need / 2**30:.3g} GiB, "
                                       f"{have / 2**30:.3g} GiB are available (mpcd plan shows the buffers)")
-        keep = state.get("compiled") if state is not None and scene.run.compile == "auto" else None
-        sim = Simulation(scene, compiled=keep)
+        keep = state is not None and scene.run.compile == "auto"
+        # a checkpoint from before md_compiled was stored compiled the MD with the kernels only
+        sim = Simulation(scene, compiled=state.get("compiled") if keep else None,
+                         md_compiled=state.get("md_compiled", state.get("compiled")) if keep else None)
         if state is not None:
             sim.load_state_dict(state)
             del state

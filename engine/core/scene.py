@@ -269,6 +269,12 @@ RNG_KINDS = ("auto", "torch", "counter")
 #: benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves; 19 757
 #: steps for the small slit with rods with an empty inductor cache, less with a warm one)
 COMPILE_AUTO_STEPS = 30000
+#: run.compile auto compiles the rods' MD substeps alone (engine.rods.md.FusedRodMD) in shorter runs
+#: of at least this many steps: 1.5 times their break-even in the small slit with rods (32 s of
+#: compilation with an empty inductor cache for 22 ms saved per eager step, 1450 steps;
+#: benchmarks/results/compile_md_only_epyc.md). The MD is a few hundred small operations per step
+#: in eager mode, the largest part of an eager step with rods.
+COMPILE_MD_AUTO_STEPS = 2000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
@@ -342,6 +348,14 @@ class Run:
         (equilibration + steps >= COMPILE_AUTO_STEPS)."""
         if self.compile == "auto":
             return self.equilibration + self.steps >= COMPILE_AUTO_STEPS
+        return bool(self.compile)
+
+    def md_compiled(self) -> bool:
+        """Whether the rods' MD substeps are compiled: with the kernels (`compiled`), and with
+        run.compile auto also in runs of at least COMPILE_MD_AUTO_STEPS steps (the MD compiles in
+        ~30 s, the whole step in ~250 s: docs/performance.md)."""
+        if self.compile == "auto":
+            return self.equilibration + self.steps >= COMPILE_MD_AUTO_STEPS
         return bool(self.compile)
 
     def rng_kind(self, compiled: bool | None = None) -> str:

@@ -36,9 +36,10 @@ def resolve_device(name: str) -> torch.device:
 
 
 class Simulation:
-    def __init__(self, scene, init: bool = True, compiled: bool | None = None):
-        """`compiled` overrides run.compile: auto (a resumed run keeps the decision of its start,
-        so that its random stream and kernels do not change when its length does)."""
+    def __init__(self, scene, init: bool = True, compiled: bool | None = None, md_compiled: bool | None = None):
+        """`compiled` and `md_compiled` override run.compile: auto for the kernels and for the rods'
+        MD (a resumed run keeps the decisions of its start, so that its random stream and kernels
+        do not change when its length does). Compiled kernels imply a compiled MD."""
         self.scene = scene.validate()
         self.plan = compile_plan(scene)
         self.device = resolve_device(scene.run.device)
@@ -71,6 +72,7 @@ class Simulation:
         self.grid = Grid(self.cells, self._walls)
         from engine.core.kernels import make_kernels
         self.compiled = scene.run.compiled() if compiled is None else bool(compiled)
+        self.md_compiled = self.compiled or (scene.run.md_compiled() if md_compiled is None else bool(md_compiled))
         self.ws = Workspace(self.device, self.dtype, make_kernels(self.compiled))
         if scene.run.rng_kind(self.compiled) == "counter":
             from engine.core.random_numbers import CounterRNG
@@ -124,11 +126,12 @@ class Simulation:
         constraint = MidplaneConstraint() if rs.confinement == "constraint" else None
         harmonic = MidplaneHarmonic(0.5 * box[2]) if rs.confinement == "harmonic" else None
         if pos.shape[0] > 1 or self._walls:
-            # all K substeps as one fixed-shape function (engine.rods.md), compiled with the run
+            # all K substeps as one fixed-shape function (engine.rods.md), compiled with the run,
+            # or alone in shorter runs (run.compile auto: scene.COMPILE_MD_AUTO_STEPS)
             from engine.rods.md import FusedRodMD
             self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=self._walls,
                                              constraint=constraint, harmonic=harmonic,
-                                             compiled=self.compiled)
+                                             compiled=self.md_compiled)
         else:                       # one free rod: no steric forces
             self.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=[harmonic] if harmonic else [],
                                                      constraint=constraint)
@@ -367,7 +370,7 @@ class Simulation:
                 "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
                 "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
-                "wall_s": self.wall_s, "compiled": self.compiled,
+                "wall_s": self.wall_s, "compiled": self.compiled, "md_compiled": self.md_compiled,
                 "wall_flow": None if self.wall_flow is None else self.wall_flow.cpu().clone(),
                 "rods": None if self.rods is None else {
                     k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}

@@ -262,6 +262,45 @@ def test_compile_auto_resolves_from_the_run_length_and_a_resume_keeps_it(tmp_pat
     assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "40", "--resume", "--quiet"]) == 0
     st = checkpoint.load(tmp_path / "r" / "checkpoint.pt")
     assert st["step"] == 40 and st["compiled"] is False and st["counter_rng"] is None
+    assert st["md_compiled"] is False
+
+
+def test_compile_auto_compiles_the_rods_md_alone_in_mid_length_runs(tmp_path, monkeypatch):
+    """run.compile: auto compiles the rods' MD substeps alone from COMPILE_MD_AUTO_STEPS steps on,
+    and the whole step from COMPILE_AUTO_STEPS on; true and false apply to both. A resume keeps the
+    MD decision of its start; a checkpoint without it (older) takes the kernels' decision."""
+    import engine.core.scene as scene_module
+    from engine import Scene, Simulation
+    n_md, n_all = scene_module.COMPILE_MD_AUTO_STEPS, scene_module.COMPILE_AUTO_STEPS
+    assert 1 < n_md < n_all
+    rods = {"box": {"cells": [16, 16, 6]}, "boundaries": {"walls": True}, "fluid": {"rule": "at", "n0": 3},
+            "rods": {"enabled": True, "phi": 0.2, "radius": 1.5, "aspect_ratio": 2.5, "confinement": "constraint"}}
+    for steps, compile_, kernels, md in ((n_md - 1, "auto", False, False), (n_md, "auto", False, True),
+                                         (n_all, "auto", True, True), (n_all, False, False, False),
+                                         (10, True, True, True)):
+        sc = Scene.from_dict({**rods, "run": {"steps": steps, "compile": compile_}})
+        assert (sc.run.compiled(), sc.run.md_compiled() or sc.run.compiled()) == (kernels, md)
+        sim = Simulation(sc)         # nothing compiles before the first step
+        assert (sim.compiled, sim.md_compiled, sim.rod_integrator._compiled) == (kernels, md, md)
+        assert sim.state_dict()["md_compiled"] is md
+    sc = Scene.from_dict({**rods, "run": {"steps": 10}})
+    assert Simulation(sc, compiled=False, md_compiled=True).rod_integrator._compiled
+    assert Simulation(sc, compiled=True, md_compiled=False).md_compiled     # compiled kernels: MD too
+    # the resume keeps the start's MD decision (a fluid scene: the decision only, nothing compiles)
+    monkeypatch.setattr(scene_module, "COMPILE_MD_AUTO_STEPS", 30)
+    scene = {"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 3}, "run": {"steps": 20, "seed": 1}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "40", "--resume", "--quiet"]) == 0
+    st = checkpoint.load(tmp_path / "r" / "checkpoint.pt")
+    assert st["step"] == 40 and st["md_compiled"] is False and st["compiled"] is False
+    # an older checkpoint without the MD decision: the MD followed the kernels
+    st.pop("md_compiled")
+    checkpoint.save(st, tmp_path / "r" / "checkpoint.pt")
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--steps", "50", "--resume", "--quiet"]) == 0
+    st = checkpoint.load(tmp_path / "r" / "checkpoint.pt")
+    assert st["step"] == 50 and st["md_compiled"] is False
 
 
 def test_three_segments_equal_one_run_with_walls(tmp_path):
