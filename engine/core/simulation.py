@@ -65,6 +65,7 @@ class Simulation:
         self._ops = list(self.plan.ops)     # engine.core.operation: each applies itself to this state
         self._sort_interval = scene.sort_interval()
         self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
+        self._ran = False             # run() has stepped (its progress rate leaves the first step out)
         self._walls = scene.boundaries.walls.enabled
         self.wall_flow = None      # time-averaged near-wall flow of mirror ghosts (engine.boundaries.walls)
         self._le_rate = scene.boundaries.lees_edwards.shear_rate
@@ -318,7 +319,8 @@ class Simulation:
         """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr.
         Raises SimulationError (engine.core.errors) when `check_health` finds the run unphysical."""
         t0 = time.perf_counter()
-        last = t0
+        last = first = t0
+        fresh = not self._ran            # this object's first steps compile what run.compile asks for
         check = self.scene.run.check_every
         for i in range(steps):
             if self.stop_requested:
@@ -330,18 +332,27 @@ class Simulation:
                 callback(self)
             if progress:
                 now = time.perf_counter()
+                if fresh and i == 0:
+                    first = now      # the first step compiles: the rate leaves it out
                 if now - last > 5.0 or i + 1 == steps:
-                    rate = (i + 1) / (now - t0)
-                    left = (steps - i - 1) / rate
                     eq, prod = self.scene.run.equilibration, self.scene.run.steps
                     phase = (f"equilibration {self.step_count}/{eq}" if self.step_count <= eq
                              else f"production {self.step_count - eq}/{prod}")
-                    print(f"step {self.step_count} ({phase}; this call {i + 1}/{steps}) {rate:.1f} steps/s, "
-                          f"{rate * self.n_fluid:.3g} particle-steps/s, {left:.0f} s left",
-                          file=sys.stderr, flush=True)
+                    head = f"step {self.step_count} ({phase}; this call {i + 1}/{steps})"
+                    if fresh and i == 0:
+                        what = ("compiling the kernels" if self.compiled else
+                                "compiling the rods' MD" if self.md_compiled and self.rods is not None else "")
+                        print(f"{head} took {now - t0:.1f} s" + (f" ({what})" if what else ""),
+                              file=sys.stderr, flush=True)
+                    else:
+                        rate = (i if fresh else i + 1) / max(now - first, 1e-12)
+                        left = (steps - i - 1) / rate
+                        print(f"{head} {rate:.1f} steps/s, {rate * self.n_fluid:.3g} particle-steps/s, "
+                              f"{left:.0f} s left", file=sys.stderr, flush=True)
                     last = now
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
+        self._ran = self._ran or steps > 0
         self.wall_s += time.perf_counter() - t0
 
     # ---------------------------------------------------------------- checks

@@ -382,3 +382,37 @@ def test_bench_leaves_out_the_steps_in_which_torch_compile_built_a_graph(monkeyp
     assert wall < 0.04 and timings["op"] <= wall          # the two slow steps are not in the figure
     sim = FakeSim(set(range(1, 100)))                       # compiling every step: gives up, says so
     assert B.timed_steps(sim, 10)[2:] == (0, 30)
+
+
+def test_progress_leaves_the_first_step_out_of_the_rate(monkeypatch, capsys):
+    """The first step of a simulation compiles what run.compile asks for (minutes): the progress
+    line reports its duration and what it compiled, and the rate and the time left come from the
+    steps after it. Later calls (a run's chunks between checkpoints) count all their steps."""
+    import engine.core.simulation as simulation_module
+    clock = [0.0]
+    monkeypatch.setattr(simulation_module.time, "perf_counter", lambda: clock[0])
+
+    def sim_with_slow_first_step():      # a first step of 100 s, then 2 s each
+        sim = Simulation(Scene.from_dict({"box": {"cells": [4, 4, 4]}, "fluid": {"rule": "at", "n0": 3},
+                                          "run": {"steps": 10, "compile": False}}))
+        real = sim.step
+
+        def step():
+            real()
+            clock[0] += 100.0 if sim.step_count == 1 else 2.0
+        sim.step = step
+        return sim
+
+    sim = sim_with_slow_first_step()
+    sim.run(5, progress=True)
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "step 1 (production 1/10; this call 1/5) took 100.0 s"
+    # reported after more than 5 s: step 4 at 106 s, then the last step: 0.5 steps/s, not 4/106
+    assert err[1].startswith("step 4 (production 4/10; this call 4/5) 0.5 steps/s") and err[1].endswith(" 2 s left")
+    assert err[2].startswith("step 5 (production 5/10; this call 5/5) 0.5 steps/s") and err[2].endswith(" 0 s left")
+    sim.run(2, progress=True)            # a later call: all its steps count
+    assert capsys.readouterr().err.splitlines()[-1].startswith("step 7 (production 7/10; this call 2/2) 0.5 steps/s")
+    sim = sim_with_slow_first_step()
+    sim.compiled = True                  # the line names what the first step compiled
+    sim.run(1, progress=True)
+    assert capsys.readouterr().err.strip() == "step 1 (production 1/10; this call 1/1) took 100.0 s (compiling the kernels)"
