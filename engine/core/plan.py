@@ -20,6 +20,7 @@ class Plan:
     n_ghost_max: int
     n_cells: int
     dtype: str
+    compilation: str = ""      # what torch.compile builds for this run (`compilation`)
 
     @property
     def names(self):
@@ -42,6 +43,8 @@ class Plan:
             lines.append(f"{i:2d}. {op.name:<28s} {op.what()} ({op.when()}){mtxt}")
             for b, nbytes in buffers.items():
                 lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB")
+        if self.compilation:
+            lines.append(f"compilation: {self.compilation}")
         lines.append(f"memory estimate: {self.memory_bytes() / 2**20:.1f} MiB")
         return "\n".join(lines)
 
@@ -49,7 +52,8 @@ class Plan:
         return {"operations": [{"name": o.name, "what": o.what(), "when": o.when(), "buffers": o.buffers()}
                                for o in self.ops],
                 "n_particles": self.n_particles, "n_ghost_max": self.n_ghost_max,
-                "n_cells": self.n_cells, "dtype": self.dtype, "memory_bytes": self.memory_bytes()}
+                "n_cells": self.n_cells, "dtype": self.dtype, "memory_bytes": self.memory_bytes(),
+                "compilation": self.compilation}
 
 
 def n_rods(scene) -> int:
@@ -74,6 +78,23 @@ def max_ghosts(scene) -> int:
     if mean == 0.0:
         return 0
     return int(mean + 6 * mean ** 0.5 + 16)
+
+
+def compilation(scene) -> str:
+    """What torch.compile builds for this run: run.compile, with auto resolved from the run length
+    (scene.COMPILE_AUTO_STEPS for all kernels, COMPILE_MD_AUTO_STEPS for the rods' MD alone)."""
+    from engine.core import scene as scene_module
+    r = scene.run
+    n = r.equilibration + r.steps
+    why = (f"run.compile auto, {n} steps" if r.compile == "auto" else f"run.compile {str(r.compile).lower()}")
+    if r.compiled():
+        what = "all kernels and the rods' MD" if scene.rods.enabled else "all kernels"
+        return f"{what} ({why}; minutes at the first step with an empty inductor cache: docs/performance.md)"
+    if scene.rods.enabled and r.md_compiled():
+        return (f"the rods' MD substeps alone ({why} >= {scene_module.COMPILE_MD_AUTO_STEPS}; ~15-30 s at the "
+                f"first step), the rest eager")
+    limit = scene_module.COMPILE_MD_AUTO_STEPS if scene.rods.enabled else scene_module.COMPILE_AUTO_STEPS
+    return f"none, eager ({why}" + (f" < {limit})" if r.compile == "auto" else ")")
 
 
 def compile_plan(scene) -> Plan:
@@ -125,4 +146,5 @@ def compile_plan(scene) -> Plan:
     ops += [Measure(scene, sizes, i, o, last=i == len(observers) - 1) for i, o in enumerate(observers)]
     if scene.sort_interval():
         ops.append(SortByCell(scene, sizes))
-    return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=sizes.C, dtype=scene.run.dtype)
+    return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=sizes.C, dtype=scene.run.dtype,
+                compilation=compilation(scene))

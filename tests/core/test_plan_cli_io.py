@@ -283,6 +283,12 @@ def test_compile_auto_compiles_the_rods_md_alone_in_mid_length_runs(tmp_path, mo
         sim = Simulation(sc)         # nothing compiles before the first step
         assert (sim.compiled, sim.md_compiled, sim.rod_integrator._compiled) == (kernels, md, md)
         assert sim.state_dict()["md_compiled"] is md
+        # `mpcd plan` says what the run compiles
+        text = compile_plan(sc).describe().splitlines()[-2]
+        assert text.startswith("compilation: " + ("all kernels and the rods' MD" if kernels else
+                                                  "the rods' MD substeps alone" if md else "none, eager"))
+    assert compile_plan(Scene.from_dict({"run": {"steps": 10}})).to_dict()["compilation"] == \
+        f"none, eager (run.compile auto, 10 steps < {n_all})"
     sc = Scene.from_dict({**rods, "run": {"steps": 10}})
     assert Simulation(sc, compiled=False, md_compiled=True).rod_integrator._compiled
     assert Simulation(sc, compiled=True, md_compiled=False).md_compiled     # compiled kernels: MD too
