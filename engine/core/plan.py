@@ -87,13 +87,15 @@ def compilation(scene) -> str:
     r = scene.run
     n = r.equilibration + r.steps
     why = (f"run.compile auto, {n} steps" if r.compile == "auto" else f"run.compile {str(r.compile).lower()}")
+    # the MD of interacting rods (or of rods between walls) is the compiled FusedRodMD (Simulation)
+    md = scene.rods.enabled and (n_rods(scene) > 1 or scene.boundaries.walls.enabled)
     if r.compiled():
-        what = "all kernels and the rods' MD" if scene.rods.enabled else "all kernels"
+        what = "all kernels and the rods' MD" if md else "all kernels"
         return f"{what} ({why}; minutes at the first step with an empty inductor cache: docs/performance.md)"
-    if scene.rods.enabled and r.md_compiled():
+    if md and r.md_compiled():
         return (f"the rods' MD substeps alone ({why} >= {scene_module.COMPILE_MD_AUTO_STEPS}; ~15-30 s at the "
                 f"first step), the rest eager")
-    limit = scene_module.COMPILE_MD_AUTO_STEPS if scene.rods.enabled else scene_module.COMPILE_AUTO_STEPS
+    limit = scene_module.COMPILE_MD_AUTO_STEPS if md else scene_module.COMPILE_AUTO_STEPS
     return f"none, eager ({why}" + (f" < {limit})" if r.compile == "auto" else ")")
 
 

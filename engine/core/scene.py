@@ -346,17 +346,19 @@ class Run:
     def compiled(self) -> bool:
         """Whether the kernels are compiled: run.compile, with auto resolved from the run length
         (equilibration + steps >= COMPILE_AUTO_STEPS)."""
+        return self._compiles(COMPILE_AUTO_STEPS)
+
+    def _compiles(self, auto_steps: int) -> bool:
+        """run.compile, with auto: at least `auto_steps` steps (equilibration + steps)."""
         if self.compile == "auto":
-            return self.equilibration + self.steps >= COMPILE_AUTO_STEPS
+            return self.equilibration + self.steps >= auto_steps
         return bool(self.compile)
 
     def md_compiled(self) -> bool:
         """Whether the rods' MD substeps are compiled: with the kernels (`compiled`), and with
         run.compile auto also in runs of at least COMPILE_MD_AUTO_STEPS steps (the MD compiles in
         ~30 s, the whole step in ~250 s: docs/performance.md)."""
-        if self.compile == "auto":
-            return self.equilibration + self.steps >= COMPILE_MD_AUTO_STEPS
-        return bool(self.compile)
+        return self._compiles(COMPILE_MD_AUTO_STEPS)
 
     def rng_kind(self, compiled: bool | None = None) -> str:
         """The generator of the thermal draws: "counter" or "torch"; auto = counter when the kernels

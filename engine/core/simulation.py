@@ -340,8 +340,8 @@ class Simulation:
                              else f"production {self.step_count - eq}/{prod}")
                     head = f"step {self.step_count} ({phase}; this call {i + 1}/{steps})"
                     if fresh and i == 0:
-                        what = ("compiling the kernels" if self.compiled else
-                                "compiling the rods' MD" if self.md_compiled and self.rods is not None else "")
+                        what = ("compiling the kernels" if self.compiled else "compiling the rods' MD"
+                                if getattr(getattr(self, "rod_integrator", None), "_compiled", False) else "")
                         print(f"{head} took {now - t0:.1f} s" + (f" ({what})" if what else ""),
                               file=sys.stderr, flush=True)
                     else:

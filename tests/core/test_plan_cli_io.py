@@ -289,6 +289,10 @@ def test_compile_auto_compiles_the_rods_md_alone_in_mid_length_runs(tmp_path, mo
                                                   "the rods' MD substeps alone" if md else "none, eager"))
     assert compile_plan(Scene.from_dict({"run": {"steps": 10}})).to_dict()["compilation"] == \
         f"none, eager (run.compile auto, 10 steps < {n_all})"
+    one = Scene.from_dict({"box": {"cells": [16, 16, 16]}, "rods": {"enabled": True, "count": 1, "radius": 1.5, "aspect_ratio": 2.5},
+                           "run": {"steps": n_md}})      # one free rod: no MD kernel to compile
+    assert compile_plan(one).compilation == f"none, eager (run.compile auto, {n_md} steps < {n_all})"
+    assert not getattr(Simulation(one).rod_integrator, "_compiled", False)
     sc = Scene.from_dict({**rods, "run": {"steps": 10}})
     assert Simulation(sc, compiled=False, md_compiled=True).rod_integrator._compiled
     assert Simulation(sc, compiled=True, md_compiled=False).md_compiled     # compiled kernels: MD too
