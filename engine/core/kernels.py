@@ -102,15 +102,16 @@ def rod_skin(cl, flag, v0, v1, v2, par):
     flag.copy_(torch.where(c < par[2], 1, 0).to(torch.uint8))
 
 
-def rod_cell_count(x0, x1, x2, count, L0: int, L1: int, L2: int):
-    """Per point, whether some rod's occupancy covers its unshifted unit cell
-    (engine.rods.coupling.RodOccupancy; x = L, which rounding can give, counts in the last cell)."""
+def rod_cell_count(x0, x1, x2, code, L0: int, L1: int, L2: int):
+    """Per point, whether some rod's occupancy covers its unshifted unit cell (code >= 0: the
+    int32 per-cell code of engine.rods.coupling.RodOccupancy; x = L, which rounding can give,
+    counts in the last cell)."""
     # int32 cell indices (the box has < 2^31 cells, RodOccupancy): AVX2 converts floats to int32
     # in one instruction, to int64 not (0.72 against 1.05 ms per call for 9.2e4 points, measured)
     c0 = torch.floor(x0).clamp(0.0, L0 - 1.0).to(torch.int32)
     c1 = torch.floor(x1).clamp(0.0, L1 - 1.0).to(torch.int32)
     c2 = torch.floor(x2).clamp(0.0, L2 - 1.0).to(torch.int32)
-    return torch.where(count.index_select(0, c0 + L0 * (c1 + L1 * c2)) > 0, 1, 0).to(torch.uint8)
+    return torch.where(code.index_select(0, c0 + L0 * (c1 + L1 * c2)) >= 0, 1, 0).to(torch.uint8)
 
 
 def _min_image_rows(d0, d1, d2, L0: float, L1: float, L2: float, m0: float, m1: float, m2: float):
@@ -166,15 +167,26 @@ def rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0
     more.copy_(torch.where(cnt > K, 1, 0).to(torch.uint8))
 
 
-def rod_inside_first(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int,
+def rod_inside_first(clear, hit, more, x0, x1, x2, code, pos, ax, C0: int, C1: int, C2: int,
                      L0: float, L1: float, L2: float, m0: float, m1: float, m2: float, spacing: float,
-                     half_n: float, n_max: float, radius: float):
-    """`rod_inside_csr` with candidate 0, the pass over all points. The two passes are separate
-    functions, so that each has its own compiled variants: dynamo looks a call's variant up among
-    those of its function, and with both passes (and their single-point variants) in one list a
-    lookup took ~100 us (measured)."""
-    rod_inside_csr(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0, C1, C2, L0, L1, L2, m0, m1, m2,
-                   spacing, half_n, n_max, radius, 0, 1)
+                     half_n: float, n_max: float, radius: float, R: int):
+    """`rod_inside_csr` with candidate 0, the pass over all points, from the occupancy's int32
+    per-cell code (engine.rods.coupling.RodOccupancy: the first listed rod, + R where the cell
+    lists more, -1 for none): clear (inf without a rod), hit (-1: none), more = 1 where the cell
+    lists more rods. The two passes are separate functions, so that each has its own compiled
+    variants: dynamo looks a call's variant up among those of its function, and with both passes
+    (and their single-point variants) in one list a lookup took ~100 us (measured)."""
+    c0 = torch.floor(x0).clamp(0.0, C0 - 1.0).to(torch.int32)       # int32: as rod_cell_count
+    c1 = torch.floor(x1).clamp(0.0, C1 - 1.0).to(torch.int32)
+    c2 = torch.floor(x2).clamp(0.0, C2 - 1.0).to(torch.int32)
+    cd = code.index_select(0, c0 + C0 * (c1 + C1 * c2))
+    listed = cd >= 0
+    rod = torch.where(cd >= R, cd - R, cd).clamp(min=0)
+    c = rod_clearance(x0, x1, x2, rod, pos, ax, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius)
+    c = torch.where(listed, c, float("inf"))
+    clear.copy_(c)
+    hit.copy_(torch.where(listed & (c < 0.0), rod.to(torch.int64), -1))
+    more.copy_(torch.where(cd >= R, 1, 0).to(torch.uint8))
 
 
 def rod_inside_more(clear, hit, more, x0, x1, x2, count, start, rods, pos, ax, C0: int, C1: int, C2: int,

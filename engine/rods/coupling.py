@@ -53,7 +53,7 @@ class RodOccupancy:
     `candidates(points)` returns, for points (P, 3), up to `max_per_cell` candidate rods each
     (index -1 = none) as a (P, K) tensor."""
 
-    MARGIN = 0.5      # default margin: cells listed for a rod cover every point within it
+    MARGIN = 0.5      # default margin: cells listed for a rod cover every point closer than it
 
     def __init__(self, positions, axes, shape: RodShape, box, periodic, margin: float = MARGIN, kernels=None):
         from engine.core.kernels import eager_kernels
@@ -66,9 +66,15 @@ class RodOccupancy:
             raise ValueError(f"RodOccupancy: {Lx * Ly * Lz} cells (at most 2^31 - 1)")
         half = shape.half_span                              # end-sphere centres at +-half
         ext = shape.radius + margin
-        ends = torch.stack((positions - half * axes, positions + half * axes))   # (2, R, 3)
+        # the cells [c, c + 1) that meet the open interval (min - ext, max + ext) of each rod's
+        # box: the points closer than `margin` to the rod (in float64, so that an end at an
+        # integer, e.g. a rod of R = 1.5 at z = 3 with margin 0.5, stays exact; a cell touching
+        # the interval only at its edge holds no such point: 15 % fewer points near the rods of
+        # the small slit, whose top layer was listed and bottom layer not)
+        p64, a64 = positions.double(), axes.double()
+        ends = torch.stack((p64 - half * a64, p64 + half * a64))                  # (2, R, 3)
         lo = torch.floor(ends.min(0).values - ext).to(torch.int64)                 # (R, 3)
-        hi = torch.floor(ends.max(0).values + ext).to(torch.int64)
+        hi = torch.ceil(ends.max(0).values + ext).to(torch.int64) - 1
         span = (hi - lo + 1)
         sx, sy, sz = (int(span[:, i].max()) if span.numel() else 1 for i in range(3))
         R = positions.shape[0]
@@ -97,6 +103,13 @@ class RodOccupancy:
         self.start = torch.cumsum(self.count, 0) - self.count
         self.rods = rod_id
         self.max_per_cell = int(self.count.max()) if self.count.numel() else 0
+        # per cell, in one int32: the first listed rod, + R where the cell lists more, -1 for none
+        # (kernels.rod_cell_count, rod_inside_first: one 32-bit gather instead of three of 64 bits,
+        # the first membership pass 490 -> 340 us for the 3.7e4 points of the small slit, measured)
+        self.n_rods = R
+        first = rod_id.index_select(0, self.start.clamp(max=max(rod_id.numel() - 1, 0))) if rod_id.numel() else \
+            torch.zeros(n_cells, dtype=torch.int64, device=dev)
+        self.code = torch.where(self.count == 0, -1, torch.where(self.count > 1, first + R, first)).to(torch.int32)
 
     def cell_of(self, x):
         """Linear unshifted cell index of points x (3, P) inside the box [0, L] (x = L, which
@@ -114,7 +127,7 @@ class RodOccupancy:
         """Indices of the points x (3, N) that lie in a cell covered by some rod box."""
         Lx, Ly, Lz = self.dims
         try:
-            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.count, Lx, Ly, Lz)
+            covered = self.k.rod_cell_count(x[0], x[1], x[2], self.code, Lx, Ly, Lz)
         except (IndexError, RuntimeError):      # a NaN position gives an invalid cell index
             raise SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or "
                                   "fluid blew up -- too few MD substeps for rods.epsilon, or dt too large)")
@@ -192,7 +205,7 @@ def inside_rods_rows(x0, x1, x2, positions, axes, shape: RodShape, box, periodic
         # compiled, so each candidate range is its own graph: Kp is K rounded up to a power of two
         # (the kernel skips candidates past a cell's count), which keeps the graphs to a few
         # instead of one per K and pass, past dynamo's recompile limit.
-        occupancy.k.rod_inside_first(clear, rod, more, x0, x1, x2, *tables, *geo)
+        occupancy.k.rod_inside_first(clear, rod, more, x0, x1, x2, occupancy.code, *geo, occupancy.n_rods)
         if K > 1:
             sub = torch.nonzero(more).squeeze(1)
             if sub.numel():

@@ -424,3 +424,43 @@ def test_fluid_sharing_cells_with_ghosts_is_at_kT(rule, ghosts):
         err = float(t.std()) / math.sqrt(len(t))
         assert 0 < err < 0.01
         assert abs(float(t.mean()) - 1.0) < 4 * err + 0.003, (kind, float(t.mean()), err)
+
+
+def test_occupancy_lists_every_rod_closer_than_its_margin_and_no_layer_beyond():
+    """RodOccupancy lists a rod in the cell of every point closer than `margin` to the rod's
+    capsule (random rods, half of them at integer heights, random points); and it lists no cell
+    that only touches that distance at its edge: a rod of R = 1.5 at z = 3 between walls at 0 and
+    6 reaches the layers 1..4 only (the top layer z in [5, 6) was listed, the bottom one not)."""
+    from engine.rods.coupling import RodOccupancy
+    from engine.rods.geometry import RodShape
+    shape = RodShape(n_spheres=10, radius=1.5, aspect_ratio=3.25)
+    box, periodic = [24.0, 20.0, 6.0], (True, True, False)
+    gen = torch.Generator().manual_seed(7)
+    R = 12
+    pos = torch.rand(R, 3, generator=gen, dtype=torch.float64) * torch.tensor(box)
+    pos[:, 2] = 3.0
+    pos[::2, :2] = torch.round(pos[::2, :2])              # ends and boxes at integers too
+    phi = torch.rand(R, generator=gen, dtype=torch.float64) * 6.283
+    tilt = torch.where(torch.arange(R) % 3 == 0, 0.3, 0.0).to(torch.float64)
+    ax = torch.stack((torch.cos(phi) * torch.cos(tilt), torch.sin(phi) * torch.cos(tilt), torch.sin(tilt)), 1)
+    occ = RodOccupancy(pos, ax, shape, box, periodic)
+    pts = torch.rand(200000, 3, generator=gen, dtype=torch.float64) * torch.tensor(box)
+    cell = occ.cell_of(pts.T)
+    cnt, st = occ.count.index_select(0, cell), occ.start.index_select(0, cell)
+    for r in range(R):
+        d = pts - pos[r]
+        d[:, :2] -= torch.tensor(box[:2], dtype=torch.float64) * torch.round(d[:, :2] / torch.tensor(box[:2]))
+        s = (d @ ax[r]).clamp(-shape.half_span, shape.half_span)
+        dist = (d - s[:, None] * ax[r]).norm(dim=1) - shape.radius      # from the capsule
+        close = torch.nonzero(dist < occ.margin).squeeze(1)
+        assert close.numel() > 1000
+        listed = torch.zeros(close.numel(), dtype=torch.bool)
+        for j in range(int(occ.max_per_cell)):
+            ok = cnt[close] > j
+            idx = (st[close] + j).clamp(max=occ.rods.numel() - 1)
+            listed |= ok & (occ.rods[idx] == r)
+        assert bool(listed.all()), f"rod {r}: {int((~listed).sum())} points closer than the margin not listed"
+    flat = RodOccupancy(pos[1::3], ax[1::3], shape, box, periodic)        # axes in the midplane
+    layers = torch.arange(flat.count.numel()) // int(box[0] * box[1])
+    covered = torch.unique(layers[flat.count > 0]).tolist()
+    assert covered == [1, 2, 3, 4]
