@@ -265,15 +265,18 @@ class Observables:
 
 
 RNG_KINDS = ("auto", "torch", "counter")
-#: run.compile auto compiles runs of at least this many steps: 1.5 times the largest break-even of
-#: benchmarks/results/compile_break_even.md (compilation time / time a compiled step saves; 19 757
-#: steps for the small slit with rods with an empty inductor cache, less with a warm one)
+#: run.compile auto compiles runs of at least this many steps: 1.9 times the break-even of the whole
+#: compiled step against the MD compiled alone, the tier below (small slit with rods, empty inductor
+#: cache, Xeon: ~97 s more compilation for 6.1 ms saved per step, ~15 900 steps;
+#: benchmarks/results/compile_md_only_xeon_s20.md; 3.2 times on the AVX2 VM), and 3.8 times the
+#: break-even against fully eager steps (7 865 steps, compile_break_even_xeon_s20.md)
 COMPILE_AUTO_STEPS = 30000
 #: run.compile auto compiles the rods' MD substeps alone (engine.rods.md.FusedRodMD) in shorter runs
-#: of at least this many steps: 1.5 times their break-even in the small slit with rods (32 s of
-#: compilation with an empty inductor cache for 22 ms saved per eager step, 1450 steps;
-#: benchmarks/results/compile_md_only_epyc.md). The MD is a few hundred small operations per step
-#: in eager mode, the largest part of an eager step with rods.
+#: of at least this many steps: 1.4 times their break-even in the small slit with rods on the AVX2
+#: VM (32 s of compilation with an empty inductor cache for 22 ms saved per eager step, 1450 steps;
+#: benchmarks/results/compile_md_only_epyc.md), 0.9 times on the Xeon (21 s for 9.6 ms, 2 230
+#: steps; 790 with a warm cache). The MD is a few hundred small operations per step in eager mode,
+#: the largest part of an eager step with rods.
 COMPILE_MD_AUTO_STEPS = 2000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
