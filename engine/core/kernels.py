@@ -29,7 +29,7 @@ from engine.fluid.cells import cell_rotation  # noqa: F401,E402  (kernels of the
 from engine.fluid.srd import unit_rows, srd_rotate  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at import at_sums, at_finish  # noqa: F401,E402  (kernels of the rule)
 from engine.fluid.at_a import at_a_sums, at_a_finish  # noqa: F401,E402  (kernels of the rule)
-from engine.fluid.extended import extended_planes, extended_sides, extended_side_sums, extended_cell, extended_gather, extended_sums, extended_kicks, extended_torque, extended_finish, extended_restore_sums, extended_restore_finish  # noqa: F401,E402  (kernels of the rule)
+from engine.fluid.extended import extended_planes, extended_sides, extended_side_sums, extended_cell, extended_gather, extended_sums, extended_kicks, extended_torque, extended_finish, extended_restore_sums, extended_restore_cell, extended_restore_finish  # noqa: F401,E402  (kernels of the rule)
 
 
 def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
@@ -365,7 +365,7 @@ _NAMES = ("stream_wrap", "wrap_xy", "wall_flag", "bin_cells", "count_cells", "sc
           "normal_rows", "normal_row", "uniform_cells", "uniform_pair", "uniform_rows", "unit_rows", "srd_rotate", "at_sums", "at_finish",
           "at_a_sums", "at_a_finish", "extended_planes", "extended_sides", "extended_side_sums", "extended_cell",
           "extended_gather",
-          "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums",
+          "extended_sums", "extended_kicks", "extended_torque", "extended_finish", "extended_restore_sums", "extended_restore_cell",
           "extended_restore_finish", "rod_skin", "rod_cell_count",
           "rod_clearance", "rod_inside_first", "rod_inside_more", "cell_rotation", "flow_field_bins", "rod_cell_flags", "rod_ghost_candidates", "rod_ghost_state",
           "rod_ghost_impulse", "rod_bounce_hits", "rod_repair_pass", "wall_ghost_state", "wall_bounce_hits")

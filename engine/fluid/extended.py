@@ -164,6 +164,66 @@ def _rotational_energy(I, omega):
     return (a * w0 * w0 + b * w1 * w1 + c * w2 * w2 + 2.0 * (d * w0 * w1 + e * w0 * w2 + f * w1 * w2))
 
 
+def _restore_scale(nK, sr, q, sums, omega_kick, tiny):
+    """restore_kinetic_energy's per-cell scale, in torch operations: lambda, u, omega (the rigid
+    rotation of the old velocities about the centre of mass) and x_xi, with the pseudo-inverse for
+    a singular inertia tensor (solve_inertia). The reference of extended_restore_cell, and its
+    fallback for the cells that kernel marks singular."""
+    I, xc = inertia_about_com(nK, sr, q)
+    P = sums[3:6]
+    L = sums[0:3] - torch.stack([xc[1] * P[2] - xc[2] * P[1], xc[2] * P[0] - xc[0] * P[2],
+                                 xc[0] * P[1] - xc[1] * P[0]])        # about the centre of mass
+    om = solve_inertia(I, L)
+    nn = nK.clamp(min=1.0)
+    u = P / nn
+    e_new = sums[6] - nn * (u * u).sum(0)                  # E' = sum |v' - u|^2
+    rot_old = _rotational_energy(I, om)
+    rot_kick = _rotational_energy(I, om + omega_kick)
+    num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
+    floor = tiny * (e_new.abs() + 1.0)
+    lam = torch.where((den > floor) & (num > 0), (num / den.clamp(min=floor)).sqrt(), torch.ones_like(den))
+    return lam, u, om, xc
+
+
+def extended_restore_cell(out, n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, s0, s1, s2, s3, s4, s5, s6,
+                          k0, k1, k2, tiny: float):
+    """restore_kinetic_energy's per-cell scale in one pass (the formulas of _restore_scale, with
+    cell_rotation's closed-form inverse): out = rows [lambda, u (3), omega (3), x_xi (3), good],
+    good = 1.0 where the inertia tensor is regular (det > tiny tr^3; the caller redoes the other
+    cells with n > 1 by _restore_scale). n, sr, q: counts, sums of r and r_i r_j about the corner;
+    s: the 7 sums of extended_restore_sums; k: omega of the correction."""
+    nn = n.clamp(min=1.0)
+    x0, x1, x2 = sr0 / nn, sr1 / nn, sr2 / nn
+    cxx, cyy, czz = q0 - nn * x0 * x0, q1 - nn * x1 * x1, q2 - nn * x2 * x2
+    a, b, c = cyy + czz, cxx + czz, cxx + cyy                       # I: xx, yy, zz
+    d, e, f = nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5   # xy, xz, yz
+    L0 = s0 - (x1 * s5 - x2 * s4)
+    L1 = s1 - (x2 * s3 - x0 * s5)
+    L2 = s2 - (x0 * s4 - x1 * s3)
+    A00, A01, A02 = b * c - f * f, e * f - d * c, d * f - b * e
+    A11, A12, A22 = a * c - e * e, d * e - a * f, a * b - d * d
+    det = a * A00 + d * A01 + e * A02
+    tr = a + b + c
+    good = det > tiny * tr * tr * tr
+    inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
+    o0 = (A00 * L0 + A01 * L1 + A02 * L2) * inv_det
+    o1 = (A01 * L0 + A11 * L1 + A12 * L2) * inv_det
+    o2 = (A02 * L0 + A12 * L1 + A22 * L2) * inv_det
+    u0, u1, u2 = s3 / nn, s4 / nn, s5 / nn
+    e_new = s6 - nn * (u0 * u0 + u1 * u1 + u2 * u2)
+
+    def rot(w0, w1, w2):                                # omega . I omega
+        return a * w0 * w0 + b * w1 * w1 + c * w2 * w2 + 2.0 * (d * w0 * w1 + e * w0 * w2 + f * w1 * w2)
+
+    rot_old = rot(o0, o1, o2)
+    rot_kick = rot(o0 + k0, o1 + k1, o2 + k2)
+    num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
+    floor = tiny * (e_new.abs() + 1.0)
+    lam = torch.where((den > floor) & (num > 0.0), (num / den.clamp(min=floor)).sqrt(), 1.0)
+    for o, val in zip(out, (lam, u0, u1, u2, o0, o1, o2, x0, x1, x2, torch.where(good, 1.0, 0.0))):
+        o.copy_(val)
+
+
 def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick, ws):
     """Keep kT exact under the angular-momentum correction of eq. (2) (paper I).
 
@@ -181,26 +241,25 @@ def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick, ws):
     slots; rs, nK, sr, q: their positions and the per-cell counts, sums of r and r_i r_j;
     vold: the particles' velocities before the collision (3 rows); omega_kick: omega of the
     correction; ws: the workspace (the two per-particle passes are the fused kernels
-    extended_restore_sums and extended_restore_finish)."""
-    I, xc = inertia_about_com(nK, sr, q)
+    extended_restore_sums and extended_restore_finish, the per-cell scale extended_restore_cell;
+    the cells with a singular inertia tensor redo the scale with the pseudo-inverse,
+    _restore_scale)."""
     # per cell: angular momentum of the old velocities about the corner, their sum, sum |v'|^2
     sums = torch.zeros(7, K, dtype=v.dtype, device=v.device)
     ws.k.extended_restore_sums(list(sums.unbind(0)), cs, idx, v[0], v[1], v[2], rs[0], rs[1], rs[2],
                                vold[0], vold[1], vold[2])
-    P = sums[3:6]
-    L = sums[0:3] - torch.stack([xc[1] * P[2] - xc[2] * P[1], xc[2] * P[0] - xc[0] * P[2],
-                                 xc[0] * P[1] - xc[1] * P[0]])        # about the centre of mass
-    om = solve_inertia(I, L)
-    nn = nK.clamp(min=1.0)
-    u = P / nn
-    e_new = sums[6] - nn * (u * u).sum(0)                  # E' = sum |v' - u|^2
-    rot_old = _rotational_energy(I, om)
-    rot_kick = _rotational_energy(I, om + torch.stack(omega_kick))
-    num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
-    tiny = torch.finfo(v.dtype).eps * 1e3 * (e_new.abs() + 1.0)
-    lam = torch.where((den > tiny) & (num > 0), (num / den.clamp(min=tiny)).sqrt(), torch.ones_like(den))
-    ws.k.extended_restore_finish(v[0], v[1], v[2], idx, cs, rs[0], rs[1], rs[2],
-                                 [lam, u[0], u[1], u[2], om[0], om[1], om[2], xc[0], xc[1], xc[2]])
+    tiny = torch.finfo(v.dtype).eps * 1e3
+    g = torch.empty(11, K, dtype=v.dtype, device=v.device)
+    ws.k.extended_restore_cell(list(g.unbind(0)), nK, sr[0], sr[1], sr[2], q[0], q[1], q[2], q[3], q[4], q[5],
+                               *sums.unbind(0), omega_kick[0], omega_kick[1], omega_kick[2], tiny)
+    # cells with a singular inertia tensor (n = 2, collinear particles): the pseudo-inverse
+    bad = torch.nonzero((g[10] == 0) & (nK > 1)).squeeze(1)
+    if bad.numel():
+        sub = lambda t: t.index_select(-1, bad)  # noqa: E731
+        lam, u, om, xc = _restore_scale(sub(nK), sub(torch.stack(list(sr))), sub(torch.stack(list(q))),
+                                        sub(sums), sub(torch.stack(list(omega_kick))), tiny)
+        g[:10].index_copy_(1, bad, torch.cat((lam.unsqueeze(0), u, om, xc)))
+    ws.k.extended_restore_finish(v[0], v[1], v[2], idx, cs, rs[0], rs[1], rs[2], list(g[:10].unbind(0)))
 
 
 def extended_restore_sums(out, cs, idx, v0, v1, v2, rs0, rs1, rs2, b0, b1, b2):

@@ -182,16 +182,19 @@ def test_binning_counts_and_position_sums(make_scene, walls):
     assert torch.allclose(b.sr, b.cell_sum(b.r.clone()), rtol=0, atol=1e-12)
 
 
-def test_extended_restore_kT_gives_each_cell_the_uncorrected_energy():
+@pytest.mark.parametrize("n0", [8, 3])
+def test_extended_restore_kT_gives_each_cell_the_uncorrected_energy(n0):
     """restore_kT: after one collision each cell has the kinetic energy (about its mean velocity)
     of the collision without the angular-momentum correction, whose thermostat is exact, and the
-    angular momentum and momentum of the corrected one (same random numbers in all three runs)."""
+    angular momentum and momentum of the corrected one (same random numbers in all three runs).
+    At n0 = 3 a fifth of the cells hold two particles: their inertia tensor is singular, and the
+    scale comes from the pseudo-inverse (extended._restore_scale)."""
     import torch
     from engine import Scene, Simulation
 
     def one_step(am, restore):
         sc = Scene.from_dict({"box": {"cells": [4, 4, 4]},
-                              "fluid": {"rule": "extended", "n0": 8, "dt": 0.02, "c": 0.5,
+                              "fluid": {"rule": "extended", "n0": n0, "dt": 0.02, "c": 0.5,
                                         "angular_momentum": am, "restore_kT": restore},
                               "run": {"steps": 1, "seed": 12, "dtype": "float64", "sort_every": 0}})
         sim = Simulation(sc)
@@ -225,3 +228,39 @@ def test_extended_restore_kT_gives_each_cell_the_uncorrected_energy():
     assert torch.allclose(e2, e0, atol=1e-9)                  # energy of the uncorrected collision
     assert torch.allclose(L2, L1, atol=1e-9)                  # angular momentum of the corrected one
     assert torch.allclose(p2, p0, atol=1e-9) and torch.allclose(p1, p0, atol=1e-9)
+
+
+def test_extended_restore_cell_kernel_equals_the_torch_reference():
+    """The fused per-cell scale of restore_kT (extended.extended_restore_cell) gives the lambda, u,
+    omega and x_xi of the torch formulas (extended._restore_scale) in every cell with a regular
+    inertia tensor, and marks the cells of one or two particles as singular (those the caller
+    redoes with the pseudo-inverse)."""
+    import torch
+    from engine.fluid.extended import _restore_scale, extended_restore_cell
+    g = torch.Generator().manual_seed(3)
+    K = 300
+    n = torch.randint(1, 9, (K,), generator=g)
+    cell = torch.repeat_interleave(torch.arange(K), n)
+    m = int(cell.numel())
+    r = torch.rand(3, m, generator=g, dtype=torch.float64)
+    vo, vn = (torch.randn(3, m, generator=g, dtype=torch.float64) for _ in range(2))
+
+    def csum(val):
+        return torch.zeros(K, dtype=torch.float64).index_add_(0, cell, val)
+
+    sr = torch.stack([csum(r[i]) for i in range(3)])
+    q = torch.stack([csum(r[i] * r[j]) for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))])
+    rxv = torch.linalg.cross(r.T, vo.T).T
+    sums = torch.stack([csum(rxv[0]), csum(rxv[1]), csum(rxv[2]), csum(vo[0]), csum(vo[1]), csum(vo[2]),
+                        csum((vn * vn).sum(0))])
+    kick = 0.1 * torch.randn(3, K, generator=g, dtype=torch.float64)
+    tiny = torch.finfo(torch.float64).eps * 1e3
+    nf = n.to(torch.float64)
+    out = torch.empty(11, K, dtype=torch.float64)
+    extended_restore_cell(list(out.unbind(0)), nf, *sr, *q, *sums, *kick, tiny)
+    lam, u, om, xc = _restore_scale(nf, sr, q, sums, kick, tiny)
+    good = out[10] == 1.0
+    assert bool((~good[n <= 2]).all()) and bool(good[n >= 4].all())
+    ref = torch.cat((lam.unsqueeze(0), u, om, xc))
+    assert torch.allclose(out[:10, good], ref[:, good], rtol=1e-9, atol=1e-12)
+    assert int((lam[good] != 1.0).sum()) > 100                # the scale does change the cells
