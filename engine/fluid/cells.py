@@ -11,34 +11,47 @@ from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 
 
-def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
-    """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
-
-    n: particles per cell; sr = sum r, q = sums (xx, yy, zz, xy, xz, yz) about the cell corner;
-    l = sum r x w and w = sum w, so that L about the centre of mass is l - x_xi x w (pass zeros
-    for w when l is already about the centre). I = sum(|r|^2 - r r) - n(|x_xi|^2 - x_xi x_xi).
-    Closed-form adjugate inverse; `good` is False where det(I) <= tiny trace(I)^3 (n < 3 or
-    collinear particles): the caller treats those cells with a pseudo-inverse.
-    Returns omega (3), good, x_xi (3)."""
+def inertia_rows(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5):
+    """Per cell, in rows: the centre of mass x_xi = sum r / n and the inertia tensor (per unit
+    mass) about it, I = sum(|r|^2 - r r) - n(|x_xi|^2 - x_xi x_xi), as its six components
+    (xx, yy, zz, xy, xz, yz); sr = sum r, q = sums (xx, yy, zz, xy, xz, yz) about the cell corner.
+    Returns (x_xi (3), I (6)). The row form of inertia_about_com, for the fused kernels."""
     nn = n.clamp(min=1.0)
     x0, x1, x2 = sr0 / nn, sr1 / nn, sr2 / nn
     cxx = q0 - nn * x0 * x0
     cyy = q1 - nn * x1 * x1
     czz = q2 - nn * x2 * x2
-    a, b, c = cyy + czz, cxx + czz, cxx + cyy
-    d, e, f = nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5
-    L0 = l0 - (x1 * w2 - x2 * w1)
-    L1 = l1 - (x2 * w0 - x0 * w2)
-    L2 = l2 - (x0 * w1 - x1 * w0)
+    I = (cyy + czz, cxx + czz, cxx + cyy, nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5)
+    return (x0, x1, x2), I
+
+
+def solve_rows(I, L0, L1, L2, tiny: float):
+    """omega = I^-1 L per cell by the closed-form adjugate inverse, I as six component rows;
+    `good` is False where det(I) <= tiny trace(I)^3 (n < 3 or collinear particles), and omega
+    is 0 there: the caller treats those cells with a pseudo-inverse (solve_inertia). The row
+    form of solve_inertia's regular branch, for the fused kernels. Returns (o0, o1, o2, good)."""
+    a, b, c, d, e, f = I
     A00, A01, A02 = b * c - f * f, e * f - d * c, d * f - b * e
     A11, A12, A22 = a * c - e * e, d * e - a * f, a * b - d * d
     det = a * A00 + d * A01 + e * A02
     tr = a + b + c
     good = det > tiny * tr * tr * tr
     inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
-    o0 = (A00 * L0 + A01 * L1 + A02 * L2) * inv_det
-    o1 = (A01 * L0 + A11 * L1 + A12 * L2) * inv_det
-    o2 = (A02 * L0 + A12 * L1 + A22 * L2) * inv_det
+    return ((A00 * L0 + A01 * L1 + A02 * L2) * inv_det, (A01 * L0 + A11 * L1 + A12 * L2) * inv_det,
+            (A02 * L0 + A12 * L1 + A22 * L2) * inv_det, good)
+
+
+def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
+    """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
+
+    n: particles per cell; sr = sum r, q = sums (xx, yy, zz, xy, xz, yz) about the cell corner;
+    l = sum r x w and w = sum w, so that L about the centre of mass is l - x_xi x w (pass zeros
+    for w when l is already about the centre). I and x_xi: inertia_rows; omega: solve_rows
+    (`good` False where the caller needs the pseudo-inverse).
+    Returns omega (3), good, x_xi (3)."""
+    (x0, x1, x2), I = inertia_rows(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5)
+    o0, o1, o2, good = solve_rows(I, l0 - (x1 * w2 - x2 * w1), l1 - (x2 * w0 - x0 * w2),
+                                  l2 - (x0 * w1 - x1 * w0), tiny)
     return o0, o1, o2, good, x0, x1, x2
 
 

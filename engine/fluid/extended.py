@@ -13,7 +13,7 @@ import torch
 from engine.core.operation import Operation
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
-from engine.fluid.cells import cell_angular_velocity, inertia_about_com, solve_inertia
+from engine.fluid.cells import cell_angular_velocity, inertia_about_com, inertia_rows, solve_inertia, solve_rows
 
 
 def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
@@ -188,35 +188,18 @@ def _restore_scale(nK, sr, q, sums, omega_kick, tiny):
 def extended_restore_cell(out, n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, s0, s1, s2, s3, s4, s5, s6,
                           k0, k1, k2, tiny: float):
     """restore_kinetic_energy's per-cell scale in one pass (the formulas of _restore_scale, with
-    cell_rotation's closed-form inverse): out = rows [lambda, u (3), omega (3), x_xi (3), good],
-    good = 1.0 where the inertia tensor is regular (det > tiny tr^3; the caller redoes the other
+    the row forms cells.inertia_rows and cells.solve_rows): out = rows [lambda, u (3), omega (3),
+    x_xi (3), good], good = 1.0 where the inertia tensor is regular (the caller redoes the other
     cells with n > 1 by _restore_scale). n, sr, q: counts, sums of r and r_i r_j about the corner;
     s: the 7 sums of extended_restore_sums; k: omega of the correction."""
+    (x0, x1, x2), I = inertia_rows(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5)
+    o0, o1, o2, good = solve_rows(I, s0 - (x1 * s5 - x2 * s4), s1 - (x2 * s3 - x0 * s5),
+                                  s2 - (x0 * s4 - x1 * s3), tiny)      # L about the centre of mass
     nn = n.clamp(min=1.0)
-    x0, x1, x2 = sr0 / nn, sr1 / nn, sr2 / nn
-    cxx, cyy, czz = q0 - nn * x0 * x0, q1 - nn * x1 * x1, q2 - nn * x2 * x2
-    a, b, c = cyy + czz, cxx + czz, cxx + cyy                       # I: xx, yy, zz
-    d, e, f = nn * x0 * x1 - q3, nn * x0 * x2 - q4, nn * x1 * x2 - q5   # xy, xz, yz
-    L0 = s0 - (x1 * s5 - x2 * s4)
-    L1 = s1 - (x2 * s3 - x0 * s5)
-    L2 = s2 - (x0 * s4 - x1 * s3)
-    A00, A01, A02 = b * c - f * f, e * f - d * c, d * f - b * e
-    A11, A12, A22 = a * c - e * e, d * e - a * f, a * b - d * d
-    det = a * A00 + d * A01 + e * A02
-    tr = a + b + c
-    good = det > tiny * tr * tr * tr
-    inv_det = torch.where(good, 1.0 / torch.where(good, det, torch.ones_like(det)), torch.zeros_like(det))
-    o0 = (A00 * L0 + A01 * L1 + A02 * L2) * inv_det
-    o1 = (A01 * L0 + A11 * L1 + A12 * L2) * inv_det
-    o2 = (A02 * L0 + A12 * L1 + A22 * L2) * inv_det
     u0, u1, u2 = s3 / nn, s4 / nn, s5 / nn
     e_new = s6 - nn * (u0 * u0 + u1 * u1 + u2 * u2)
-
-    def rot(w0, w1, w2):                                # omega . I omega
-        return a * w0 * w0 + b * w1 * w1 + c * w2 * w2 + 2.0 * (d * w0 * w1 + e * w0 * w2 + f * w1 * w2)
-
-    rot_old = rot(o0, o1, o2)
-    rot_kick = rot(o0 + k0, o1 + k1, o2 + k2)
+    rot_old = _rotational_energy(I, (o0, o1, o2))
+    rot_kick = _rotational_energy(I, (o0 + k0, o1 + k1, o2 + k2))
     num, den = e_new + rot_kick - 2.0 * rot_old, e_new - rot_old
     floor = tiny * (e_new.abs() + 1.0)
     lam = torch.where((den > floor) & (num > 0.0), (num / den.clamp(min=floor)).sqrt(), 1.0)
