@@ -106,6 +106,7 @@ $defs:
           epsilon: {type: number, exclusiveMinimum: 0}
           substeps: {oneOf: [{const: auto}, {type: integer, minimum: 1}]}
           confinement: {enum: [none, constraint, harmonic]}
+          placement: {enum: [auto, lattice, random]}
           trajectory_every: {type: integer, minimum: 1}
       observables:
         type: object

@@ -169,6 +169,9 @@ class Rods:
     position: tuple = ()
     axis: tuple = (1.0, 0.0, 0.0)
     trajectory_every: int = 0
+    # initial placement (engine.rods.placement): auto = the papers' (random below φ = 0.6, lattice
+    # from 0.6 on), lattice, or random (random at any φ, compressed where needed)
+    placement: str = "auto"
 
     def shape(self):
         from engine.rods.geometry import RodShape
@@ -202,6 +205,9 @@ class Rods:
             raise InputError("rods.substeps", "auto or an integer >= 1 (MD steps per MPCD step)", self.substeps)
         if self.confinement not in CONFINEMENTS:
             raise InputError("rods.confinement", "one of " + ", ".join(CONFINEMENTS), self.confinement)
+        from engine.rods.placement import PLACEMENTS
+        if self.placement not in PLACEMENTS:
+            raise InputError("rods.placement", "one of " + ", ".join(PLACEMENTS), self.placement)
         if self.position and (len(self.position) != 3 or not all(_finite(p) for p in self.position)):
             raise InputError("rods.position", "three numbers [x, y, z]", self.position)
         if len(self.axis) != 3 or not all(_finite(a) for a in self.axis) or sum(a * a for a in self.axis) == 0:

@@ -107,7 +107,7 @@ class Simulation:
             ax = torch.tensor([list(rs.axis)], dtype=dt_, device=dev)
         else:
             pl = place_rods(shape, box, phi=rs.phi if not rs.count else None, n_rods=rs.count or None,
-                            generator=self.gen, dtype=dt_, device=dev)
+                            generator=self.gen, dtype=dt_, device=dev, method=rs.placement)
             pos, ax = pl.position, pl.axis
         rho0 = f.n0 * f.mass
         self.rods = RodState.from_shape(shape, rho0, pos, ax)

@@ -6,6 +6,12 @@ target area fraction φ = N A_rod / (Lx Ly) (paper 4, thesis L9485-L9492; physic
   against the earlier candidates of the same batch, all vectorised.
 * φ >= 0.6: rectangular lattice, rods along x with a random head/tail (±x̂) orientation,
   as in the papers ("parallel or anti-parallel to one of the major axes of the unit cell").
+* ``method="random"`` at any φ: a disordered start. Where random sequential addition cannot
+  reach φ (its jamming limit is ~0.5 for these rods), the rods are placed at random at
+  φ_start = 0.35 in a box enlarged by √(φ/φ_start) and compressed affinely to the real box in
+  small steps, each followed by a relaxation of the sphere overlaps (rigid-rod steepest descent
+  on the harmonic overlap energy), as in Lubachevsky–Stillinger compressions of hard particles.
+  Positions and in-plane orientations stay random; no lattice is imprinted.
 
 Non-overlap means every sphere-centre distance between different rods is >= 2R (WCA
 contact, ``engine.rods.steric``), with the minimum image in x and y. Unreachable targets raise
@@ -21,9 +27,10 @@ import torch
 from engine.core.errors import InputError
 from engine.rods.geometry import RodShape
 
-__all__ = ["RodPlacement", "place_rods", "LATTICE_PHI", "rod_pair_min_distance"]
+__all__ = ["RodPlacement", "place_rods", "LATTICE_PHI", "PLACEMENTS", "rod_pair_min_distance"]
 
 LATTICE_PHI = 0.6   # random placement below, lattice at and above (thesis L9487)
+PLACEMENTS = ("auto", "lattice", "random")
 
 
 @dataclass
@@ -32,7 +39,7 @@ class RodPlacement:
     axis: torch.Tensor       # (N, 3) unit axes in the xy plane
     n_rods: int
     phi: float               # achieved area fraction N A_rod / (Lx Ly)
-    method: str              # "random" or "lattice"
+    method: str              # "random", "lattice" or "compressed" (random, then compressed)
 
 
 def _wrap2(dx, Lx, Ly):
@@ -95,6 +102,76 @@ def _random_placement(n, shape, Lx, Ly, gen, dtype, device, max_candidates):
     return pos, ax, tried
 
 
+def _relax_overlaps(pos, ax, offs, Lx, Ly, contact, reach, iterations, tol):
+    """Rigid-rod steepest descent on U = ½ Σ (contact − d)² over overlapping sphere pairs of
+    different rods (minimum image); returns the largest overlap left (in units of contact)."""
+    n, m = pos.shape[0], offs.numel()
+    ia, ib = torch.triu_indices(n, n, offset=1, device=pos.device)
+    worst = float("inf")
+    for it in range(iterations):
+        if it % 10 == 0:           # candidate rod pairs, refreshed as the rods move
+            near = _wrap2(pos[ia] - pos[ib], Lx, Ly).norm(dim=-1) < reach + 0.5 * contact
+            pa_i, pb_i = ia[near], ib[near]
+        xa = pos[pa_i].unsqueeze(1) + offs.view(1, -1, 1) * ax[pa_i].unsqueeze(1)     # (P, m, 2)
+        xb = pos[pb_i].unsqueeze(1) + offs.view(1, -1, 1) * ax[pb_i].unsqueeze(1)
+        d = _wrap2(xa.unsqueeze(2) - xb.unsqueeze(1), Lx, Ly)                          # (P, m, m, 2)
+        r = d.norm(dim=-1).clamp_min(1e-9)
+        overlap = (contact - r).clamp_min(0.0)
+        worst = float(overlap.max()) / contact if overlap.numel() else 0.0
+        if worst < tol:
+            break
+        f = (overlap / r).unsqueeze(-1) * d                  # push a away from b, (P, m, m, 2)
+        fa = f.sum(dim=2)                                     # on a's spheres (P, m, 2)
+        fb = -f.sum(dim=1)                                    # on b's spheres
+        force = torch.zeros_like(pos).index_add_(0, pa_i, fa.sum(1)).index_add_(0, pb_i, fb.sum(1))
+        arm_a = offs.view(1, -1, 1) * ax[pa_i].unsqueeze(1)
+        arm_b = offs.view(1, -1, 1) * ax[pb_i].unsqueeze(1)
+        tq = torch.zeros(n, dtype=pos.dtype, device=pos.device)
+        tq.index_add_(0, pa_i, (arm_a[..., 0] * fa[..., 1] - arm_a[..., 1] * fa[..., 0]).sum(1))
+        tq.index_add_(0, pb_i, (arm_b[..., 0] * fb[..., 1] - arm_b[..., 1] * fb[..., 0]).sum(1))
+        # each rod's step is its force over its number of overlapping sphere pairs (the stiffness
+        # of the harmonic overlaps it sits in), so that many-sphere contacts do not overshoot
+        touching = (overlap > 0).to(pos.dtype)
+        k = torch.zeros(n, dtype=pos.dtype, device=pos.device)
+        k.index_add_(0, pa_i, touching.sum((1, 2))).index_add_(0, pb_i, touching.sum((1, 2)))
+        k_rot = torch.zeros(n, dtype=pos.dtype, device=pos.device)
+        k_rot.index_add_(0, pa_i, (touching.sum(2) * offs.view(1, -1) ** 2).sum(1))
+        k_rot.index_add_(0, pb_i, (touching.sum(1) * offs.view(1, -1) ** 2).sum(1))
+        pos = pos + 0.5 * force / k.clamp_min(1.0).unsqueeze(1)
+        dth = 0.5 * tq / k_rot.clamp_min(1.0)
+        c, s_ = torch.cos(dth), torch.sin(dth)
+        ax = torch.stack((c * ax[:, 0] - s_ * ax[:, 1], s_ * ax[:, 0] + c * ax[:, 1]), dim=-1)
+        ax = ax / ax.norm(dim=-1, keepdim=True)
+        pos = torch.remainder(pos, torch.tensor([Lx, Ly], dtype=pos.dtype, device=pos.device))
+    return pos, ax, worst
+
+
+COMPRESSION_PHI_START = 0.35    # random sequential addition reaches it for every α of the papers
+COMPRESSION_STEP = 0.01         # relative change of the box edge per compression stage
+
+
+def _compressed_placement(n, shape, Lx, Ly, phi, gen, dtype, device, max_candidates):
+    """Random placement at φ_start in an enlarged box, then affine compression with overlap
+    relaxation after every stage (module docstring). Returns positions, axes, and the number of
+    random candidates tried (0 placed means the compression jammed)."""
+    scale = math.sqrt(phi / COMPRESSION_PHI_START)
+    pos, ax, tried = _random_placement(n, shape, Lx * scale, Ly * scale, gen, dtype, device, max_candidates)
+    if pos.shape[0] < n:
+        return pos, ax, tried
+    offs = shape.interaction_offsets(dtype=dtype, device=device)
+    contact = 2.0 * shape.radius * (1.0 + 1e-3)     # a hair above contact: the WCA start stays finite
+    n_stages = int(math.ceil(math.log(scale) / math.log1p(COMPRESSION_STEP)))
+    for k in range(1, n_stages + 1):
+        s_old = scale ** (1.0 - (k - 1) / n_stages)
+        s_new = scale ** (1.0 - k / n_stages)
+        pos = pos * (s_new / s_old)
+        pos, ax, worst = _relax_overlaps(pos, ax, offs, Lx * s_new, Ly * s_new, contact, shape.length,
+                                         iterations=400 if k < n_stages else 20000, tol=1e-4)
+    if worst >= 1e-4:
+        return pos[:0], ax[:0], tried
+    return pos, ax, tried
+
+
 def _lattice_shape(n, nx_max, ny_max, ax_len, ay_len, Lx, Ly):
     best = None
     for ny in range(1, ny_max + 1):
@@ -111,11 +188,13 @@ def _lattice_shape(n, nx_max, ny_max, ax_len, ay_len, Lx, Ly):
 
 def place_rods(shape: RodShape, box, phi=None, n_rods=None, generator=None,
                dtype=torch.float64, device=None, lattice_from: float = LATTICE_PHI,
-               max_candidates=None) -> RodPlacement:
+               max_candidates=None, method: str = "auto") -> RodPlacement:
     """Place rods in the midplane z = Lz/2 of the slit ``box`` = (Lx, Ly, Lz).
 
     Give the target area fraction ``phi`` (N = round(φ Lx Ly / A_rod)) or ``n_rods``.
-    Random placement for φ < ``lattice_from`` (0.6), lattice with random ±x̂ above.
+    ``method``: ``auto`` (the papers': random placement for φ < ``lattice_from`` (0.6), lattice
+    with random ±x̂ above), ``lattice``, or ``random`` (random at any φ, compressed where random
+    sequential addition cannot reach φ; module docstring).
     ``generator``: a seeded ``torch.Generator`` (on ``device``) for reproducibility.
     ``max_candidates``: random candidates tried before giving up (default 500 N + 10⁵).
     """
@@ -145,8 +224,12 @@ def place_rods(shape: RodShape, box, phi=None, n_rods=None, generator=None,
         gen = torch.Generator(device=device if device is not None else "cpu")
         gen.manual_seed(0)
     z0 = 0.5 * Lz
+    if method not in PLACEMENTS:
+        raise InputError("rods.placement", "one of " + ", ".join(PLACEMENTS), method)
+    if max_candidates is None:
+        max_candidates = 500 * n + 100_000
 
-    if phi >= lattice_from:
+    if method == "lattice" or (method == "auto" and phi >= lattice_from):
         nx_max = int(math.floor(Lx / lS + 1e-12))
         ny_max = int(math.floor(Ly / (2.0 * R) + 1e-12))
         cap = nx_max * ny_max
@@ -162,9 +245,15 @@ def place_rods(shape: RodShape, box, phi=None, n_rods=None, generator=None,
         pos2 = torch.stack((x, y), dim=-1)
         ax2 = torch.stack((sign, torch.zeros_like(sign)), dim=-1)
         method = "lattice"
+    elif method == "random" and phi > COMPRESSION_PHI_START:
+        # in double precision: overlaps are relaxed to 1e-4 of the contact distance
+        pos2, ax2, tried = _compressed_placement(n, shape, Lx, Ly, phi, gen, torch.float64, device, max_candidates)
+        if pos2.shape[0] < n:
+            raise InputError("rods.phi", f"reachable by a random start: the compression from φ = "
+                             f"{COMPRESSION_PHI_START} jammed before φ = {phi:.3f} for α = {shape.aspect_ratio:g}; "
+                             f"lower φ, or rods.placement lattice", phi)
+        method = "compressed"
     else:
-        if max_candidates is None:
-            max_candidates = 500 * n + 100_000
         pos2, ax2, tried = _random_placement(n, shape, Lx, Ly, gen, dtype, device, max_candidates)
         if pos2.shape[0] < n:
             got = pos2.shape[0] * A / (Lx * Ly)
