@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .cluster_motion import LargestClusterMotion
 from .clusters import RodClusters
 from .correlations import OrientationalAutocorrelation, OrientationalPairCorrelation, VelocityPairCorrelation
 from .geometry import RodGeometry, in_plane_unit
@@ -23,8 +24,8 @@ from .io import RodTrajectory, TrajectoryError, read_rod_trajectory
 from .local_area_fraction import LocalAreaFraction
 from .order import OrderParameters
 from .spectrum import PowerSpectrum
-from .states import (StateFeatures, StateThresholds, bimodality_coefficient, classify_state, count_zero_crossings,
-                     decision_confidence, student_sigmas)
+from .states import (Reference, StateFeatures, StateThresholds, bimodal_dip, bimodality_coefficient, classify_state,
+                     decision_confidence, reference_errors, student_sigmas, with_reference, zero_crossing_positions)
 
 #: per-snapshot measures that get a mean and a block error in the summary row
 SNAPSHOT_MEASURES = ("largest_cluster_fraction", "largest_cluster_polar_order", "clustered_fraction",
@@ -57,14 +58,18 @@ class RunAnalysis:
         n_blocks: time blocks for uncertainties and confidence.
         start: first snapshot analysed (skip equilibration).
         thresholds: :class:`~analysis.states.StateThresholds`.
+        reference: :class:`~analysis.states.Reference`, the free rods of a dilute run of the
+            same α, against which a big cluster's mobility is measured (None: that decision is
+            undecided; the workflow's tables supply it from the study's dilute point).
     """
 
     def __init__(self, geometry: RodGeometry | None = None, v0: float | None = None, cluster_cutoff=None,
                  bin_width: float = 1.0, n_blocks: int = 5, start: int = 0,
-                 thresholds: StateThresholds = StateThresholds()):
+                 thresholds: StateThresholds = StateThresholds(), reference: Reference | None = None):
         self._geometry, self._v0 = geometry, v0
         self.cluster_cutoff, self.bin_width = cluster_cutoff, float(bin_width)
         self.n_blocks, self.start, self.thresholds = int(n_blocks), int(start), thresholds
+        self.reference = reference
 
     def compute(self, trajectory):
         """Analyse a trajectory (a :class:`RodTrajectory` or a path); returns self."""
@@ -87,6 +92,7 @@ class RunAnalysis:
         cv = VelocityPairCorrelation(self.bin_width)
         ee = OrientationalPairCorrelation(self.bin_width)
         rows, self._phi_values, cv_sums, cv_counts, ee_sums, ee_counts, v_sq = [], [], [], [], [], [], []
+        self._labels = []
         min_size = self.thresholds.swarm_min_size
         for t in frames:
             r, e, v = traj.positions[t], traj.orientations[t], traj.velocities[t]
@@ -101,6 +107,7 @@ class RunAnalysis:
             big = clusters.cluster_sizes >= min_size
             axis = in_plane_unit(e)
             self._phi_values.append(phi.phi_loc)
+            self._labels.append(clusters.cluster_idx.copy())
             rows.append(dict(
                 step=int(traj.steps[t]), time=float(traj.times[t]),
                 num_clusters=clusters.num_clusters,
@@ -119,6 +126,7 @@ class RunAnalysis:
         self._ee_sums, self._ee_counts = np.array(ee_sums), np.array(ee_counts)
         self._v_sq = np.array(v_sq)
         self._frames = np.array(frames)
+        self._labels = np.array(self._labels)
         self._compute_run_measures(np.arange(len(frames)), keep=True)
         self.decision = classify_state(self.features, self.thresholds)
         blocks = np.array_split(np.arange(len(frames)), max(1, min(self.n_blocks, len(frames))))
@@ -130,6 +138,7 @@ class RunAnalysis:
             vals = np.array([getattr(bf, name) for bf in block_features], dtype=np.float64)
             vals = vals[np.isfinite(vals)]
             self.feature_errors[name] = float(vals.std(ddof=1) / np.sqrt(vals.size)) if vals.size > 1 else float("nan")
+        self.feature_errors = reference_errors(self.features, self.feature_errors, self.reference)
         return self
 
     def _compute_run_measures(self, idx, keep=False) -> StateFeatures:
@@ -148,6 +157,17 @@ class RunAnalysis:
         low, high = spectrum.low_k_fit, spectrum.high_k_fit
         phi_values = np.concatenate([self._phi_values[i] for i in idx])
         s = self.series.iloc[idx]
+        dip, dense_peak = bimodal_dip(phi_values)
+        in_window = (self.r >= g.length) & (self.r <= 2 * g.length) & np.isfinite(c_v_norm)
+        cv_beyond = float(c_v_norm[in_window].mean()) if in_window.any() else float("nan")
+        zeros = self._zero_crossings(idx)
+        frames = self._frames[idx]
+        motion = LargestClusterMotion(time_unit, g.length).compute(traj.box_edges, traj.times[frames], traj.positions[frames],
+                                                         self._labels[idx])
+
+        def mean(a):
+            a = a[np.isfinite(a)]
+            return float(a.mean() / v0) if a.size else float("nan")
         features = StateFeatures(
             largest_cluster_fraction=float(s.largest_cluster_fraction.mean()),
             largest_cluster_polar_order=float(s.largest_cluster_polar_order.mean()),
@@ -157,15 +177,22 @@ class RunAnalysis:
             polar_order=float(s.polar_order.mean()), nematic_order=float(s.nematic_order.mean()),
             phi_loc_mean=float(phi_values.mean()), phi_loc_std=float(phi_values.std()),
             phi_loc_bimodality=bimodality_coefficient(phi_values),
-            cv_zero_crossings=self._zero_crossings(idx),
+            cv_zero_crossings=len(zeros),
             ek_peak=spectrum.k_peak / spectrum.k_c, ek_peak_interior=bool(spectrum.peak_is_interior),
             ek_low_slope=low.exponent, ek_low_r2=low.r_squared,
             ek_high_slope=high.exponent, ek_high_r2=high.r_squared,
             ce_probe=ce.value_at(t.ce_probe_lengths * time_unit),
             ce_decay_time=ce.decay_time / time_unit,
+            phi_loc_dip=dip, phi_loc_dense_peak=dense_peak, cv_beyond_ls=cv_beyond,
+            cv_first_zero=zeros[0] if zeros else float("nan"),
+            cv_second_zero=zeros[1] if len(zeros) > 1 else float("nan"),
+            cluster_drift_speed=mean(motion.drift_speeds), cluster_rotation_speed=mean(motion.rotation_speeds),
+            cluster_turnover=float(np.nanmean(motion.turnover)) if np.isfinite(motion.turnover).any() else float("nan"),
+            membership_turnover=float(motion.membership_turnover.mean()) if motion.membership_turnover.size else float("nan"),
             n_rods=int(traj.n_rods), n_snapshots=int(len(idx)),
             span=float(np.ptp(traj.times[self._frames[idx]]) / time_unit) if len(idx) else float("nan"),
             box_lengths=float(min(traj.box_edges[0], traj.box_edges[1]) / g.length))
+        features = with_reference(features, self.reference)
         if keep:
             self.features = features
             self.velocity_correlation, self.velocity_correlation_normalized = c_v, c_v_norm
@@ -174,8 +201,8 @@ class RunAnalysis:
             self.orientational_autocorrelation = ce
         return features
 
-    def _zero_crossings(self, idx) -> int:
-        """Significant zero crossings of C̃_v over the snapshots ``idx``.
+    def _zero_crossings(self, idx) -> list:
+        """Where C̃_v changes sign significantly over the snapshots ``idx`` (in l_S).
 
         C̃_v is re-binned to bins of ``cv_crossing_bin_lengths × l_S`` (the lobes of C̃_v
         are several l_S wide, thesis L9895-L9906) so that the weak return to positive
@@ -204,7 +231,8 @@ class RunAnalysis:
                 var = np.nansum((per_block - mean) ** 2, axis=0) / (n_ok - 1)
                 error = np.where(n_ok > 1, np.sqrt(var / n_ok), np.inf)
                 sigmas = student_sigmas(t.cv_error_sigmas, n_ok - 1)    # an error from n_ok blocks
-        return count_zero_crossings(c, t.cv_significance, error, sigmas)
+        r = self.r[:n_bins].reshape(-1, m).mean(axis=1) / self.geometry.length
+        return zero_crossing_positions(c, r, t.cv_significance, error, sigmas)
 
     @property
     def state(self) -> str:
@@ -248,7 +276,11 @@ class RunAnalysis:
         for key, value in self.feature_errors.items():
             if key not in counts and key != "ek_peak_interior":
                 row["feature_" + key + "_err"] = value
-        row.update(state=self.state, confidence=self.confidence, block_agreement=self.block_agreement,
+        ref = self.reference
+        row.update(reference=ref.source if ref else "", reference_ce_decay_time=ref.ce_decay_time if ref else np.nan,
+                   reference_swim_speed=ref.swim_speed if ref else np.nan)
+        row.update(state=self.state, state_detail=self.decision.detail, confidence=self.confidence,
+                   block_agreement=self.block_agreement,
                    undecided_reason=self.decision.undecided_reason, state_reason=self.decision.reason)
         return pd.DataFrame([row])
 

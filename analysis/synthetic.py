@@ -1,7 +1,8 @@
-"""Synthetic rod trajectories built to be each of the six states (for tests and demos).
+"""Synthetic rod trajectories built to be each of the states (for tests and demos).
 
-These are kinematic constructions, not simulations: positions, axes and velocities are
-prescribed so that each trajectory carries the signature the papers give for its state
+These are kinematic constructions, not simulations: the motion is prescribed (rods swim,
+turn, rattle in cages, swarms translate or rotate, rows slide, groups follow a leader) and the
+positions follow from it, so that each trajectory carries the signature the papers give for its state
 (:mod:`analysis.states`). Rods are α = 1.75 (N_sq = 10, R = 3, d = R/6 = 0.5, l_S = 10.5),
 v0 = 2/3 B1 with B1 = 0.1, snapshots ``frame_interval`` apart.
 
@@ -162,42 +163,169 @@ def _dense_packing(nx, ny, geometry=GEOMETRY, gap=0.1):
     return _lattice(nx, ny, pitch_x, pitch_y), np.array([nx * pitch_x, ny * pitch_y])
 
 
-def jammed_cluster(seed=0, n_frames=10, frame_interval=100.0):
-    """A box-spanning dense packing, axes ±x at random (no polar order), static, rods
-    swimming at 0.15 v0 against their neighbours plus a slow common drift."""
+def _thermal(rng, shape, level=0.3):
+    """The thermal part of instantaneous rod velocities (in-plane), ``level`` × v0 per component."""
+    return rng.normal(0, level * V0, shape) * [1, 1, 0]
+
+
+def _caged(rng, sites, rattle=0.05):
+    """Rods rattling about their sites (no net displacement)."""
+    return sites + rng.uniform(-rattle, rattle, sites.shape) * [1, 1, 0]
+
+
+def jammed_cluster(seed=0, n_frames=20, frame_interval=100.0, drift=0.0, polar=0.5):
+    """A box-spanning dense packing whose rods are blocked: axes ±x (a fraction ``polar`` along
+    +x) that barely turn, rods swimming at 0.15 v0 against their neighbours; the whole packing
+    moves at ``drift`` v0 along x (a drifting jam) or stays (static, drift 0)."""
     rng = np.random.default_rng(seed)
     p, lengths = _dense_packing(14, 24)
     n = p.shape[0]
-    theta = np.where(rng.random(n) < 0.5, 0.0, np.pi) + rng.normal(0, 0.02, n)
-    drift = 0.05 * V0 * np.array([1.0, 0.0, 0.0])
+    theta = np.where(rng.random(n) < polar, 0.0, np.pi) + rng.normal(0, 0.02, n)
     pos, e, vel = [], [], []
-    for t in range(n_frames):
-        pos.append(p + drift * frame_interval * t), e.append(_unit(theta))
-        vel.append(0.15 * V0 * _unit(theta) + drift + rng.normal(0, 0.03 * V0, (n, 3)) * [1, 1, 0])
+    offset = np.zeros(3)
+    for _ in range(n_frames):
+        th = theta + rng.normal(0, 0.02, n)
+        pos.append(_caged(rng, p) + offset), e.append(_unit(th))
+        vel.append(0.15 * V0 * _unit(th) + drift * V0 * np.array([1.0, 0.0, 0.0]) + _thermal(rng, (n, 3)))
+        offset = offset + drift * V0 * frame_interval * np.array([1.0, 0.0, 0.0])
     return _trajectory("jammed cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
 
 
-def dynamic_cluster(seed=0, n_frames=10, frame_interval=100.0):
-    """A dense cluster over 80 % of the box, axes ±x that flip as rods rearrange, swimming
-    at 0.4 v0 on a common drift that slowly turns (energy at the largest scales)."""
+def _lanes(p, width=4):
+    """Lane index of every rod of a packing: ``width`` neighbouring rows per lane."""
+    rows = np.round((p[:, 1] - p[:, 1].min()) / (2 * GEOMETRY.radius + 0.1)).astype(int)
+    return rows // width
+
+
+def dense_disordered(seed=0, n_frames=20, frame_interval=100.0, correlated=False, flip=0.09):
+    """A box-spanning packing (its contacts percolate) whose rods are caged but reorient: each
+    rod reverses its axis with probability ``flip`` per snapshot on its own (C_e decays as fast
+    as the free rods' of :func:`disordered`) and swims at 0.22 v0 against the cage: dense
+    disorder. ``correlated``: the near-boundary twin, whose rods reverse together in lanes of
+    four rows (2.3 l_S wide), so that their velocities are correlated beyond a rod length."""
     rng = np.random.default_rng(seed)
-    p, lengths = _dense_packing(14, 20)
-    lengths = lengths * [1.0, 1.25]
+    p, lengths = _dense_packing(14, 24)
     n = p.shape[0]
-    flips = np.where(rng.random(n) < 0.5, 0.0, np.pi)
-    drift_angle = rng.uniform(0, 2 * np.pi)
+    lane = _lanes(p)
+    theta = np.where(rng.random(n) < 0.5, 0.0, np.pi)
+    if correlated:
+        theta = np.where(rng.random(lane.max() + 1) < 0.5, 0.0, np.pi)[lane]
     pos, e, vel = [], [], []
-    offset = np.zeros(3)
+    for _ in range(n_frames):
+        th = theta + rng.normal(0, 0.03, n)
+        pos.append(_caged(rng, p)), e.append(_unit(th))
+        vel.append(0.22 * V0 * _unit(th) + _thermal(rng, (n, 3)))
+        flips = rng.random(lane.max() + 1)[lane] < flip if correlated else rng.random(n) < flip
+        theta = np.where(flips, theta + np.pi, theta)
+    name = "dense correlated" if correlated else "dense disordered"
+    return _trajectory(name, lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def rotating_swarm(seed=0, n_frames=20, box=150.0, frame_interval=100.0, rim_speed=0.5):
+    """One compact swarm of 8 × 14 side-by-side rods rotating rigidly about its centre: the
+    rods of the two halves point in opposite directions (anti-parallel sides, thesis
+    L8580-L8585), so that the swarm spins with its rim (at the radius of gyration) moving at
+    ``rim_speed`` v0; a few dilute rods around it."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    block = _swarm_block(8, 14, (0.0, 0.0), 0.0)
+    n_sw = block.shape[0]
+    theta0 = np.where(block[:, 1] >= 0, 0.0, np.pi)
+    rg = np.sqrt((block[:, :2] ** 2).sum(axis=1).mean())
+    omega = -rim_speed * V0 / rg          # the upper half swims along +x: clockwise
+    avoid = GEOMETRY.sphere_positions(block, _unit(theta0))[:, :2]
+    n_bg = 12
+    bg_theta = rng.uniform(0, 2 * np.pi, n_bg)
+    reach = np.sqrt((block[:, :2] ** 2).sum(axis=1)).max() + GEOMETRY.length
+    bg_p = _random_sequential(rng, n_bg, lengths, bg_theta, avoid=np.vstack([avoid, _ring(reach)]), gap=4.0)
+    pos, e, vel = [], [], []
     for t in range(n_frames):
-        theta = flips + rng.normal(0, 0.05, n)
-        drift = 0.25 * V0 * _unit(np.array(drift_angle))
-        pos.append(p + offset), e.append(_unit(theta))
-        vel.append(0.4 * V0 * _unit(theta) + drift + rng.normal(0, 0.05 * V0, (n, 3)) * [1, 1, 0])
-        offset = offset + drift * frame_interval
-        flip = rng.random(n) < 0.4
-        flips = np.where(flip, flips + np.pi, flips)
-        drift_angle += rng.normal(0, 0.2)
+        angle = omega * frame_interval * t
+        p = _rotate(block, angle, np.zeros(2))
+        th = theta0 + angle + rng.normal(0, 0.03, n_sw)
+        v_rot = np.zeros((n_sw, 3))
+        v_rot[:, 0], v_rot[:, 1] = -omega * p[:, 1], omega * p[:, 0]
+        bg = bg_p + 1.1 * V0 * frame_interval * t * _unit(bg_theta)
+        pos.append(np.concatenate([p, bg])), e.append(_unit(np.concatenate([th, bg_theta])))
+        vel.append(np.concatenate([v_rot, 1.1 * V0 * _unit(bg_theta)]) + _thermal(rng, (n_sw + n_bg, 3)))
+    return _trajectory("rotating swarm", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def _ring(radius, n=200):
+    """Points on a circle (kept free of background rods)."""
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.stack([radius * np.cos(a), radius * np.sin(a)], axis=1)
+
+
+def dynamic_cluster(seed=0, n_frames=20, frame_interval=100.0, reverse=0.15):
+    """A box-spanning dense cluster that deforms: lanes of four rows of rods (axes ±x, one sign
+    per lane) slide past each other at 0.4 v0 in their rods' direction, so that the rods'
+    neighbours change within a swim time (rods "join or leave constantly", thesis L9732-L9736);
+    a lane reverses with probability ``reverse`` per snapshot (C_e decays)."""
+    rng = np.random.default_rng(seed)
+    p, lengths = _dense_packing(14, 24)
+    n = p.shape[0]
+    lane = _lanes(p)
+    sign = np.where(rng.random(lane.max() + 1) < 0.5, 1.0, -1.0)
+    pos, e, vel = [], [], []
+    x = np.zeros(lane.max() + 1)
+    for _ in range(n_frames):
+        shift = np.zeros((n, 3))
+        shift[:, 0] = x[lane]
+        th = np.where(sign[lane] > 0, 0.0, np.pi) + rng.normal(0, 0.05, n)
+        pos.append(_caged(rng, p) + shift), e.append(_unit(th))
+        vel.append(0.4 * V0 * _unit(th) + _thermal(rng, (n, 3)))
+        x = x + sign * 0.4 * V0 * frame_interval
+        sign = np.where(rng.random(sign.size) < reverse, -sign, sign)
     return _trajectory("dynamic cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
+
+
+def swarming(seed=0, n_frames=20, box=200.0, frame_interval=100.0, n_groups=6, speed=0.8):
+    """The pullers' swarming (thesis L10055-L10066): groups of a leader and two arms of three
+    followers behind it, each arm a chain of rods touching end to end and pointing inwards at
+    the leader's path ("comet tails"), moving as one at ``speed`` v0 on gently curved paths,
+    in a dilute background of free rods."""
+    rng = np.random.default_rng(seed)
+    lengths = np.array([box, box])
+    h = 0.5 * GEOMETRY.length - GEOMETRY.radius       # centre to end sphere
+    contact = 2 * GEOMETRY.radius * 1.01
+    tail = np.array([-h, 0.0])
+    local, local_th = [np.zeros(2)], [0.0]
+    for side in (1, -1):
+        arm = np.pi - np.deg2rad(35) * side          # the arms trail behind the leader's tail
+        u = np.array([np.cos(arm), np.sin(arm)])
+        for k in range(3):
+            local.append(tail + u * (contact + h + k * (2 * h + contact))), local_th.append(arm + np.pi)
+    local, local_th = np.array(local), np.array(local_th)
+    m = local.shape[0]
+    grid = int(np.ceil(np.sqrt(n_groups)))
+    centres = np.array([[((i % grid) + 0.5) / grid * box - box / 2, ((i // grid) + 0.5) / grid * box - box / 2]
+                        for i in range(n_groups)])
+    heading = rng.uniform(0, 2 * np.pi, n_groups)
+    turn = rng.normal(0, 0.05, n_groups)
+    def place(c, h):
+        pts = _rotate(np.c_[local, np.zeros(m)], h, np.zeros(2))[:, :2] + c
+        return pts, local_th + h
+    avoid = np.concatenate([GEOMETRY.sphere_positions(np.c_[place(c, h)[0], np.zeros(m)], _unit(place(c, h)[1]))[:, :2]
+                            for c, h in zip(centres, heading)])
+    n_bg = 40
+    bg_theta = rng.uniform(0, 2 * np.pi, n_bg)
+    bg_p = _random_sequential(rng, n_bg, lengths, bg_theta, avoid=avoid, gap=3.0)
+    pos, e, vel = [], [], []
+    c = centres.copy()
+    for t in range(n_frames):
+        ps, ths, vs = [], [], []
+        for g in range(n_groups):
+            pts, th = place(c[g], heading[g])
+            ps.append(np.c_[pts, np.zeros(m)]), ths.append(th + rng.normal(0, 0.03, m))
+            vs.append(np.tile(speed * V0 * _unit(np.array(heading[g])), (m, 1)))
+        bg = bg_p + 1.1 * V0 * frame_interval * t * _unit(bg_theta)
+        pos.append(np.concatenate(ps + [bg])), e.append(_unit(np.concatenate(ths + [bg_theta])))
+        vel.append(np.concatenate(vs + [1.1 * V0 * _unit(bg_theta)]) + _thermal(rng, (n_groups * m + n_bg, 3)))
+        c = c + speed * V0 * frame_interval * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        heading = heading + turn
+        bg_theta = bg_theta + rng.normal(0, 0.3, n_bg)
+    return _trajectory("swarming", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
 
 
 def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=-1.2, shift=0.0):
@@ -272,24 +400,40 @@ def turbulent(seed=0, n_frames=14, box=300.0, phi=0.4, frame_interval=100.0):
 
 
 BUILDERS = {"disordered": disordered, "dynamic swarms": dynamic_swarms, "single swarm": single_swarm,
-            "jammed cluster": jammed_cluster, "turbulent": turbulent, "dynamic cluster": dynamic_cluster}
+            "jammed cluster": jammed_cluster, "turbulent": turbulent, "dynamic cluster": dynamic_cluster,
+            "swarming": swarming}
+#: more constructions: the sub-labels and the near-boundary twins (tests/analysis/test_thesis_states.py)
+VARIANTS = {"rotating swarm": rotating_swarm, "dense disordered": dense_disordered,
+            "dense correlated": lambda **kw: dense_disordered(correlated=True, **kw),
+            "drifting jam": lambda **kw: jammed_cluster(drift=0.12, polar=0.8, **kw)}
+
+
+def reference(seed=0):
+    """The dilute reference of these rods: :func:`disordered` analysed
+    (:class:`analysis.states.Reference`)."""
+    from .states import Reference
+    from .summary import RunAnalysis
+    run = RunAnalysis().compute(disordered(seed=seed, n_frames=20))
+    return Reference.from_features(run.features, run.feature_errors, "synthetic disordered")
 
 
 def synthetic_trajectory(state: str, seed: int = 0, **kwargs) -> RodTrajectory:
     """A trajectory built to be ``state`` (one of :data:`analysis.states.STATES`)."""
-    if state not in BUILDERS:
-        raise ValueError(f"unknown state {state!r}; choose from {sorted(BUILDERS)}")
-    return BUILDERS[state](seed=seed, **kwargs)
+    builders = {**BUILDERS, **VARIANTS}
+    if state not in builders:
+        raise ValueError(f"unknown state {state!r}; choose from {sorted(builders)}")
+    return builders[state](seed=seed, **kwargs)
 
 
 def main():
     import time
 
     from .summary import RunAnalysis
-    for state in BUILDERS:
+    ref = reference()
+    for state in {**BUILDERS, **VARIANTS}:
         t0 = time.perf_counter()
-        run = RunAnalysis().compute(synthetic_trajectory(state))
-        print(f"{state:16s} -> {run.state:16s} confidence {run.confidence:.2f} "
+        run = RunAnalysis(reference=ref).compute(synthetic_trajectory(state))
+        print(f"{state:16s} -> {run.decision.label:30s} confidence {run.confidence:.2f} "
               f"({run.trajectory.n_rods} rods, {run.trajectory.n_frames} snapshots, {time.perf_counter() - t0:.2f} s)")
         print("   " + ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
                                 for k, v in run.features.as_dict().items()))
