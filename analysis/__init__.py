@@ -1,5 +1,5 @@
 """Analysis of squirmer-rod trajectories: clusters, local area fraction, correlations,
-spectra, order, coarse-grained fields, flow-field multipoles and collective states.
+spectra, order, cluster motion, coarse-grained fields, flow-field multipoles and collective states.
 
 Objects follow freud: ``compute(...)`` returns self, results are properties, and the
 periodic midplane box (Lx × Ly) is passed explicitly. Plots live in :mod:`analysis.plots`
@@ -15,8 +15,9 @@ from .multipoles import BulkMultipoles, SlitMultipoles
 from .order import OrderParameters
 from .periodic_stokes import PeriodicDipoleFlow
 from .spectrum import PowerLawFit, PowerSpectrum, fit_power_law, hankel_power_spectrum
-from .states import STATES, StateDecision, StateFeatures, StateThresholds, classify_state
-from .summary import RunAnalysis, summary_table, write_summary_table
+from .cluster_motion import LargestClusterMotion
+from .states import STATES, Reference, StateDecision, StateFeatures, StateThresholds, classify_state
+from .summary import RunAnalysis, classify_with_references, summary_table, write_summary_table
 
 __all__ = [
     "RodGeometry", "midplane_box", "RodTrajectory", "TrajectoryError", "read_rod_trajectory",
@@ -24,6 +25,6 @@ __all__ = [
     "VelocityPairCorrelation", "OrientationalPairCorrelation", "OrientationalAutocorrelation",
     "PowerSpectrum", "PowerLawFit", "fit_power_law", "hankel_power_spectrum", "OrderParameters",
     "CoarseGrainedVelocityField", "spectral_vorticity", "BulkMultipoles", "SlitMultipoles", "PeriodicDipoleFlow",
-    "STATES", "StateThresholds", "StateFeatures", "StateDecision", "classify_state",
-    "RunAnalysis", "summary_table", "write_summary_table",
+    "STATES", "StateThresholds", "StateFeatures", "StateDecision", "classify_state", "Reference",
+    "LargestClusterMotion", "RunAnalysis", "classify_with_references", "summary_table", "write_summary_table",
 ]

@@ -1,6 +1,6 @@
 """Command line of the analysis: one summary row per run, written as tables.
 
-    python -m analysis summarise RUN.h5 [RUN.h5 ...] --out results/tables/NAME [--start N]
+    python -m analysis summarise RUN.h5 [RUN.h5 ...] --out results/tables/NAME [--start N] [--reference DILUTE.h5]
     python -m analysis synthetic        # classify the synthetic state trajectories
 
 Bad input is one line on stderr naming the file and dataset, exit code 2.
@@ -21,6 +21,8 @@ def main(argv=None) -> int:
     s.add_argument("--out", required=True, help="table path without suffix")
     s.add_argument("--start", type=int, default=0, help="first snapshot analysed")
     s.add_argument("--blocks", type=int, default=5, help="time blocks for errors and confidence")
+    s.add_argument("--reference", help="a dilute run of the same α: the free rods that a big cluster's mobility "
+                                       "is measured against (default: the runs given with φ <= 0.2)")
     sub.add_parser("synthetic", help="classify one synthetic trajectory per state, print the features")
     args = parser.parse_args(argv)
     if args.command == "synthetic":
@@ -29,13 +31,14 @@ def main(argv=None) -> int:
         return 0
     from .summary import summary_table, write_summary_table
     try:
-        table = summary_table(args.trajectories, start=args.start, n_blocks=args.blocks)
+        table = summary_table(args.trajectories, reference=args.reference, start=args.start, n_blocks=args.blocks)
     except TrajectoryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     parquet, csv = write_summary_table(table, args.out)
     for row in table.itertuples():
-        print(f"{row.path}: {row.state} (confidence {row.confidence:.2f})")
+        detail = f" ({row.state_detail})" if row.state_detail else ""
+        print(f"{row.path}: {row.state}{detail} (confidence {row.confidence:.2f})")
     print(f"wrote {parquet} and {csv}")
     return 0
 

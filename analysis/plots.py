@@ -3,7 +3,8 @@
 Every function draws on a given matplotlib Axes (or a new figure) and returns the Axes.
 State markers follow paper II fig. 6 (thesis L8402-L8406): red circles disordered, green
 circles dynamic swarms, black stars single swarm, black squares jammed cluster; paper 4
-adds turbulent and dynamic cluster (here blue triangles and purple diamonds).
+adds turbulent, dynamic cluster and the pullers' swarming (here blue triangles, purple diamonds
+and orange pentagons).
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from .geometry import RodGeometry, in_plane, in_plane_unit, midplane_box
-from .states import DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, TURBULENT, UNDECIDED
+from .states import (DISORDERED, DYNAMIC_CLUSTER, DYNAMIC_SWARMS, JAMMED_CLUSTER, SINGLE_SWARM, SWARMING, TURBULENT,
+                     UNDECIDED)
 
 STATE_MARKERS = {
     DISORDERED: dict(marker="o", color="tab:red"),
@@ -21,6 +23,7 @@ STATE_MARKERS = {
     JAMMED_CLUSTER: dict(marker="s", color="black"),
     TURBULENT: dict(marker="^", color="tab:blue"),
     DYNAMIC_CLUSTER: dict(marker="D", color="tab:purple"),
+    SWARMING: dict(marker="p", color="tab:orange"),
     UNDECIDED: dict(marker="X", color="0.55"),
 }
 
@@ -33,7 +36,7 @@ def _axes(ax):
 
 def plot_state_diagram(table, x="phi", y="aspect_ratio", state="state", ax=None, confidence="confidence"):
     """One marker per grid point at (x, y) in the style of its state (papers: α over φ, or χ over
-    φ). The legend, outside the axes, lists all six states and `undecided` with fixed markers;
+    φ). The legend, outside the axes, lists all seven states and `undecided` with fixed markers;
     with a ``confidence`` column the marker's opacity shows it (faint = low, NaN = half)."""
     from matplotlib.lines import Line2D
     ax = _axes(ax)

@@ -11,6 +11,7 @@ run's
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -127,10 +128,18 @@ class RunAnalysis:
         self._v_sq = np.array(v_sq)
         self._frames = np.array(frames)
         self._labels = np.array(self._labels)
-        self._compute_run_measures(np.arange(len(frames)), keep=True)
-        self.decision = classify_state(self.features, self.thresholds)
+        self._raw_features = self._compute_run_measures(np.arange(len(frames)), keep=True)
         blocks = np.array_split(np.arange(len(frames)), max(1, min(self.n_blocks, len(frames))))
-        block_features = [self._compute_run_measures(b) for b in blocks] if len(blocks) > 1 else []
+        self._raw_block_features = [self._compute_run_measures(b) for b in blocks] if len(blocks) > 1 else []
+        return self.with_reference(self.reference)
+
+    def with_reference(self, reference: Reference | None):
+        """Measure the mobility against ``reference`` (a dilute run of the same α) and classify
+        again, without recomputing the measures; returns self."""
+        self.reference = reference
+        self.features = with_reference(self._raw_features, reference)
+        block_features = [with_reference(bf, reference) for bf in self._raw_block_features]
+        self.decision = classify_state(self.features, self.thresholds)
         self.block_states = [classify_state(bf, self.thresholds).state for bf in block_features]
         # standard error of each whole-run feature from the scatter of its block values
         self.feature_errors = {}
@@ -138,7 +147,7 @@ class RunAnalysis:
             vals = np.array([getattr(bf, name) for bf in block_features], dtype=np.float64)
             vals = vals[np.isfinite(vals)]
             self.feature_errors[name] = float(vals.std(ddof=1) / np.sqrt(vals.size)) if vals.size > 1 else float("nan")
-        self.feature_errors = reference_errors(self.features, self.feature_errors, self.reference)
+        self.feature_errors = reference_errors(self.features, self.feature_errors, reference)
         return self
 
     def _compute_run_measures(self, idx, keep=False) -> StateFeatures:
@@ -192,7 +201,6 @@ class RunAnalysis:
             n_rods=int(traj.n_rods), n_snapshots=int(len(idx)),
             span=float(np.ptp(traj.times[self._frames[idx]]) / time_unit) if len(idx) else float("nan"),
             box_lengths=float(min(traj.box_edges[0], traj.box_edges[1]) / g.length))
-        features = with_reference(features, self.reference)
         if keep:
             self.features = features
             self.velocity_correlation, self.velocity_correlation_normalized = c_v, c_v_norm
@@ -292,9 +300,93 @@ def _same(a, b) -> bool:
         return a == b
 
 
-def summary_table(paths, **kwargs) -> pd.DataFrame:
-    """Summary rows of several runs (``kwargs`` go to :class:`RunAnalysis`)."""
-    return pd.concat([RunAnalysis(**kwargs).compute(p).summary_row() for p in paths], ignore_index=True)
+def features_from_row(row, prefix: str = "feature_", error_suffix: str = "_err"):
+    """(StateFeatures, errors) from a summary row (``feature_<name>`` and ``feature_<name>_err``
+    columns; ``n_rods``, ``n_snapshots`` and the box from their own columns). A feature the row
+    lacks is NaN, so that a rule that needs it says ``undecided``."""
+    values, errors = {}, {}
+    for fld in dataclasses.fields(StateFeatures):
+        n = fld.name
+        if n in ("n_rods", "n_snapshots"):
+            values[n] = int(row[n]) if n in row and np.isfinite(row[n]) else 0
+            continue
+        if n == "box_lengths" and prefix + n not in row:
+            values[n] = float(min(row["Lx"], row["Ly"]) / row["rod_length"]) if "Lx" in row else float("nan")
+            continue
+        v = row.get(prefix + n, np.nan)
+        values[n] = bool(v) if n == "ek_peak_interior" else (int(v) if n == "cv_zero_crossings" and np.isfinite(v) else float(v))
+        errors[n] = float(row.get(prefix + n + error_suffix, np.nan))
+    return StateFeatures(**values), errors
+
+
+def study_references(table: pd.DataFrame, thresholds: StateThresholds = StateThresholds(),
+                     keys=("aspect_ratio", ("rods.chi", "chi"), ("fluid.rule", "rule"))) -> dict:
+    """The dilute reference of every row of a runs table: {row index: Reference or None}. The
+    reference of a row is the mean over the seeds of the lowest-φ runs with φ <=
+    ``reference_phi_max`` that share its ``keys`` (the first of each set of alternative names
+    that the table has): the same α, χ and rule."""
+    keys = [next((a for a in ((k,) if isinstance(k, str) else k) if a in table.columns), None) for k in keys]
+    keys = [k for k in keys if k is not None]
+    phi = table["phi_box"] if "phi_box" in table.columns else table["phi"]
+    out = {}
+    for i, row in table.iterrows():
+        same = np.ones(len(table), dtype=bool)
+        for k in keys:
+            col = table[k].to_numpy()
+            same &= np.isclose(col.astype(float), float(row[k])) if pd.api.types.is_numeric_dtype(table[k]) else col == row[k]
+        dilute = same & (phi.to_numpy() <= thresholds.reference_phi_max + 1e-9)
+        if not dilute.any():
+            out[i] = None
+            continue
+        lowest = dilute & np.isclose(phi.to_numpy(), phi[dilute].min())
+        ref = table[lowest]
+        ce, v = ref["feature_ce_decay_time"].to_numpy(float), ref["feature_swim_speed"].to_numpy(float)
+        if len(ref) > 1:      # several seeds: their scatter
+            ce_err, v_err = ce.std(ddof=1) / np.sqrt(ce.size), v.std(ddof=1) / np.sqrt(v.size)
+        else:
+            ce_err = float(ref.get("feature_ce_decay_time_err", pd.Series([np.nan])).iloc[0])
+            v_err = float(ref.get("feature_swim_speed_err", pd.Series([np.nan])).iloc[0])
+        name = next((str(ref[c].iloc[0]) for c in ("point", "path") if c in ref), "dilute run")
+        out[i] = Reference(float(ce.mean()), float(v.mean()), float(ce_err), float(v_err),
+                           f"{name} (φ = {phi[lowest].iloc[0]:.3g}, {len(ref)} run(s))")
+    return out
+
+
+def classify_with_references(table: pd.DataFrame, thresholds: StateThresholds = StateThresholds()) -> pd.DataFrame:
+    """The runs table with every run classified against its study's dilute reference
+    (:func:`study_references`): state, state_detail, confidence, undecided_reason, state_reason
+    and the reference columns replaced."""
+    table = table.copy()
+    for col in ("state", "state_detail", "undecided_reason", "state_reason", "reference"):
+        if col not in table.columns:
+            table[col] = ""
+        table[col] = table[col].astype(object)
+    for i, ref in study_references(table, thresholds).items():
+        f, errors = features_from_row(table.loc[i])
+        f = with_reference(f, ref)
+        errors = reference_errors(f, errors, ref)
+        d = classify_state(f, thresholds)
+        table.loc[i, ["state", "state_detail", "undecided_reason", "state_reason", "reference"]] = [
+            d.state, d.detail, d.undecided_reason, d.reason, ref.source if ref else ""]
+        table.loc[i, "confidence"] = decision_confidence(d, errors)
+        table.loc[i, "reference_ce_decay_time"] = ref.ce_decay_time if ref else np.nan
+        table.loc[i, "reference_swim_speed"] = ref.swim_speed if ref else np.nan
+        table.loc[i, "feature_ce_decay_ratio"], table.loc[i, "feature_speed_ratio"] = f.ce_decay_ratio, f.speed_ratio
+    return table
+
+
+def summary_table(paths, reference=None, **kwargs) -> pd.DataFrame:
+    """Summary rows of several runs (``kwargs`` go to :class:`RunAnalysis`), each classified
+    against the dilute run of its α among them (:func:`classify_with_references`), or against
+    ``reference`` (a dilute run's trajectory, or a :class:`~analysis.states.Reference`)."""
+    if reference is not None:
+        if not isinstance(reference, Reference):
+            run = RunAnalysis(**kwargs).compute(reference)
+            reference = Reference.from_features(run.features, run.feature_errors, str(run.trajectory.path))
+        return pd.concat([RunAnalysis(reference=reference, **kwargs).compute(p).summary_row() for p in paths],
+                         ignore_index=True)
+    table = pd.concat([RunAnalysis(**kwargs).compute(p).summary_row() for p in paths], ignore_index=True)
+    return classify_with_references(table, kwargs.get("thresholds", StateThresholds()))
 
 
 def write_summary_table(table: pd.DataFrame, stem) -> tuple[Path, Path]:

@@ -376,11 +376,15 @@ def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=
     return sample
 
 
-def turbulent(seed=0, n_frames=14, box=300.0, phi=0.4, frame_interval=100.0):
+def turbulent(seed=0, n_frames=20, box=300.0, phi=0.4, frame_interval=100.0, low=4.0, high=-2.5):
     """Rods at φ = 0.4 in a chaotic pattern of vortices and streaks: velocities sampled from
-    a random solenoidal field with E(k) ∝ k^1.9 up to 0.2 k_c and k^−1.2 beyond (the
-    papers' α = 1.75 exponents, thesis L9966-L9978), axes along
-    the local velocity; a fresh field realisation every snapshot."""
+    a random solenoidal field with E(k) ∝ k^low up to 0.2 k_c and k^high beyond, axes along
+    the local velocity; a fresh field realisation every snapshot.
+
+    The default spectrum is more sharply peaked than the papers' (k^1 … k^1.9 below, k^−1.1 …
+    k^−1.3 above, thesis L9966-L9978), so that 20 snapshots resolve C̃_v's return to positive
+    values beyond twice its first zero; with the papers' α = 1.75 exponents (``low=1.9,
+    high=-1.2``) that lobe is |C̃_v| ≈ 0.005 and the classifier says ``undecided``."""
     rng = np.random.default_rng(seed)
     lengths = np.array([box, box])
     n = int(round(phi * box * box / GEOMETRY.area))
@@ -391,7 +395,7 @@ def turbulent(seed=0, n_frames=14, box=300.0, phi=0.4, frame_interval=100.0):
         p = np.zeros((n, 3))
         p[:, :2] = rng.uniform(-0.5, 0.5, (n, 2)) * lengths
         v2 = turbulent_velocity_field(rng, lengths, grid, 0.2 * k_c, k_c,
-                                      low=1.9, shift=0.5 * GEOMETRY.length)(p[:, :2])
+                                      low=low, high=high, shift=0.5 * GEOMETRY.length)(p[:, :2])
         theta = np.arctan2(v2[:, 1], v2[:, 0])
         v = np.zeros((n, 3))
         v[:, :2] = V0 * v2

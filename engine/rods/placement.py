@@ -167,6 +167,8 @@ def _compressed_placement(n, shape, Lx, Ly, phi, gen, dtype, device, max_candida
         pos = pos * (s_new / s_old)
         pos, ax, worst = _relax_overlaps(pos, ax, offs, Lx * s_new, Ly * s_new, contact, shape.length,
                                          iterations=400 if k < n_stages else 20000, tol=1e-4)
+        if worst > 0.01:          # overlaps that one stage cannot relax: the packing has jammed
+            break
     if worst >= 1e-4:
         return pos[:0], ax[:0], tried
     return pos, ax, tried

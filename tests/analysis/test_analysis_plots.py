@@ -14,7 +14,7 @@ from analysis.synthetic import synthetic_trajectory  # noqa: E402
 def test_figures_are_written(tmp_path):
     run = RunAnalysis().compute(synthetic_trajectory("dynamic swarms", n_frames=3))
     tr, g = run.trajectory, run.geometry
-    table = pd.DataFrame(dict(phi=[0.1, 0.2, 0.4, 0.6, 0.7, 0.77], aspect_ratio=[1.75, 2.5, 3.25, 4.0, 4.0, 4.75],
+    table = pd.DataFrame(dict(phi=[0.1, 0.2, 0.4, 0.6, 0.7, 0.77, 0.2], aspect_ratio=[1.75, 2.5, 3.25, 4.0, 4.0, 4.75, 4.0],
                               state=list(STATES)))
     field = CoarseGrainedVelocityField(g).compute(tr.box, tr.positions[0], tr.orientations[0], tr.velocities[0])
     axes = [plots.plot_state_diagram(table),

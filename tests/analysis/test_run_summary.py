@@ -16,10 +16,18 @@ def _write(tmp_path, state, name, **kw):
 
 
 def test_summary_rows_from_files(tmp_path):
-    paths = [_write(tmp_path, "jammed cluster", "jam"), _write(tmp_path, "single swarm", "swarm")]
+    """Three runs of one α: the dilute one is the others' reference (their mobility is measured
+    against its free rods)."""
+    paths = [_write(tmp_path, "disordered", "dilute", n_frames=20), _write(tmp_path, "jammed cluster", "jam"),
+             _write(tmp_path, "single swarm", "swarm")]
     table = summary_table(paths)
-    assert list(table.state) == ["jammed cluster", "single swarm"]
-    row = table.iloc[0]
+    assert list(table.state) == ["disordered", "jammed cluster", "single swarm"]
+    assert list(table.state_detail) == ["", "static", "translating"]
+    assert all(r.endswith("dilute.h5 (φ = 0.101, 1 run(s))") for r in table.reference), list(table.reference)
+    assert table.feature_ce_decay_ratio.iloc[1] == np.inf and 0.1 < table.feature_speed_ratio.iloc[1] < 0.2
+    alone = summary_table(paths[1:])                         # no dilute run among them
+    assert list(alone.state) == ["undecided", "undecided"] and "reference" in alone.undecided_reason.iloc[0]
+    row = table.iloc[1]
     for column in ("aspect_ratio", "phi", "chi", "v0", "n_rods", "largest_cluster_fraction",
                    "largest_cluster_fraction_err", "swim_speed_err", "feature_ce_probe", "confidence", "state_reason"):
         assert column in table.columns
@@ -60,8 +68,9 @@ def test_single_snapshot_run_is_undecided(tmp_path):
 def test_command_line(tmp_path, capsys):
     from analysis.__main__ import main
     path = _write(tmp_path, "jammed cluster", "cli", n_frames=10)
-    assert main(["summarise", str(path), "--out", str(tmp_path / "t" / "runs")]) == 0
-    assert "jammed cluster" in capsys.readouterr().out
+    dilute = _write(tmp_path, "disordered", "dilute", n_frames=20)
+    assert main(["summarise", str(path), "--out", str(tmp_path / "t" / "runs"), "--reference", str(dilute)]) == 0
+    assert "jammed cluster (static)" in capsys.readouterr().out
     assert (tmp_path / "t" / "runs.parquet").exists() and (tmp_path / "t" / "runs.csv").exists()
     assert main(["summarise", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -6,38 +6,22 @@ from scipy.special import j0
 
 from analysis.io import TrajectoryError, write_rod_trajectory
 from analysis.spectrum import PowerSpectrum
-from analysis.states import DYNAMIC_CLUSTER, TURBULENT, UNDECIDED
+from analysis.states import DISORDERED, JAMMED_CLUSTER, TURBULENT, UNDECIDED
 from analysis.summary import RunAnalysis
-from analysis.synthetic import GEOMETRY, V0, _dense_packing, _trajectory, _unit, synthetic_trajectory
+from analysis.synthetic import GEOMETRY, synthetic_trajectory
 
 
-def _slow_cluster(n_frames, frame_interval, seed=0):
-    """A box-spanning dense cluster whose rods swim at 0.2 v0 and flip their axes at random:
-    C_e(5 l_S/v0) = (1 - 2q)^(lag / interval) = 0.08 for the flip probability q per 100 time units."""
-    rng = np.random.default_rng(seed)
-    p, lengths = _dense_packing(14, 24)
-    n = p.shape[0]
-    probe = 5 * GEOMETRY.length / V0
-    q100 = 0.5 * (1 - 0.08 ** (100.0 / probe))
-    q = 0.5 * (1 - (1 - 2 * q100) ** (frame_interval / 100.0))
-    flips = np.where(rng.random(n) < 0.5, 0.0, np.pi)
-    pos, e, vel = [], [], []
-    for _ in range(n_frames):
-        theta = flips + rng.normal(0, 0.02, n)
-        pos.append(p), e.append(_unit(theta))
-        vel.append(0.2 * V0 * _unit(theta) + rng.normal(0, 0.03 * V0, (n, 3)) * [1, 1, 0])
-        flips = np.where(rng.random(n) < q, flips + np.pi, flips)
-    return _trajectory("slow cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
-
-
-def test_slow_cluster_shorter_than_the_probe_lag_is_undecided_not_jammed():
-    short = RunAnalysis().compute(_slow_cluster(12, 40.0))     # spans 440 < probe lag 787
-    assert short.state == UNDECIDED
-    assert "probe lag" in short.decision.undecided_reason and np.isnan(short.features.ce_probe)
-    assert np.isnan(short.confidence)
-    long = RunAnalysis().compute(_slow_cluster(30, 100.0))     # spans 2900 > probe lag
-    assert long.features.ce_probe < 0.3
-    assert long.state == DYNAMIC_CLUSTER
+def test_big_cluster_is_decided_only_against_a_dilute_reference():
+    """The mobility of a big cluster has no absolute scale: without the free rods of the same α
+    the run is undecided; with them, a slow cluster whose rods reorient like free rods is not
+    jammed (dense disorder), one whose orientations persist is."""
+    from analysis.synthetic import reference
+    dense = synthetic_trajectory("dense disordered")
+    alone = RunAnalysis().compute(dense)
+    assert alone.state == UNDECIDED and "reference" in alone.decision.undecided_reason
+    ref = reference()
+    assert RunAnalysis(reference=ref).compute(dense).state == DISORDERED
+    assert RunAnalysis(reference=ref).compute(synthetic_trajectory("jammed cluster")).state == JAMMED_CLUSTER
 
 
 def test_few_rods_are_undecided_and_one_rod_is_an_error(tmp_path, capsys):
@@ -75,7 +59,7 @@ def test_sign_changing_cv_in_a_small_box_is_undecided():
 
 
 def test_turbulent_confidence_is_not_biased_against_long_blocks():
-    run = RunAnalysis().compute(synthetic_trajectory("turbulent"))
+    run = RunAnalysis().compute(synthetic_trajectory("turbulent"))      # no big cluster: no reference needed
     assert run.state == TURBULENT
     assert run.confidence >= 0.6          # the 5-block agreement rated it 0.1-0.4
     assert run.confidence > run.block_agreement

@@ -1,4 +1,5 @@
-"""Concatenate the per-run summary rows (one row per run) and reduce them per grid point:
+"""Concatenate the per-run summary rows (one row per run), classify each against the study's
+dilute reference of its alpha, and reduce them per grid point:
 mean, standard deviation and standard error over seeds of every measure, majority state and
 the fraction of seeds that agree with it."""
 import sys
@@ -9,6 +10,11 @@ import pandas as pd
 sys.stderr = sys.stdout = open(snakemake.log[0], "w")
 runs = pd.concat([pd.read_parquet(p) for p in snakemake.input], ignore_index=True)
 runs = runs.sort_values(["point", "seed"]).reset_index(drop=True)
+# every run classified against the study's dilute run of the same alpha, chi and rule (the mobility
+# of a big cluster is measured against free rods; analysis.summary.classify_with_references)
+from analysis.summary import classify_with_references  # noqa: E402
+
+runs = classify_with_references(runs)
 grid_columns = [c for c in runs.columns if c.startswith("grid.")]
 skip = {"seed", "n_rods", "n_snapshots", "confidence"} | set(grid_columns)
 measures = [c for c in runs.columns if c not in skip and not c.startswith(("run.", "rods.", "fluid.", "box.",
@@ -22,6 +28,8 @@ def reduce(group):
     out = {c: group[c].iloc[0] for c in grid_columns}
     out.update(n_seeds=len(group), seeds=" ".join(str(s) for s in group["seed"]),
                n_rods=group["n_rods"].iloc[0], state=counts.index[0],
+               state_detail=(group.loc[group["state"] == counts.index[0], "state_detail"].fillna("").mode().iloc[0]
+                             if "state_detail" in group else ""),
                state_agreement=counts.iloc[0] / len(group),
                states=" ".join(f"{s}:{n}" for s, n in counts.items()),
                confidence_mean=group["confidence"].mean())
