@@ -487,7 +487,8 @@ def classify_state(f: StateFeatures, t: StateThresholds = StateThresholds(),
             return out
         reasons.append(f"mobile: C_e decay ratio {f.ce_decay_ratio:.2f}, ⟨v·ê⟩ ratio {f.speed_ratio:.2f}")
         if missing("cv_beyond_ls"):
-            return p.done(UNDECIDED, "C̃_v beyond one rod length is not measurable (box or statistics)")
+            return p.done(UNDECIDED, "a mobile big cluster, but C̃_v over [l_S, 2 l_S] (cv_beyond_ls) is NaN: not "
+                                     "measured, or no pairs at that distance")
         if p.lt("cv_beyond_ls", t.collective_cv_min):
             reasons.append(f"velocities uncorrelated beyond l_S: C̃_v [l_S, 2 l_S] {f.cv_beyond_ls:.3f} < "
                            f"{t.collective_cv_min:g} (dense disorder: the contacts percolate, the rods move alone)")
@@ -495,8 +496,8 @@ def classify_state(f: StateFeatures, t: StateThresholds = StateThresholds(),
         reasons.append(f"collective: C̃_v [l_S, 2 l_S] {f.cv_beyond_ls:.3f} >= {t.collective_cv_min:g}")
         lack = missing("cluster_turnover", "cluster_drift_speed", "cluster_rotation_speed")
         if lack:
-            return p.done(UNDECIDED, f"a mobile collective cluster, but {lack} not measurable (run shorter than "
-                                     f"the turnover lag of one swim time)")
+            return p.done(UNDECIDED, f"a mobile collective cluster, but {lack} NaN: not measured, or the run is "
+                                     f"shorter than the turnover lag of one swim time")
         if p.lt("cluster_turnover", t.single_swarm_turnover_max + 1e-12):
             translating = f.cluster_drift_speed >= t.cluster_motion_min
             rotating = f.cluster_rotation_speed >= t.cluster_motion_min
@@ -518,7 +519,8 @@ def classify_state(f: StateFeatures, t: StateThresholds = StateThresholds(),
 
     # 3. no big cluster
     if missing("cv_beyond_ls"):
-        return p.done(UNDECIDED, "C̃_v beyond one rod length is not measurable (box or statistics)")
+        return p.done(UNDECIDED, "C̃_v over [l_S, 2 l_S] (cv_beyond_ls) is NaN: not measured, or no pairs at "
+                                 "that distance")
     if p.lt("cv_beyond_ls", t.collective_cv_min):
         reasons.append(f"velocities uncorrelated beyond l_S: C̃_v [l_S, 2 l_S] {f.cv_beyond_ls:.3f} < {t.collective_cv_min:g}")
         return p.done(DISORDERED)
