@@ -265,3 +265,38 @@ def read_rod_trajectory(path, check_area_fraction=True) -> RodTrajectory:
                                   f"box {edges[0]:g} x {edges[1]:g} with {traj.n_rods} rods gives area fraction "
                                   f"{phi_box:.3f}, but /parameters phi = {phi:g} (box of another run?)")
     return traj
+
+
+def compress_rod_trajectory(src, dst, value_dtype=np.float32):
+    """A compressed copy of a rod trajectory for keeping beside the docs that use it: every
+    dataset and attribute of ``src``, the per-snapshot ``value`` arrays stored as ``value_dtype``
+    (float32 keeps positions of a 10³ a0 box to 10⁻⁴ a0), all gzip-9 with byte shuffling; written
+    to a temporary name and renamed, so that an interrupted copy never looks complete.
+    Returns the path of the copy."""
+    import os
+
+    import h5py
+    dst = os.fspath(dst)
+    os.makedirs(os.path.dirname(os.path.abspath(dst)), exist_ok=True)
+    tmp = dst + ".partial"
+    with h5py.File(src, "r") as fin, h5py.File(tmp, "w") as fout:
+        def copy_attrs(a, b):
+            for k, v in a.attrs.items():
+                b.attrs[k] = v
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Group):
+                copy_attrs(obj, fout.require_group(name))
+                return
+            data = obj[()]
+            if name.endswith("/value") and np.issubdtype(data.dtype, np.floating):
+                data = data.astype(value_dtype)
+            if np.ndim(data) == 0:
+                ds = fout.create_dataset(name, data=data)
+            else:
+                ds = fout.create_dataset(name, data=data, compression="gzip", compression_opts=9, shuffle=True)
+            copy_attrs(obj, ds)
+        copy_attrs(fin, fout)
+        fin.visititems(visit)
+    os.replace(tmp, dst)
+    return dst

@@ -96,3 +96,23 @@ def test_missing_rod_shape_parameters(tmp_path):
     tr = read_rod_trajectory(path)
     with pytest.raises(TrajectoryError, match="noshape.h5: /parameters: needs attribute 'spacing'"):
         tr.geometry
+
+
+def test_compressed_copy_keeps_the_analysis(tmp_path):
+    """The copy kept under data/ (float32 values, gzip) gives the same state and features to
+    float32 precision, and an interrupted copy leaves no file under the final name."""
+    import numpy as np
+
+    from analysis.io import compress_rod_trajectory, write_rod_trajectory
+    from analysis.summary import RunAnalysis
+    from analysis.synthetic import synthetic_trajectory
+    tr = synthetic_trajectory("dynamic swarms")
+    src = tmp_path / "run.h5"
+    write_rod_trajectory(src, tr.box_edges, tr.positions, tr.orientations, tr.velocities, steps=tr.steps,
+                         times=tr.times, parameters=tr.parameters)
+    dst = compress_rod_trajectory(src, tmp_path / "kept" / "run.h5")
+    assert not (tmp_path / "kept" / "run.h5.partial").exists()
+    a, b = RunAnalysis().compute(src), RunAnalysis().compute(dst)
+    assert a.state == b.state
+    for k, v in a.features.as_dict().items():
+        np.testing.assert_allclose(getattr(b.features, k), v, rtol=1e-3, atol=1e-4, err_msg=k)

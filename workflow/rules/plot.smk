@@ -28,7 +28,7 @@ rule state_diagram:
 rule run_figure:
     input:
         trajectory=f"{RUN_DIR}/trajectory.h5",
-        summary=f"{ANALYSIS_DIR}/summary.parquet",
+        runs=f"{TABLES}/{STUDY}_runs.parquet",
         curves=f"{ANALYSIS_DIR}/curves.npz",
     output:
         report(
