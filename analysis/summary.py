@@ -62,11 +62,22 @@ class RunAnalysis:
         reference: :class:`~analysis.states.Reference`, the free rods of a dilute run of the
             same α, against which a big cluster's mobility is measured (None: that decision is
             undecided; the workflow's tables supply it from the study's dilute point).
+        velocities: ``"displacement"`` (default): each rod's velocity is its displacement to the
+            next snapshot over the interval (minimum image; the last snapshot uses the one before),
+            the swimming motion with the thermal part averaged out; ``"instantaneous"``: the stored
+            rod velocities. At reduced scale the rods are light (~10² m0) and their thermal velocity
+            is ~2 v0 rms, against ~0.2 v0 for the papers' rods, so the instantaneous velocities
+            bury every velocity correlation between rods (C̃_v, E(k)) and inflate small clusters'
+            speeds (docs/states.md).
     """
 
     def __init__(self, geometry: RodGeometry | None = None, v0: float | None = None, cluster_cutoff=None,
                  bin_width: float = 1.0, n_blocks: int = 5, start: int = 0,
-                 thresholds: StateThresholds = StateThresholds(), reference: Reference | None = None):
+                 thresholds: StateThresholds = StateThresholds(), reference: Reference | None = None,
+                 velocities: str = "displacement"):
+        if velocities not in ("displacement", "instantaneous"):
+            raise ValueError(f"RunAnalysis: velocities must be displacement or instantaneous, not {velocities!r}")
+        self.velocity_estimator = velocities
         self._geometry, self._v0 = geometry, v0
         self.cluster_cutoff, self.bin_width = cluster_cutoff, float(bin_width)
         self.n_blocks, self.start, self.thresholds = int(n_blocks), int(start), thresholds
@@ -95,8 +106,9 @@ class RunAnalysis:
         rows, self._phi_values, cv_sums, cv_counts, ee_sums, ee_counts, v_sq = [], [], [], [], [], [], []
         self._labels = []
         min_size = self.thresholds.swarm_min_size
-        for t in frames:
-            r, e, v = traj.positions[t], traj.orientations[t], traj.velocities[t]
+        velocities = self._velocities(traj, frames)
+        for t, v in zip(frames, velocities):
+            r, e = traj.positions[t], traj.orientations[t]
             clusters.compute(box, r, e, v)
             phi.compute(box, r, e, reset=False)
             order.compute(e)
@@ -149,6 +161,19 @@ class RunAnalysis:
             self.feature_errors[name] = float(vals.std(ddof=1) / np.sqrt(vals.size)) if vals.size > 1 else float("nan")
         self.feature_errors = reference_errors(self.features, self.feature_errors, reference)
         return self
+
+    def _velocities(self, traj, frames):
+        """The rod velocity of every analysed snapshot (``velocities`` of the constructor)."""
+        if self.velocity_estimator == "instantaneous" or traj.n_frames < 2:
+            return [traj.velocities[t] for t in frames]
+        lengths = np.asarray(traj.box_edges, dtype=np.float64)[:2]
+        out = []
+        for t in frames:
+            a, b = (t, t + 1) if t + 1 < traj.n_frames else (t - 1, t)
+            d = np.asarray(traj.positions[b], dtype=np.float64) - traj.positions[a]
+            d[:, :2] -= lengths * np.round(d[:, :2] / lengths)
+            out.append(d / (traj.times[b] - traj.times[a]))
+        return out
 
     def _compute_run_measures(self, idx, keep=False) -> StateFeatures:
         """Features from the snapshots ``idx`` (positions in the analysed frames)."""

@@ -202,7 +202,8 @@ def dense_disordered(seed=0, n_frames=20, frame_interval=100.0, correlated=False
     rod reverses its axis with probability ``flip`` per snapshot on its own (C_e decays as fast
     as the free rods' of :func:`disordered`) and swims at 0.22 v0 against the cage: dense
     disorder. ``correlated``: the near-boundary twin, whose rods reverse together in lanes of
-    four rows (2.3 l_S wide), so that their velocities are correlated beyond a rod length."""
+    four rows (2.3 l_S wide) and swim with their lane, back and forth as it reverses, so that
+    their velocities are correlated beyond a rod length."""
     rng = np.random.default_rng(seed)
     p, lengths = _dense_packing(14, 24)
     n = p.shape[0]
@@ -211,10 +212,13 @@ def dense_disordered(seed=0, n_frames=20, frame_interval=100.0, correlated=False
     if correlated:
         theta = np.where(rng.random(lane.max() + 1) < 0.5, 0.0, np.pi)[lane]
     pos, e, vel = [], [], []
+    offset = np.zeros((n, 3))
     for _ in range(n_frames):
         th = theta + rng.normal(0, 0.03, n)
-        pos.append(_caged(rng, p)), e.append(_unit(th))
+        pos.append(_caged(rng, p) + offset), e.append(_unit(th))
         vel.append(0.22 * V0 * _unit(th) + _thermal(rng, (n, 3)))
+        if correlated:     # the lanes swim, back and forth as they reverse
+            offset = offset + 0.22 * V0 * frame_interval * _unit(th)
         flips = rng.random(lane.max() + 1)[lane] < flip if correlated else rng.random(n) < flip
         theta = np.where(flips, theta + np.pi, theta)
     name = "dense correlated" if correlated else "dense disordered"
@@ -280,8 +284,8 @@ def dynamic_cluster(seed=0, n_frames=20, frame_interval=100.0, reverse=0.15):
     return _trajectory("dynamic cluster", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
 
 
-def swarming(seed=0, n_frames=20, box=200.0, frame_interval=100.0, n_groups=6, speed=0.8):
-    """The pullers' swarming (thesis L10055-L10066): groups of a leader and two arms of three
+def swarming(seed=0, n_frames=30, box=300.0, frame_interval=100.0, n_groups=16, speed=0.8):
+    """The pullers' swarming (thesis L10055-L10066): groups of a leader and two arms of five
     followers behind it, each arm a chain of rods touching end to end and pointing inwards at
     the leader's path ("comet tails"), moving as one at ``speed`` v0 on gently curved paths,
     in a dilute background of free rods."""
@@ -294,7 +298,7 @@ def swarming(seed=0, n_frames=20, box=200.0, frame_interval=100.0, n_groups=6, s
     for side in (1, -1):
         arm = np.pi - np.deg2rad(35) * side          # the arms trail behind the leader's tail
         u = np.array([np.cos(arm), np.sin(arm)])
-        for k in range(3):
+        for k in range(5):
             local.append(tail + u * (contact + h + k * (2 * h + contact))), local_th.append(arm + np.pi)
     local, local_th = np.array(local), np.array(local_th)
     m = local.shape[0]
@@ -302,7 +306,7 @@ def swarming(seed=0, n_frames=20, box=200.0, frame_interval=100.0, n_groups=6, s
     centres = np.array([[((i % grid) + 0.5) / grid * box - box / 2, ((i // grid) + 0.5) / grid * box - box / 2]
                         for i in range(n_groups)])
     heading = rng.uniform(0, 2 * np.pi, n_groups)
-    turn = rng.normal(0, 0.05, n_groups)
+    turn = rng.normal(0, 0.005, n_groups)
     def place(c, h):
         pts = _rotate(np.c_[local, np.zeros(m)], h, np.zeros(2))[:, :2] + c
         return pts, local_th + h
@@ -313,14 +317,15 @@ def swarming(seed=0, n_frames=20, box=200.0, frame_interval=100.0, n_groups=6, s
     bg_p = _random_sequential(rng, n_bg, lengths, bg_theta, avoid=avoid, gap=3.0)
     pos, e, vel = [], [], []
     c = centres.copy()
+    bg = bg_p.copy()
     for t in range(n_frames):
         ps, ths, vs = [], [], []
         for g in range(n_groups):
             pts, th = place(c[g], heading[g])
             ps.append(np.c_[pts, np.zeros(m)]), ths.append(th + rng.normal(0, 0.03, m))
             vs.append(np.tile(speed * V0 * _unit(np.array(heading[g])), (m, 1)))
-        bg = bg_p + 1.1 * V0 * frame_interval * t * _unit(bg_theta)
-        pos.append(np.concatenate(ps + [bg])), e.append(_unit(np.concatenate(ths + [bg_theta])))
+        pos.append(np.concatenate(ps + [bg.copy()])), e.append(_unit(np.concatenate(ths + [bg_theta])))
+        bg = bg + 1.1 * V0 * frame_interval * _unit(bg_theta)
         vel.append(np.concatenate(vs + [1.1 * V0 * _unit(bg_theta)]) + _thermal(rng, (n_groups * m + n_bg, 3)))
         c = c + speed * V0 * frame_interval * np.stack([np.cos(heading), np.sin(heading)], axis=1)
         heading = heading + turn
@@ -379,7 +384,8 @@ def turbulent_velocity_field(rng, lengths, n_grid, k_peak, k_cut, low=1.5, high=
 def turbulent(seed=0, n_frames=20, box=300.0, phi=0.4, frame_interval=100.0, low=4.0, high=-2.5):
     """Rods at φ = 0.4 in a chaotic pattern of vortices and streaks: velocities sampled from
     a random solenoidal field with E(k) ∝ k^low up to 0.2 k_c and k^high beyond, axes along
-    the local velocity; a fresh field realisation every snapshot.
+    the local velocity; the rods move with it to the next snapshot, where a fresh realisation
+    of the field takes over.
 
     The default spectrum is more sharply peaked than the papers' (k^1 … k^1.9 below, k^−1.1 …
     k^−1.3 above, thesis L9966-L9978), so that 20 snapshots resolve C̃_v's return to positive
@@ -391,15 +397,16 @@ def turbulent(seed=0, n_frames=20, box=300.0, phi=0.4, frame_interval=100.0, low
     k_c = GEOMETRY.wavenumber
     pos, e, vel = [], [], []
     grid = (int(box), int(box))
+    p = np.zeros((n, 3))
+    p[:, :2] = rng.uniform(-0.5, 0.5, (n, 2)) * lengths
     for _ in range(n_frames):
-        p = np.zeros((n, 3))
-        p[:, :2] = rng.uniform(-0.5, 0.5, (n, 2)) * lengths
         v2 = turbulent_velocity_field(rng, lengths, grid, 0.2 * k_c, k_c,
                                       low=low, high=high, shift=0.5 * GEOMETRY.length)(p[:, :2])
         theta = np.arctan2(v2[:, 1], v2[:, 0])
         v = np.zeros((n, 3))
         v[:, :2] = V0 * v2
-        pos.append(p), e.append(_unit(theta)), vel.append(v)
+        pos.append(p.copy()), e.append(_unit(theta)), vel.append(v + _thermal(rng, (n, 3)))
+        p = p + v * frame_interval        # the rods move with the pattern until the next snapshot
     return _trajectory("turbulent", lengths, np.array(pos), np.array(e), np.array(vel), frame_interval)
 
 

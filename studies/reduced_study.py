@@ -44,17 +44,6 @@ PAPERS = {
     (3.25, 0.77): ("jammed cluster", "jammed, not entirely stable at alpha = 3.25 (L8591-L8604)", "E"),
 }
 
-#: the features each threshold of analysis.StateThresholds is compared with
-THRESHOLD_FEATURES = {
-    "single_cluster_fraction": "largest_cluster_fraction", "jammed_speed_max": "swim_speed",
-    "jammed_ce_min": "ce_probe", "single_swarm_polar_min": "largest_cluster_polar_order",
-    "swarm_clustered_fraction_min": "clustered_fraction", "swarm_speed_min": "large_cluster_speed",
-    "swarm_phi_loc_std_min": "phi_loc_std", "turbulent_min_zero_crossings": "cv_zero_crossings",
-    "turbulent_peak_min": "ek_peak", "turbulent_low_slope_min": "ek_low_slope",
-    "turbulent_high_slope_max": "ek_high_slope", "spectrum_min_box_lengths": "box_lengths",
-}
-
-
 def _grid(point):
     parts = dict(p.split("~") for p in point.split("_"))
     return float(parts["alpha"]), float(parts["phi"])
@@ -96,7 +85,33 @@ def analyse(runs_dir, analysis):
                        **{"f_" + k: v for k, v in f.items()},
                        **{"e_" + k: v for k, v in run.feature_errors.items()})
         rows.append(row)
+    _with_references(rows, runs)
     return pd.DataFrame(rows), runs
+
+
+STORED = os.path.join(ROOT, "data", "reduced_round2", "features.csv")
+
+
+def _with_references(rows, runs):
+    """Classify every complete run against the dilute run (φ <= 0.2) of its α: one of this
+    study's, else the stored round-2 features of that α (data/reduced_round2/features.csv)."""
+    from analysis.states import Reference, StateThresholds
+    t = StateThresholds()
+    refs = {}
+    for row, (d, run) in zip([r for r in rows if r["status"] == "complete"], runs.items()):
+        if row["phi"] <= t.reference_phi_max and (row["alpha"] not in refs or refs[row["alpha"]][1] > row["phi"]):
+            refs[row["alpha"]] = (Reference.from_features(run.features, run.feature_errors, row["point"]), row["phi"])
+    if os.path.exists(STORED):
+        for r in pd.read_csv(STORED).itertuples():
+            if r.status == "complete" and r.phi <= t.reference_phi_max and r.alpha not in refs:
+                refs[r.alpha] = (Reference(r.f_ce_decay_time, r.f_swim_speed, r.e_ce_decay_time, r.e_swim_speed,
+                                           f"round-2 stored features of {r.point}"), r.phi)
+    for row, (d, run) in zip([r for r in rows if r["status"] == "complete"], runs.items()):
+        run.with_reference(refs.get(row["alpha"], (None,))[0])
+        f = run.features.as_dict()
+        row.update(state=run.state, state_detail=run.decision.detail, confidence=run.confidence,
+                   undecided_reason=run.decision.undecided_reason, reason=run.decision.reason,
+                   **{"f_" + k: v for k, v in f.items()}, **{"e_" + k: v for k, v in run.feature_errors.items()})
 
 
 def compare(row):
@@ -130,6 +145,8 @@ def points_table(df):
 
 def threshold_table(df):
     from analysis import StateThresholds
+
+    from studies.thesis_states import THRESHOLD_FEATURES
     t = StateThresholds()
     done = df[df["status"] == "complete"]
     lines = ["| threshold | value | feature | measured over the runs (min / median / max) | per run (α, φ: value ± block error) |",

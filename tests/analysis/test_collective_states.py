@@ -239,3 +239,17 @@ def test_zero_crossings_and_bimodality():
     rng = np.random.default_rng(0)
     assert bimodality_coefficient(np.r_[rng.normal(0.2, 0.03, 500), rng.normal(0.9, 0.03, 500)]) > 5 / 9
     assert bimodality_coefficient(rng.normal(0.5, 0.05, 1000)) < 5 / 9
+
+
+def test_displacement_velocities_see_through_thermal_noise(ref):
+    """Light rods at reduced scale have a thermal velocity of ~2 v0 rms: added to the stored
+    velocities of a single swarm, it buries C̃_v for the instantaneous estimator, while the
+    displacements between snapshots (the default) keep the swarm's correlation."""
+    tr = synthetic_trajectory("single swarm")
+    rng = np.random.default_rng(5)
+    noisy = dataclasses.replace(tr, velocities=tr.velocities + rng.normal(0, 2 * tr.v0, tr.velocities.shape) * [1, 1, 0])
+    clean = RunAnalysis(reference=ref).compute(tr).features.cv_beyond_ls
+    shown = RunAnalysis(reference=ref).compute(noisy).features.cv_beyond_ls
+    buried = RunAnalysis(reference=ref, velocities="instantaneous").compute(noisy).features.cv_beyond_ls
+    assert shown == pytest.approx(clean, rel=1e-9)
+    assert buried < 0.2 * clean and clean > 0.3

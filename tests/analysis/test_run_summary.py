@@ -24,7 +24,9 @@ def test_summary_rows_from_files(tmp_path):
     assert list(table.state) == ["disordered", "jammed cluster", "single swarm"]
     assert list(table.state_detail) == ["", "static", "translating"]
     assert all(r.endswith("dilute.h5 (φ = 0.101, 1 run(s))") for r in table.reference), list(table.reference)
-    assert table.feature_ce_decay_ratio.iloc[1] == np.inf and 0.1 < table.feature_speed_ratio.iloc[1] < 0.2
+    # the jam's rods push at 0.15 v0 (their stored velocities) but their cages keep them in place:
+    # from the displacements (the default estimator) they hardly move
+    assert table.feature_ce_decay_ratio.iloc[1] == np.inf and abs(table.feature_speed_ratio.iloc[1]) < 0.02
     alone = summary_table(paths[1:])                         # no dilute run among them
     assert list(alone.state) == ["undecided", "undecided"] and "reference" in alone.undecided_reason.iloc[0]
     row = table.iloc[1]
@@ -34,7 +36,9 @@ def test_summary_rows_from_files(tmp_path):
     assert row.aspect_ratio == pytest.approx(1.75)
     assert row.phi_box == pytest.approx(row.phi)
     assert row.largest_cluster_fraction == 1.0 and row.largest_cluster_fraction_err == 0.0
-    assert row.swim_speed == pytest.approx(0.15, abs=0.02)
+    assert abs(row.swim_speed) < 0.02
+    stored = RunAnalysis(velocities="instantaneous").compute(paths[1])
+    assert stored.series.swim_speed.mean() == pytest.approx(0.15, abs=0.02)
     assert 0 <= row.confidence <= 1
     parquet, csv = write_summary_table(table, tmp_path / "tables" / "states")
     back = pd.read_parquet(parquet)
