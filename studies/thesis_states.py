@@ -132,7 +132,11 @@ def classify_all(stored, runs):
         src = f"trajectory ({study})"
         rows.append(_row(study, point, seed, alpha, phi, src, run.decision, run.features, run.confidence, ref, "",
                          run.feature_errors))
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    # a stored round-2 row whose run has been made again with its trajectory kept is superseded
+    rerun = set(zip(df.loc[~df.source.str.startswith("round 2"), "study"], df.loc[~df.source.str.startswith("round 2"), "point"]))
+    df["superseded"] = [r.source.startswith("round 2") and (r.study, r.point) in rerun for r in df.itertuples()]
+    return df
 
 
 def _row(study, point, seed, alpha, phi, source, d, f, confidence, ref, round2, errors):
@@ -149,7 +153,7 @@ def _row(study, point, seed, alpha, phi, source, d, f, confidence, ref, round2, 
 
 def confusion(df):
     """Papers' state (rows) against the classifier's (columns), counting runs."""
-    have = df[df["papers"] != ""]
+    have = df[(df["papers"] != "") & ~df["superseded"]]
     table = pd.crosstab(have["papers"], have["state"], margins=True, margins_name="all")
     return table
 
@@ -161,6 +165,7 @@ def threshold_lines(df):
              "|---|---|---|---|---|"]
     for name, feat in THRESHOLD_FEATURES.items():
         col = "f_" + feat
+        df = df[~df["superseded"]]
         vals = df[col].to_numpy(dtype=float)
         good = vals[np.isfinite(vals)]
         spread = f"{good.min():.3g} / {np.median(good):.3g} / {good.max():.3g}" if good.size else "not measured"
@@ -183,9 +188,12 @@ def markdown(df):
     for _, r in df.sort_values(["study", "alpha", "phi"]).iterrows():
         conf = "" if r["state"] == "undecided" else f"{r['confidence']:.2f}"
         changed = " **(changed)**" if r["round2_state"] and r["round2_state"] != r["state"] else ""
+        if r["superseded"]:
+            changed += " (superseded by the rerun below)"
         out.append(f"| {r['study']} | {r['alpha']:g} | {r['phi']:g} | {r['source']} | {r['round2_state'] or '-'} | "
                    f"{r['label']}{changed} | {conf} | {r['papers'] or '-'} | {verdict(r)} | {r['reason']} |")
     out += ["", "## Confusion table: the papers' state (rows) against the classifier's (columns), runs", "",
+            "Superseded round-2 rows are left out.", "",
             confusion(df).to_markdown(), "", "## Thresholds and the values their features took", "",
             threshold_lines(df)]
     return "\n".join(out) + "\n"
