@@ -14,8 +14,9 @@ Inputs:
   ``--trajectories``: the rod trajectories committed under data/ (``<study>/<point>_seed~<s>.h5``).
   Each is analysed in full with the current code.
 
-Every run is classified against the dilute reference of its α: the lowest-φ (<= 0.2) analysed
-run of the same α, else the stored round-2 run of that α (its C_e decay time and ⟨v·ê⟩).
+Every run is classified against the dilute reference of its α: all its runs at the lowest φ <= 0.2,
+analysed and stored alike, their mean C_e decay time and ⟨v·ê⟩, with the scatter between the runs
+as the error (one run: its block error).
 Output: ``<out>/thesis_states_runs.csv``, ``<out>/thesis_states.md`` (the tables).
 """
 from __future__ import annotations
@@ -101,16 +102,32 @@ def classify_all(stored, runs):
     from analysis.states import Reference, StateFeatures, StateThresholds, classify_state, decision_confidence
     from analysis.states import reference_errors, with_reference
     t = StateThresholds()
-    refs = {}
-    # references: an analysed dilute run first, else the stored one
+    # the reference of an α: every dilute run of it at hand (the lowest φ <= 0.2), analysed and
+    # stored alike, as seeds of one point: their mean, and the scatter between them as its error
+    # (one run: its block error, which does not cover the run-to-run scatter: 9.8 against 19.0
+    # l_S/v0 for the two α = 3.25 runs at φ = 0.1, block errors 0.2 and 1.5)
+    dilute = {}
     for (study, point, seed), run in sorted(runs.items()):
         alpha, phi = _grid(point)
-        if phi <= t.reference_phi_max and (alpha not in refs or refs[alpha][1] > phi):
-            refs[alpha] = (Reference.from_features(run.features, run.feature_errors, f"{study}/{point} seed {seed}"), phi)
-    for r in stored.itertuples():
-        if r.phi <= t.reference_phi_max and r.alpha not in refs:
-            refs[r.alpha] = (Reference(r.f_ce_decay_time, r.f_swim_speed, r.e_ce_decay_time, r.e_swim_speed,
-                                       f"round-2 stored features of {r.point}"), r.phi)
+        if phi <= t.reference_phi_max:
+            dilute.setdefault(alpha, []).append((phi, run.features.ce_decay_time, run.features.swim_speed,
+                                                 run.feature_errors.get("ce_decay_time", np.nan),
+                                                 run.feature_errors.get("swim_speed", np.nan), f"{study}/{point} seed {seed}"))
+    for r in stored.itertuples():      # a stored run and its rerun are two runs of the point
+        if r.phi <= t.reference_phi_max:
+            dilute.setdefault(r.alpha, []).append((r.phi, r.f_ce_decay_time, r.f_swim_speed, r.e_ce_decay_time,
+                                                   r.e_swim_speed, f"round-2 stored {r.point}"))
+    refs = {}
+    for alpha, items in dilute.items():
+        low = min(i[0] for i in items)
+        items = [i for i in items if np.isclose(i[0], low)]
+        ce, v = np.array([i[1] for i in items]), np.array([i[2] for i in items])
+        if len(items) > 1:
+            ce_err, v_err = ce.std(ddof=1) / np.sqrt(ce.size), v.std(ddof=1) / np.sqrt(v.size)
+        else:
+            ce_err, v_err = items[0][3], items[0][4]
+        refs[alpha] = (Reference(float(ce.mean()), float(v.mean()), float(ce_err), float(v_err),
+                                 " + ".join(i[5] for i in items)), low)
     names = [f.name for f in __import__("dataclasses").fields(StateFeatures)]
     rows = []
     for r in stored.to_dict("records"):
