@@ -28,21 +28,9 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-#: what the papers say about neutral rods at (alpha, phi): (state, source, how stated).
-#: Paper II (J. Chem. Phys. 155, 134904; thesis L8369-L8613) with the extended MPCD rule.
-#: E = stated explicitly, I = inferred from a general statement.
-PAPERS = {
-    (1.75, 0.10): ("disordered", "below alpha_min ~ 2 disordered at all densities (L8379-L8381)", "I"),
-    (1.75, 0.40): ("disordered", "below alpha_min ~ 2 disordered at all densities (L8379-L8381)", "I"),
-    (1.75, 0.60): ("disordered", "below alpha_min ~ 2 disordered at all densities (L8379-L8381)", "I"),
-    (1.75, 0.77): ("disordered", "below alpha_min ~ 2 disordered at all densities (L8379-L8381)", "I"),
-    (2.50, 0.40): ("dynamic swarms", "dynamic swarms with extended MPCD; with traditional MPCD the "
-                   "collision clusters stay small and dissolve (L8308-L8317, L8364)", "E"),
-    (3.25, 0.10): ("disordered", "narrow P(phi_loc), small collision groups (L8450-L8455)", "E"),
-    (3.25, 0.40): ("dynamic swarms", "bimodal P(phi_loc), clusters well below N (L8464-L8477)", "E"),
-    (3.25, 0.60): ("single swarm", "one stable swarm, P(phi_loc) peaked near 1 (L8478-L8499)", "E"),
-    (3.25, 0.77): ("jammed cluster", "jammed, not entirely stable at alpha = 3.25 (L8591-L8604)", "E"),
-}
+from studies.papers_states import PAPERS  # noqa: E402,F401  (what the papers say at each point)
+from studies.thesis_states import THRESHOLD_FEATURES  # noqa: E402
+
 
 def _grid(point):
     parts = dict(p.split("~") for p in point.split("_"))
@@ -145,8 +133,6 @@ def points_table(df):
 
 def threshold_table(df):
     from analysis import StateThresholds
-
-    from studies.thesis_states import THRESHOLD_FEATURES
     t = StateThresholds()
     done = df[df["status"] == "complete"]
     lines = ["| threshold | value | feature | measured over the runs (min / median / max) | per run (α, φ: value ± block error) |",

@@ -35,7 +35,7 @@ ROOT = os.path.dirname(HERE)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from studies.reduced_study import PAPERS  # noqa: E402
+from studies.papers_states import PAPERS  # noqa: E402
 
 #: the features each threshold of analysis.StateThresholds is compared with
 THRESHOLD_FEATURES = {
