@@ -104,8 +104,10 @@ def _random_placement(n, shape, Lx, Ly, gen, dtype, device, max_candidates):
 
 def _relax_overlaps(pos, ax, offs, Lx, Ly, contact, reach, iterations, tol):
     """Rigid-rod steepest descent on U = ½ Σ (contact − d)² over overlapping sphere pairs of
-    different rods (minimum image); returns the largest overlap left (in units of contact)."""
-    n, m = pos.shape[0], offs.numel()
+    different rods (minimum image), each rod's step its force and torque over the stiffness of
+    the overlaps it sits in; returns positions, axes and the largest overlap left (in units of
+    contact)."""
+    n = pos.shape[0]
     ia, ib = torch.triu_indices(n, n, offset=1, device=pos.device)
     worst = float("inf")
     for it in range(iterations):
