@@ -56,7 +56,7 @@ class LargestClusterMotion:
         times = np.asarray(times, dtype=np.float64)
         pos = np.asarray(positions, dtype=np.float64)[..., :2]
         labels = np.asarray(labels)
-        T = pos.shape[0]
+        T, n = pos.shape[0], pos.shape[1]
         drift, rotation = np.full(max(T - 1, 0), np.nan), np.full(max(T - 1, 0), np.nan)
         for t in range(T - 1):
             a = labels[t] == 0
@@ -84,21 +84,23 @@ class LargestClusterMotion:
                     lag = (times[t + k] - times[t]) / self.time_unit
                     a, b = labels[t] == 0, labels[t + k] == 0
                     members.append((1.0 - np.count_nonzero(a & b) / np.count_nonzero(a | b)) / lag)
-                    na, nb = neighbours[t][a], neighbours[t + k][a]
-                    union = (na | nb).sum(axis=1)
-                    keep = union > 0
-                    j = 1.0 - (na & nb).sum(axis=1)[keep] / union[keep]
+                    (ka, da), (kb, db) = neighbours[t], neighbours[t + k]
+                    shared = np.bincount(np.intersect1d(ka, kb, assume_unique=True) // n, minlength=n)
+                    union = da + db - shared
+                    keep = a & (union > 0)
+                    j = 1.0 - shared[keep] / union[keep]
                     hoods.append(j.mean() / lag if j.size else np.nan)
                 self.membership_turnover, self.turnover = np.array(members), np.array(hoods)
         return self
 
     def _neighbours(self, box, points):
-        """(N, N) boolean: centres within ``neighbour_radius`` (minimum image), no self pairs."""
+        """The neighbour pairs of one snapshot as sorted keys i·N + j (centres within
+        ``neighbour_radius``, minimum image, no self pairs) and each rod's count: sparse, so that
+        memory grows with the pairs, not with N² per snapshot."""
         n = points.shape[0]
         p3 = np.zeros((n, 3))
         p3[:, :2] = points
         p3 = box.wrap(p3)
         nl = freud.locality.AABBQuery(box, p3).query(p3, dict(r_max=self.neighbour_radius, exclude_ii=True)).toNeighborList()
-        m = np.zeros((n, n), dtype=bool)
-        m[nl.query_point_indices, nl.point_indices] = True
-        return m
+        i, j = np.asarray(nl.query_point_indices, dtype=np.int64), np.asarray(nl.point_indices, dtype=np.int64)
+        return np.unique(i * n + j), np.bincount(i, minlength=n)
