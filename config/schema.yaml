@@ -39,6 +39,12 @@ $defs:
       phi: {$ref: "#/$defs/list_of_phi"}
       chi: {$ref: "#/$defs/list_of_chi"}
       variant: {$ref: "#/$defs/list_of_variants"}
+      seeds:
+        description: "the seeds of this block's points (replaces the study's `seeds`)"
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: integer, minimum: 0}
   xyz:
     type: array
     minItems: 3

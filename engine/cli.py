@@ -333,8 +333,10 @@ def cmd_validate(args):
     threads = _threads(args.threads)
     kw = {k: getattr(args, k) for k in ("n0", "dt", "c", "probability", "cells", "steps", "seed",
                                          "device", "dtype", "shear_rate", "g", "aspect_ratio", "chi", "kind", "dz",
-                                         "length")}
+                                         "length", "radius", "B1", "ghosts")}
     kw = {k: v for k, v in kw.items() if v is not None}
+    if args.chis:
+        kw["chis"] = args.chis
     if args.compressibility:
         kw["compressibility"] = True
     if args.compile:
@@ -422,6 +424,17 @@ def _finite_float(name, positive=False):
     return conv
 
 
+def _chi_list(text):
+    import math
+    try:
+        vals = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        vals = []
+    if len(vals) < 2 or any(not math.isfinite(v) or abs(v) > 1 for v in vals):
+        raise argparse.ArgumentTypeError(f"--chis must be two or more comma-separated numbers in [-1, 1] (got {text!r})")
+    return tuple(vals)
+
+
 MAX_THREADS = 1024
 _THREADS_HELP = "torch CPU threads (default: torch's, i.e. OMP_NUM_THREADS or the cores)"
 
@@ -498,8 +511,12 @@ def build_parser():
     v.add_argument("--aspect-ratio", dest="aspect_ratio", type=_finite_float("--aspect-ratio", True),
                    help="swim: rod aspect ratio alpha")
     v.add_argument("--chi", type=_finite_float("--chi"), help="swim, multipoles: pusher/puller parameter")
-    v.add_argument("--kind", choices=["bulk", "slit"], help="multipoles: bulk box or Hele-Shaw slit")
-    v.add_argument("--dz", type=_positive_int("--dz"), help="multipoles: slit height (cells)")
+    v.add_argument("--chis", type=_chi_list, help="dipole: the chi values, comma-separated (default -1,-0.5,0,0.5,1)")
+    v.add_argument("--kind", choices=["bulk", "slit"], help="multipoles, dipole: bulk box or Hele-Shaw slit")
+    v.add_argument("--dz", type=_positive_int("--dz"), help="multipoles, dipole: slit height (cells; dipole default 6R)")
+    v.add_argument("--radius", type=_finite_float("--radius", True), help="dipole: rod sphere radius R (default 3)")
+    v.add_argument("--B1", dest="B1", type=_finite_float("--B1", True), help="swim, multipoles, dipole: squirmer B1")
+    v.add_argument("--ghosts", choices=["mirror", "thermal"], help="dipole (slit): wall ghost particles")
     v.add_argument("--seed", type=_int_range("--seed", 0, 2 ** 63 - 1), help="random seed (default: the case's)")
     v.add_argument("--device", help="cpu or cuda[:N] (default: cpu)")
     v.add_argument("--dtype", choices=["float32", "float64"], help="floating-point type (default: the case's)")

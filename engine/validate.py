@@ -391,24 +391,61 @@ def validate_multipoles(rule="at", n0=None, dt=None, c=None, probability=None, c
 DIPOLE_CHIS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 
 
+def _dipole_scene(f, kind, W, Lz, radius, aspect_ratio, chi, B1, steps, eq, seed, device, dtype, compile,
+                  ghosts):
+    rods = {"enabled": True, "count": 1, "aspect_ratio": aspect_ratio, "chi": float(chi), "B1": B1,
+            "axis": [1.0, 0.0, 0.0], "trajectory_every": 1}
+    if radius is not None:
+        rods["radius"] = float(radius)
+    boundaries = {}
+    if kind == "slit":
+        rods["confinement"] = "constraint"
+        boundaries["walls"] = {"enabled": True, **({"ghosts": ghosts} if ghosts else {})}
+    return _scene(f, (W, W, Lz), steps, eq, seed, device, dtype, compile=compile, rods=rods,
+                  boundaries=boundaries,
+                  observables={"every": 2, "flow_field": {"kind": kind, "r_max": 0.5 * W, "bins_r": 40}})
+
+
+def _dipole_modes(kind, ff, u, r_min, r_max):
+    """Force-dipole coefficient (and, in the slit, the source dipole's) of one flow-field average.
+    Bulk: u_r,2(r) = A2 r^-2 + B2 r^-4 (paper IV eq. 9 and below, thesis L9540-L9548).
+    Slit: u_r,n(r) = (A_n + B_n) r^-(n+1), so mode 2 (force dipole plus source quadrupole) ~ r^-3
+    and mode 1 (source dipole) ~ r^-2 (paper IV sec. 3.2, thesis L9577-L9584)."""
+    from analysis.multipoles import BulkMultipoles, SlitMultipoles
+    if kind == "bulk":
+        proj = BulkMultipoles(n_max=2).compute(ff["radius"], ff["angle"], np.nan_to_num(u))
+        return proj.fit(2, r_min=r_min, r_max=r_max).coefficients[0], float("nan")
+    proj = SlitMultipoles(n_max=2).compute(ff["radius"], ff["angle"], np.nan_to_num(u))
+    return (proj.fit(2, r_min=r_min, r_max=r_max).coefficients[0],
+            proj.fit(1, r_min=r_min, r_max=r_max).coefficients[0])
+
+
 def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
                     aspect_ratio=2.5, chis=DIPOLE_CHIS, B1=0.1, seed=1, device="cpu", dtype="float32",
-                    compile=False, blocks=8, **_):
-    """Force-dipole coefficient A2 of a bulk rod against the pusher/puller parameter chi (paper 4
-    fig. 1b, thesis L9545-L9566): per chi one run of `steps` in a W^3 box (W = `cells`,
-    default 40) with the rod's co-moving flow field; u_r,2(r) = 5/2 int u_r P2 sin(theta) dtheta is
-    fitted by A2 r^-2 + B2 r^-4 for r between l_S/2 + R and 0.45 W, as in the paper. The error of A2
-    is the spread over `blocks` time blocks of each run (flow fields of consecutive blocks are
-    independent once a block is longer than the flow's relaxation time).
+                    compile=False, blocks=8, kind="bulk", dz=None, radius=None, ghosts=None, **_):
+    """Force-dipole coefficient A2 of one rod against the pusher/puller parameter chi (paper 4
+    fig. 1b and fig. 2, thesis L9545-L9566 and L9569-L9604): per chi one run of `steps` in a
+    W x W x W box (`kind` = "bulk") or a W x W x dz Hele-Shaw slit (`kind` = "slit", walls normal
+    to z, the rod held in the midplane), W = `cells` (default 40), with the rod's co-moving flow
+    field. Bulk: u_r,2(r) = 5/2 int u_r P2 sin(theta) dtheta is fitted by A2 r^-2 + B2 r^-4 for r
+    between l_S/2 + R and 0.45 W, as in the paper. Slit: the height-averaged cos(2 phi) mode is
+    fitted by A2 r^-3 and the cos(phi) mode (source dipole) by A1 r^-2 over the same range; their
+    ratio |A2 / A1| is the distance beyond which the source dipole dominates (paper IV: ~8 l_S at
+    chi = -1, dz = 6R, alpha = 3.25). The error of each coefficient is the spread over `blocks`
+    time blocks of each run (flow fields of consecutive blocks are independent once a block is
+    longer than the flow's relaxation time).
     A2 must be linear in chi (the slip, and so the Stokes flow, is linear in the envelope): the
     fit A2 = a + b chi must leave a reduced chi^2 of order 1 and a quadratic term consistent with
     0; A2 changes sign with chi. `measured` is the reduced chi^2 of the linear fit, theory 1.
     The swim speed <v.e>/v0 per chi is reported too (nearly independent of chi, paper 4)."""
-    from analysis.multipoles import BulkMultipoles
     from engine.rods.geometry import RodShape
+    if kind not in ("bulk", "slit"):
+        raise ValueError(f"kind: must be bulk or slit, got {kind!r}")
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
-    shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, B1=B1)
+    shape = RodShape(aspect_ratio=aspect_ratio, n_spheres=10, B1=B1,
+                     **({"radius": float(radius)} if radius is not None else {}))
     W = int(cells or 40)
+    Lz = W if kind == "bulk" else int(dz or round(6 * shape.radius))
     steps = steps or _steps_for_time(400.0, f["dt"])
     eq = _steps_for_time(20.0, f["dt"])
     block = max(1, steps // int(blocks))
@@ -416,14 +453,12 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
     t0 = time.perf_counter()
     rows, wall, psteps = [], 0.0, 0.0
     for chi in chis:
-        rods = {"enabled": True, "count": 1, "aspect_ratio": aspect_ratio, "chi": float(chi), "B1": B1,
-                "axis": [1.0, 0.0, 0.0], "trajectory_every": 1}
-        sc = _scene(f, (W, W, W), steps, eq, seed, device, dtype, compile=compile, rods=rods,
-                    observables={"every": 2, "flow_field": {"kind": "bulk", "r_max": 0.5 * W, "bins_r": 40}})
+        sc = _dipole_scene(f, kind, W, Lz, radius, aspect_ratio, chi, B1, steps, eq, seed, device, dtype,
+                           compile, ghosts)
         sim = Simulation(sc)
         sim.run(eq, progress=PROGRESS)                                          # observers sample after equilibration
         ff = next(o for o in sim.observers if o.name == "flow_field")
-        a2 = []
+        a2, a1 = [], []
         for _b in range(int(blocks)):
             ff.arrays()                                      # moves the device sums into ff.sums
             s0, c0 = ff.sums.copy(), ff.counts.copy()
@@ -431,14 +466,20 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
             a = ff.arrays()
             with np.errstate(invalid="ignore", divide="ignore"):
                 u = np.where(ff.counts > c0, (ff.sums - s0) / np.maximum(ff.counts - c0, 1), np.nan)
-            proj = BulkMultipoles(n_max=2).compute(a["radius"], a["angle"], np.nan_to_num(u))
-            a2.append(proj.fit(2, r_min=r_min, r_max=r_max).coefficients[0])
+            c2, c1 = _dipole_modes(kind, a, u, r_min, r_max)
+            a2.append(c2)
+            a1.append(c1)
         traj = np.asarray(sim.observers[0].values)             # (T, 4, 1, 3)
         v_along = (traj[:, 2, 0, :] * traj[:, 1, 0, :]).sum(-1)
         vm, ve = block_error(v_along / (2.0 / 3.0 * B1))
-        a2 = np.asarray(a2)
-        rows.append({"chi": float(chi), "A2": float(a2.mean()), "A2_error": float(a2.std(ddof=1) / math.sqrt(len(a2))),
-                     "A2_blocks": a2.tolist(), "v_over_v0": vm, "v_error": ve})
+        a2, a1 = np.asarray(a2), np.asarray(a1)
+        row = {"chi": float(chi), "A2": float(a2.mean()), "A2_error": float(a2.std(ddof=1) / math.sqrt(len(a2))),
+               "A2_blocks": a2.tolist(), "v_over_v0": vm, "v_error": ve}
+        if kind == "slit":
+            row.update({"A1": float(a1.mean()), "A1_error": float(a1.std(ddof=1) / math.sqrt(len(a1))),
+                        "A1_blocks": a1.tolist()})
+            row["crossover_over_lS"] = float(abs(row["A2"] / row["A1"]) / shape.length)
+        rows.append(row)
         wall += sim.wall_s
         psteps += float(sim.n_fluid) * (eq + block * int(blocks))
     x = np.array([r["chi"] for r in rows])
@@ -448,8 +489,9 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
     lin = np.polyfit(x, y, 1, w=np.sqrt(w), cov="unscaled")
     chi2 = float((w * (y - np.polyval(lin[0], x)) ** 2).sum() / max(len(x) - 2, 1))
     quad = np.polyfit(x, y, 2, w=np.sqrt(w), cov="unscaled") if len(x) > 3 else None
-    out = {"case": "dipole", "rule": rule, **f, "cells": [W, W, W], "steps": block * int(blocks), "equilibration": eq,
-           "blocks": int(blocks), "aspect_ratio": aspect_ratio, "B1": B1, "seed": seed, "device": device,
+    out = {"case": "dipole", "kind": kind, "rule": rule, **f, "cells": [W, W, Lz], "steps": block * int(blocks),
+           "equilibration": eq, "blocks": int(blocks), "aspect_ratio": aspect_ratio, "radius": shape.radius,
+           "rod_length": shape.length, "B1": B1, "seed": seed, "device": device,
            "dtype": dtype, "fit_r_range": [r_min, r_max], "quantity": "reduced chi^2 of A2 = a + b chi",
            "measured": chi2, "stat_error": math.sqrt(2.0 / max(len(x) - 2, 1)), "theory": 1.0,
            "slope": float(lin[0][0]), "slope_error": float(math.sqrt(lin[1][0, 0])),

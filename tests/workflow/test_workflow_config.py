@@ -12,7 +12,8 @@ from snakemake.utils import validate
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = str(ROOT / "config" / "schema.yaml")
-CONFIGS = ["config", "ci", "reduced", "neutral", "pusher", "puller", "chi_phi", "traditional_vs_extended", "validation"]
+CONFIGS = ["config", "ci", "reduced", "reduced_random_start", "rule_check", "chi_reduced", "neutral", "pusher",
+           "puller", "chi_phi", "traditional_vs_extended", "validation"]
 
 
 def load(name):
@@ -191,3 +192,23 @@ def test_conda_env_spec_installs_this_project_with_the_pinned_torch():
     torch_pin = next(p for p in pip if p.startswith("torch"))
     assert torch_pin in (ROOT / "Makefile").read_text()
     assert "python=3.11" in spec["dependencies"]
+
+
+def test_a_blocks_seeds_replace_the_studys_seeds(tmp_path):
+    """`seeds` inside a grid block gives that block's points their own seeds; the other points
+    keep the study's. The dry run's simulate jobs are exactly those (point, seed) pairs."""
+    config = {"study": "seeds", "seeds": [1],
+              "grid": [{"alpha": [2.0], "phi": [0.3], "seeds": [1, 2, 5]}, {"alpha": [3.0], "phi": [0.3]}],
+              "scene": {"box": {"cells": [16, 16, 6]}, "boundaries": {"walls": True},
+                        "rods": {"radius": 1.0, "confinement": "constraint"}, "run": {"steps": 10}}}
+    validate(copy.deepcopy(config), SCHEMA)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                             "--directory", str(tmp_path), "--configfile", str(path), "--cores", "1", "-n"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    import re
+    runs = set(re.findall(r"output: runs/seeds/(\S+)/seed~(\d+)/trajectory\.h5", result.stdout))
+    assert runs == {("alpha~2.00_phi~0.30_chi~0.00", "1"), ("alpha~2.00_phi~0.30_chi~0.00", "2"),
+                    ("alpha~2.00_phi~0.30_chi~0.00", "5"), ("alpha~3.00_phi~0.30_chi~0.00", "1")}

@@ -47,11 +47,13 @@ def _format(key, value):
 
 
 def _grid_frame(grid):
-    """One row per grid point (strings in the fixed float format); union of block products."""
+    """One row per grid point (strings in the fixed float format); union of block products.
+    A block's own `seeds` list replaces the study's `seeds` for its points (column `seeds`)."""
     blocks = grid if isinstance(grid, list) else [grid]
     defaults = config["scene"].get("rods", {})
     rows = []
     for block in blocks:
+        seeds = tuple(block.get("seeds", config["seeds"]))
         keys = [k for k in ("alpha", "phi", "chi", "variant") if k in block]
         for values in itertools.product(*(block[k] for k in keys)):
             row = dict(zip(keys, values))
@@ -62,8 +64,9 @@ def _grid_frame(grid):
                     raise WorkflowError(
                         f"config grid.{k}: every grid block needs a non-empty list `{k}`"
                     )
-            rows.append({k: _format(k, v) for k, v in row.items()})
+            rows.append({**{k: _format(k, v) for k, v in row.items()}, "seeds": seeds})
     frame = pd.DataFrame(rows)
+    seeds = frame.pop("seeds")
     if "variant" in frame:
         if frame["variant"].isna().any():
             raise WorkflowError(
@@ -82,7 +85,7 @@ def _grid_frame(grid):
         raise WorkflowError(
             f"config grid: duplicate grid points {frame[frame.duplicated()].to_dict('records')}"
         )
-    return frame.reset_index(drop=True)
+    return frame.reset_index(drop=True), list(seeds)
 
 
 def _deep_merge(base, override):
@@ -133,7 +136,7 @@ def _check_scenes():
 
     for point in paramspace.instance_patterns:
         try:
-            Scene.from_dict(scene_for(point, config["seeds"][0]))
+            Scene.from_dict(scene_for(point, SEEDS_OF[point][0]))
         except InputError as exc:
             raise WorkflowError(f"config scene at grid point {point}: {exc}")
 
@@ -145,7 +148,8 @@ def grid_values(point):
 
 
 def run_ids():
-    return [(p, s) for p in paramspace.instance_patterns for s in config["seeds"]]
+    """(point, seed) of every run: each point with its block's seeds."""
+    return [(p, s) for p in paramspace.instance_patterns for s in SEEDS_OF[p]]
 
 
 def all_targets():
@@ -217,13 +221,16 @@ if not HAS_GRID and not config["validation"]["cases"]:
         "config: give `grid` (a study) or `validation.cases` (validation runs); both are missing"
     )
 if HAS_GRID:
+    _frame, _seeds = _grid_frame(config["grid"])
     paramspace = Paramspace(
-        _grid_frame(config["grid"]),
+        _frame,
         filename_params="*",
         param_sep="~",
         filename_sep="_",
         single_wildcard="point",
     )
+    #: the seeds of each grid point (its block's `seeds`, else the study's)
+    SEEDS_OF = dict(zip(paramspace.instance_patterns, _seeds))
     _check_scenes()
 
 
