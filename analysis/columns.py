@@ -69,7 +69,9 @@ SCENE_UNITS = {"fluid.dt": "t0", "fluid.n0": "a0^-3", "fluid.kT": "kBT", "fluid.
 PROVENANCE = {"version": "package version", "commit": "git commit of the engine's checkout",
               "dirty": "the checkout had uncommitted changes", "scene_hash": "SHA-256 (16 hex) of the canonical scene",
               "seed": "random seed", "device": "torch device", "dtype": "floating-point type", "torch": "torch version",
-              "wall_s": "simulation wall time", "particle_steps_per_s": "fluid particle-steps per second",
+              "wall_s": "simulation wall time (counts pauses such as SIGSTOP)",
+              "core_hours": "CPU time of the run's processes, summed over its segments (a pause does not count)",
+              "segments": "processes that ran the run (a resume starts a new one)", "particle_steps_per_s": "fluid particle-steps per second",
               "threads": "torch CPU threads", "steps": "MPCD steps the run took (equilibration + production)"}
 TARGET = {"observable": ("observable of run.target_error", ""), "value": ("its mean over the production run", ""),
           "error": ("its block error (autocorrelation floor) at the end", ""),
@@ -98,7 +100,7 @@ def describe(name: str):
         return meaning, unit, "the config's grid"
     if name.startswith("provenance."):
         key = name[len("provenance."):]
-        unit = {"wall_s": "s", "particle_steps_per_s": "s^-1"}.get(key, "")
+        unit = {"wall_s": "s", "core_hours": "h", "segments": "1", "particle_steps_per_s": "s^-1"}.get(key, "")
         return PROVENANCE.get(key), unit, META
     if name.startswith("target_error."):
         meaning, unit = TARGET.get(name[len("target_error."):], (None, ""))

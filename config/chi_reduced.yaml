@@ -8,12 +8,15 @@ study: chi_reduced
 grid:     # most diagnostic first; a block's `seeds` replaces the study's
   # pushers dense at alpha 1.75 (turbulence, paper IV sec. 3.3), in the smallest box that resolves it
   - {alpha: [1.75], phi: [0.6, 0.77], chi: [-1.0], seeds: [1, 2]}
+  # its dilute reference (the classifier measures a big cluster's mobility against the free rods
+  # of the same alpha, chi and rule, docs/states.md)
+  - {alpha: [1.75], phi: [0.2], chi: [-1.0]}
   # the turbulent state of paper IV fig. 4 (alpha 3.25, phi 0.6, chi -1)
   - {alpha: [3.25], phi: [0.6], chi: [-1.0], seeds: [1, 2]}
   # the neutral study's disagreement (dynamic cluster against single swarm) in a 10 l_S box
   - {alpha: [3.25], phi: [0.6], chi: [0.0]}
   # the chi-phi plane at alpha 3.25 (paper IV fig. 9a), where a state changes with chi
-  - {alpha: [3.25], phi: [0.2], chi: [-1.0, 0.25, 1.0]}
+  - {alpha: [3.25], phi: [0.2], chi: [-1.0, 0.0, 0.25, 1.0]}   # also the references of chi -1, 0, +1
   - {alpha: [3.25], phi: [0.4], chi: [-1.0, -0.5, -0.25]}
   - {alpha: [3.25], phi: [0.77], chi: [-1.0, 1.0]}
   # pullers at alpha 2.5 (paper IV fig. 7): swarming when dilute, dynamic cluster when dense

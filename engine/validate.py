@@ -410,7 +410,7 @@ def _dipole_modes(kind, ff, u, r_min, r_max):
     """Force-dipole coefficient (and, in the slit, the source dipole's) of one flow-field average.
     Bulk: u_r,2(r) = A2 r^-2 + B2 r^-4 (paper IV eq. 9 and below, thesis L9540-L9548).
     Slit: u_r,n(r) = (A_n + B_n) r^-(n+1), so mode 2 (force dipole plus source quadrupole) ~ r^-3
-    and mode 1 (source dipole) ~ r^-2 (paper IV sec. 3.2, thesis L9577-L9584)."""
+    and mode 1 (source dipole) ~ r^-2 (paper IV sec. 3.2, thesis L9589-L9596)."""
     from analysis.multipoles import BulkMultipoles, SlitMultipoles
     if kind == "bulk":
         proj = BulkMultipoles(n_max=2).compute(ff["radius"], ff["angle"], np.nan_to_num(u))
@@ -424,7 +424,7 @@ def validate_dipole(rule="at", n0=None, dt=None, c=None, probability=None, cells
                     aspect_ratio=2.5, chis=DIPOLE_CHIS, B1=0.1, seed=1, device="cpu", dtype="float32",
                     compile=False, blocks=8, kind="bulk", dz=None, radius=None, ghosts=None, **_):
     """Force-dipole coefficient A2 of one rod against the pusher/puller parameter chi (paper 4
-    fig. 1b and fig. 2, thesis L9545-L9566 and L9569-L9604): per chi one run of `steps` in a
+    fig. 1b and fig. 2, thesis L9545-L9569 and L9570-L9645): per chi one run of `steps` in a
     W x W x W box (`kind` = "bulk") or a W x W x dz Hele-Shaw slit (`kind` = "slit", walls normal
     to z, the rod held in the midplane), W = `cells` (default 40), with the rod's co-moving flow
     field. Bulk: u_r,2(r) = 5/2 int u_r P2 sin(theta) dtheta is fitted by A2 r^-2 + B2 r^-4 for r

@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import shutil
+import time
 
 import h5py
 import numpy as np
@@ -146,6 +147,18 @@ class RunDirectory:
                 self.meta["swimmer_numbers"] = sim.swimmer_numbers
         self.meta["status"] = "running"
         self.meta["updated"] = _now()
+        # cost: one entry per process that ran the run (a segment), with its CPU time (process time,
+        # which a SIGSTOP pause does not count) and wall time; `cpu_s` is their sum
+        self._cpu0, self._wall0 = time.process_time(), time.perf_counter()
+        # the segments travel in the checkpoint too: a retry whose run.json was removed (Snakemake
+        # removes a failed job's outputs) keeps the cost of the segments before it
+        kept = list(getattr(sim, "segments", None) or [])
+        if len(kept) > len(self.meta.get("segments") or []):
+            self.meta["segments"] = kept
+        self.meta.setdefault("segments", []).append({"started": _now(), "from_step": sim.step_count,
+                                                     "to_step": sim.step_count, "cpu_s": 0.0, "wall_s": 0.0})
+        sim.segments = self.meta["segments"]
+        self._cost()
         mode = "a" if resume and os.path.exists(self.h5_path) else "w"
         try:
             h5 = h5py.File(self.h5_path, mode)
@@ -235,7 +248,19 @@ class RunDirectory:
             h5.flush()
         self.meta["updated"] = _now()
         self.meta["step"] = sim.step_count
+        self._cost(sim)
         atomic_write_json(self.meta_path, self.meta)
+
+    def _cost(self, sim=None):
+        """The current segment's CPU and wall time so far, and the run's total CPU time."""
+        segs = self.meta.get("segments") or []
+        if segs and hasattr(self, "_cpu0"):
+            segs[-1]["cpu_s"] = time.process_time() - self._cpu0
+            segs[-1]["wall_s"] = time.perf_counter() - self._wall0
+            if sim is not None:
+                segs[-1]["to_step"] = sim.step_count
+        self.meta["cpu_s"] = float(sum(s.get("cpu_s", 0.0) for s in segs))
+        self.meta["core_hours"] = self.meta["cpu_s"] / 3600.0
 
     @staticmethod
     def _append_rods(h5, o, dt):
@@ -283,6 +308,7 @@ class RunDirectory:
                             del g[name]
                         g.create_dataset(name, data=arr)
             h5["h5md"].attrs["complete"] = status == "complete"
+        self._cost(sim)
         self.meta.update({"status": status, "finished": _now(), "step": sim.step_count,
                           "wall_s": sim.wall_s, "n_particles": sim.n_fluid,
                           "particle_steps_per_s": (sim.n_fluid * sim.step_count / sim.wall_s) if sim.wall_s else None,

@@ -81,6 +81,7 @@ class Simulation:
         self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
         self._inv_L = 1.0 / self._L
         self.wall_s = 0.0
+        self.segments = []          # cost per process that ran this run (engine.core.run_directory)
         self.rods = None
         if scene.rods.enabled:
             self._setup_rods()
@@ -381,7 +382,7 @@ class Simulation:
                 "le_momentum": self.le_momentum, "generator": self.gen.get_state(),
                 "counter_rng": None if self.ws.counter_rng is None else self.ws.counter_rng.state(),
                 "observers": [o.state() for o in self.observers], "scene": self.scene.to_dict(),
-                "wall_s": self.wall_s, "compiled": self.compiled, "md_compiled": self.md_compiled,
+                "wall_s": self.wall_s, "segments": [dict(s) for s in self.segments], "compiled": self.compiled, "md_compiled": self.md_compiled,
                 "wall_flow": None if self.wall_flow is None else self.wall_flow.cpu().clone(),
                 "rods": None if self.rods is None else {
                     k: getattr(self.rods, k).cpu().clone() for k in ("position", "axis", "momentum", "angular_momentum")}}
@@ -399,6 +400,7 @@ class Simulation:
         if self.ws.counter_rng is not None and st.get("counter_rng") is not None:
             self.ws.counter_rng.load_state(st["counter_rng"])
         self.wall_s = float(st.get("wall_s", 0.0))
+        self.segments = [dict(s) for s in st.get("segments", [])]
         wf = st.get("wall_flow")
         self.wall_flow = None if wf is None else wf.to(self.device, self.dtype)
         for o, s in zip(self.observers, st["observers"]):

@@ -169,6 +169,13 @@ def test_sigterm_mid_step_checkpoints_that_step_and_resume_auto_continues(tmp_pa
     os.remove(tmp_path / "part" / "trajectory.h5")
     os.remove(tmp_path / "part" / "run.json")
     assert main(["run", str(p), "--out", str(tmp_path / "part"), "--resume", "auto", "--quiet"]) == 0
+    # the cost of both processes is kept, though run.json was removed: the checkpoint carries it
+    meta = json.loads((tmp_path / "part" / "run.json").read_text())
+    segs = meta["segments"]
+    assert [(s["from_step"], s["to_step"]) for s in segs] == [(0, 38), (38, 60)]
+    assert all(s["cpu_s"] > 0 and s["wall_s"] > 0 for s in segs)
+    assert meta["cpu_s"] == pytest.approx(sum(s["cpu_s"] for s in segs))
+    assert meta["core_hours"] == pytest.approx(meta["cpu_s"] / 3600)
     a = checkpoint.load(tmp_path / "full" / "checkpoint.pt")
     b = checkpoint.load(tmp_path / "part" / "checkpoint.pt")
     assert a["step"] == b["step"] == 60

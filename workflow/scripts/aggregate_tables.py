@@ -68,7 +68,7 @@ columns = dictionary(list(dict.fromkeys(list(runs.columns) + list(points.columns
 columns.to_csv(snakemake.output.columns_csv, index=False)
 KEY = [c for c in ["point", "seed", *grid_columns, "n_rods", "state", "confidence", "undecided_reason",
                    "swim_speed", "swim_speed_err", "largest_cluster_fraction", "phi_loc_std",
-                   "provenance.commit", "provenance.scene_hash", "provenance.wall_s"] if c in runs.columns]
+                   "provenance.commit", "provenance.scene_hash", "provenance.wall_s", "provenance.core_hours"] if c in runs.columns]
 
 
 def _html(table, title):

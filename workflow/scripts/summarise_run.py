@@ -22,6 +22,8 @@ import json  # noqa: E402
 with open(os.path.join(os.path.dirname(snakemake.input.trajectory), "run.json")) as fh:
     meta = json.load(fh)
 row["provenance.wall_s"] = meta.get("wall_s")
+row["provenance.core_hours"] = meta.get("core_hours")
+row["provenance.segments"] = len(meta.get("segments") or [])
 row["provenance.particle_steps_per_s"] = meta.get("particle_steps_per_s")
 row["provenance.threads"] = meta.get("threads")
 row["provenance.steps"] = meta.get("step")
