@@ -232,6 +232,7 @@ class RunAnalysis:
             self.orientational_correlation = ee
             self.spectrum = spectrum
             self.orientational_autocorrelation = ce
+            self.cv_zero_crossings = list(zeros)       # significant sign changes of C̃_v, in l_S
         return features
 
     def _zero_crossings(self, idx) -> list:
