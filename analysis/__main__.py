@@ -2,6 +2,7 @@
 
     python -m analysis summarise RUN.h5 [RUN.h5 ...] --out results/tables/NAME [--start N] [--reference DILUTE.h5]
     python -m analysis synthetic        # classify the synthetic state trajectories
+    python -m analysis export RUN.h5 --to rods.gsd|rods.h5md   # for OVITO / MDAnalysis (analysis.export)
 
 Bad input is one line on stderr naming the file and dataset, exit code 2.
 """
@@ -24,7 +25,25 @@ def main(argv=None) -> int:
     s.add_argument("--reference", help="a dilute run of the same α: the free rods that a big cluster's mobility "
                                        "is measured against (default: the runs given with φ <= 0.2)")
     sub.add_parser("synthetic", help="classify one synthetic trajectory per state, print the features")
+    e = sub.add_parser("export", help="the rods for OVITO (.gsd) or MDAnalysis (.h5md)")
+    e.add_argument("trajectory")
+    e.add_argument("--to", required=True, help="output file: .gsd (OVITO, HOOMD-blue) or .h5md (MDAnalysis, pyh5md)")
     args = parser.parse_args(argv)
+    if args.command == "export":
+        from .export import export
+        try:
+            out = export(args.trajectory, args.to)
+        except TrajectoryError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except ImportError as exc:
+            print(f"error: --to {args.to}: needs the package {exc.name!r} (pip install {exc.name})", file=sys.stderr)
+            return 2
+        print(f"wrote {out}")
+        return 0
     if args.command == "synthetic":
         from .synthetic import main as synthetic_main
         synthetic_main()

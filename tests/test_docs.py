@@ -6,6 +6,7 @@ import re
 import shlex
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -21,7 +22,8 @@ def blocks(kind):
     for page in PAGES:
         text = page.read_text()
         for i, m in enumerate(re.finditer(rf"```{kind}\n(.*?)```", text, re.S)):
-            out.append(pytest.param(m.group(1), id=f"{page.relative_to(ROOT)}#{kind}{i}"))
+            # a block inside a list item is indented with it
+            out.append(pytest.param(textwrap.dedent(m.group(1)), id=f"{page.relative_to(ROOT)}#{kind}{i}"))
     return out
 
 
