@@ -158,6 +158,8 @@ def _run(args, stopped):
             raise InputError("--out", f"a directory without a complete run ({rd.path} holds one; "
                                       f"--force overwrites it, --resume extends it)")
         from engine.core.plan import compile_plan
+        from engine.core.simulation import resolve_device
+        resolve_device(scene.run.device, "--device" if args.device else "run.device")
         need = compile_plan(scene).memory_bytes()
         have = _available_memory(scene.run.device)
         if have is not None and need > have:

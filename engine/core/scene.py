@@ -286,6 +286,7 @@ COMPILE_AUTO_STEPS = 30000
 COMPILE_MD_AUTO_STEPS = 2000
 MAX_THERMAL_PATH = 2.0  # cells a thermal particle may cross per step (dt sqrt(kT/m)); stable runs measured to 1
 MAX_SHEAR_RATE = 1.0    # Lees-Edwards: shear velocity across one cell, in units of the thermal speed
+MAX_BODY_KICK = 0.1     # body force: velocity kick per step g dt, in units of the thermal speed
 SORT_TRAVEL = 2.0       # cells a thermal particle crosses between two reorderings (run.sort_every = auto)
 
 
@@ -434,6 +435,20 @@ class Scene:
             raise InputError("boundaries.lees_edwards.shear_rate", f"at most {MAX_SHEAR_RATE * thermal:g} in magnitude "
                              f"(the shear velocity across one cell would exceed {MAX_SHEAR_RATE:g} x the thermal "
                              f"speed; validation runs use 0.00625)", self.boundaries.lees_edwards.shear_rate)
+        kick = math.sqrt(sum(float(g) ** 2 for g in self.boundaries.body_force.g)) * f.dt
+        if self.boundaries.body_force.kind != "none" and kick > MAX_BODY_KICK * thermal:
+            raise InputError("boundaries.body_force.g", f"at most {MAX_BODY_KICK * thermal / f.dt:g} in magnitude at "
+                             f"dt = {f.dt:g} (the kick per step g dt would exceed {MAX_BODY_KICK:g} x the thermal "
+                             f"speed and heat the fluid faster than a collision thermalises it; the validation "
+                             f"flows use g dt < 10^-3)", self.boundaries.body_force.g)
+        if self.rods.enabled:
+            from engine.core.plan import n_rods
+            Lx, Ly, Lz = self.box.cells
+            filled = n_rods(self) * self.rods.shape().volume / float(Lx * Ly * Lz)
+            if filled >= 1.0 or (self.n_particles < 1 and filled > 0.5):
+                field, value = ("rods.count", self.rods.count) if self.rods.count else ("rods.phi", self.rods.phi)
+                raise InputError(field, f"small enough to leave room for the fluid ({n_rods(self)} rods fill "
+                                        f"{filled:.0%} of the box volume)", value)
         if self.n_particles < 1:
             raise InputError("fluid.n0", f"large enough for at least one fluid particle in the box "
                              f"(n0 = {f.n0:g} in {self.box.cells} cells gives none)", f.n0)

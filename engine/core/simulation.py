@@ -29,9 +29,23 @@ from engine.core.plan import compile_plan
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
-def resolve_device(name: str) -> torch.device:
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise InputError("run.device", "cpu here (no CUDA device is available)", name)
+def resolve_device(name: str, field: str = "run.device") -> torch.device:
+    """The torch device of a scene's ``run.device``, refused with one line (naming ``field``)
+    before anything is allocated when this torch build or this machine does not have it."""
+    name = str(name)
+    if name == "cpu":
+        return torch.device("cpu")
+    if not (name == "cuda" or (name.startswith("cuda:") and name[5:].isdigit())):
+        raise InputError(field, "cpu, cuda or cuda:N (N a device index)", name)
+    if not torch.backends.cuda.is_built():
+        raise InputError(field, "cpu with this torch build, which has no CUDA (install a CUDA build of torch "
+                                "for a GPU)", name)
+    n = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    if n == 0:
+        raise InputError(field, "cpu here (this machine has no usable CUDA device)", name)
+    index = int(name[5:]) if ":" in name else 0
+    if index >= n:
+        raise InputError(field, f"cpu or cuda:0 … cuda:{n - 1} (this machine has {n} CUDA device(s))", name)
     return torch.device(name)
 
 

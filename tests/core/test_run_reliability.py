@@ -150,6 +150,12 @@ def test_bad_output_paths_and_options(tmp_path, capsys):
     (b"box: {cells: [8, 8, a]}\n", "box.cells[2]"), (b"box: {cells: [8, 8, null]}\n", "box.cells[2]"),
     (b"run: {seed: 1180591620717411303424}\n", "run.seed"), (b"fluid: {n0: 0.0001}\nbox: {cells: [4, 4, 4]}\n", "fluid.n0"),
     (b"fluid: {dt: 1000000.0}\n", "fluid.dt"), (b"boundaries: {lees_edwards: {shear_rate: 1.0e6}}\n", "shear_rate"),
+    # a body force whose kick per step is 5 thermal speeds: refused before the run (the health
+    # check would stop it at step 40)
+    (b"boundaries: {body_force: {kind: uniform, g: [50.0, 0, 0]}}\n", "boundaries.body_force.g: must be at most 1 in"),
+    # rods that leave no room for the fluid: blamed on the rods, not on fluid.n0
+    (b"box: {cells: [20, 20, 3]}\nboundaries: {walls: true}\nrods: {enabled: true, count: 200, radius: 1.5, "
+     b"aspect_ratio: 2, confinement: constraint}\n", "rods.count: must be small enough to leave room for the fluid"),
 ])
 def test_bad_scene_files_are_one_line(tmp_path, capsys, content, needle):
     p = tmp_path / "bad.yaml"
@@ -199,3 +205,29 @@ def test_sigint_during_start_up_is_one_line(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert rc == 128 + signal.SIGINT and len(err.splitlines()) == 1 and "SIGINT" in err
     assert signal.getsignal(signal.SIGINT) is before          # the handler of the caller is back
+
+
+@pytest.mark.parametrize("built, count, device, needle", [
+    (False, 0, "cuda", "run.device: must be cpu with this torch build, which has no CUDA"),
+    (True, 0, "cuda", "run.device: must be cpu here (this machine has no usable CUDA device)"),
+    (True, 2, "cuda:2", "run.device: must be cpu or cuda:0 … cuda:1 (this machine has 2 CUDA device(s))"),
+    (True, 2, "cuda:x", "run.device: must be cpu, cuda or cuda:N"),
+])
+def test_a_device_the_machine_lacks_is_one_line_before_anything_is_allocated(tmp_path, capsys, monkeypatch,
+                                                                             built, count, device, needle):
+    """run.device of a scene file (and --device, named as such) that this torch build or this
+    machine does not have: one line, exit 2, no run directory written. The build and the device
+    count are patched so that every branch runs on any machine."""
+    import torch
+    monkeypatch.setattr(torch.backends.cuda, "is_built", lambda: built)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: count > 0)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: count)
+    out = tmp_path / "r"
+    _one_line_exit_2(capsys, ["run", str(_scene(tmp_path, device=device)), "--out", str(out), "--quiet"], needle)
+    assert not (out / "run.json").exists()
+    _one_line_exit_2(capsys, ["run", str(_scene(tmp_path)), "--out", str(out), "--device", device, "--quiet"],
+                     needle.replace("run.device", "--device"))
+    from engine import Scene, Simulation
+    from engine.core.errors import InputError
+    with pytest.raises(InputError, match="run.device"):
+        Simulation(Scene.from_dict({**SCENE, "run": {**SCENE["run"], "device": device}}))
