@@ -56,6 +56,13 @@ class Observer:
     def buffer_bytes(self, M, C, itemsize) -> dict:
         return {}
 
+    def sample_bytes(self, samples: int, scene) -> dict:
+        """The samples the run keeps in memory until it ends (a list of Python floats per
+        sample: 32 bytes a value)."""
+        if not self.columns or samples <= 0:
+            return {}
+        return {f"{self.name} samples in memory ({samples} x {len(self.columns)})": 32 * samples * len(self.columns)}
+
 
 class Temperature(Observer):
     """kBT from velocities relative to the cell mean: m sum|v - u_xi|^2 / (3 sum(n_xi - 1)),
@@ -176,10 +183,10 @@ class Profile(Observer):
         k = torch.floor(x * (self.bins / self.L)).to(torch.int64).clamp_(0, self.bins - 1)
         cnt = torch.bincount(k, minlength=self.bins).to(torch.float64)
         if self.spec.quantity == "density":
-            return (cnt / self.bin_volume).tolist()
+            return (cnt / self.bin_volume).cpu().numpy().copy()   # a compact copy: kept until the run ends
         comp = "xyz".index(self.spec.quantity[1])
         s = torch.zeros(self.bins, dtype=torch.float64, device=x.device).index_add_(0, k, sim.v_fluid[comp].double())
-        return (s / cnt.clamp(min=1)).tolist()
+        return (s / cnt.clamp(min=1)).cpu().numpy().copy()
 
     def centres(self):
         return (np.arange(self.bins) + 0.5) * self.L / self.bins
@@ -192,7 +199,10 @@ class Profile(Observer):
         return {self.name: np.asarray(m).tolist(), self.name + "_err": np.asarray(e).tolist()}
 
     def buffer_bytes(self, M, C, itemsize):
-        return {f"{self.name} bin index (M)": 8 * M}
+        return {f"{self.name} bin index (M)": 8 * M, f"{self.name} bin sums (2, bins) float64": 16 * self.bins}
+
+    def sample_bytes(self, samples, scene):
+        return {f"{self.name} samples in memory ({samples} x {self.bins}) float64": 8 * samples * self.bins}
 
 
 class Field(Observer):
@@ -271,9 +281,14 @@ class RodTrajectory(Observer):
         super().__init__()
         self.every = every
 
+    def sample_bytes(self, samples, scene):
+        from engine.core.plan import n_rods
+        n = n_rods(scene)
+        return {f"rod snapshots in memory ({samples} x 4 x {n} x 3) float64": samples * 4 * n * 3 * 8}
+
     def measure(self, sim, pre=None):
         st = sim.rods
-        return torch.stack((st.position, st.axis, st.velocity, st.angular_velocity)).double().cpu().numpy()
+        return torch.stack((st.position, st.axis, st.velocity, st.angular_velocity)).double().cpu().numpy().copy()
 
     def summary(self):
         return {}
@@ -299,6 +314,9 @@ class FlowField(Observer):
         self.counts = np.zeros((self.n_r, self.n_a))
         self.n = 0
         self._dev_sums = self._dev_counts = None
+
+    def buffer_bytes(self, M, C, itemsize):
+        return {"flow-field sums and counts (4, bins) float64": 4 * 8 * (self.n_r * self.n_a + 1)}
 
     def measure(self, sim, pre=None):
         # one fused pass over the fluid (kernels.flow_field_bins), sums on the run's device
@@ -409,7 +427,9 @@ class Measure(Operation):
         self.index, self.last = index, last
         self.name = f"measure_{observer.name}"
         self._what = (observer.__doc__ or "").strip().split("\n")[0]
-        self._buffers = observer.buffer_bytes(sizes.M, sizes.C, sizes.isz)
+        self._buffers = dict(observer.buffer_bytes(sizes.M, sizes.C, sizes.isz))
+        every = observer.every or scene.observables.every
+        self._buffers.update(observer.sample_bytes(scene.run.steps // max(int(every), 1) + 1, scene))
 
     def what(self):
         return self._what

@@ -21,13 +21,16 @@ class Plan:
     n_cells: int
     dtype: str
     compilation: str = ""      # what torch.compile builds for this run (`compilation`)
+    temporaries: int = 0       # bytes of the step's short-lived tensors (TEMPORARY_ARRAYS)
 
     @property
     def names(self):
         return [op.name for op in self.ops]
 
     def memory_bytes(self) -> int:
-        return sum(sum(op.buffers().values()) for op in self.ops)
+        """Every buffer of the plan's operations (the observers' samples kept in memory
+        included) plus the step's temporaries."""
+        return sum(sum(op.buffers().values()) for op in self.ops) + self.temporaries
 
     def buffer_names(self):
         return [b for op in self.ops for b in op.buffers()]
@@ -43,6 +46,8 @@ class Plan:
             lines.append(f"{i:2d}. {op.name:<28s} {op.what()} ({op.when()}){mtxt}")
             for b, nbytes in buffers.items():
                 lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB")
+        if self.temporaries:
+            lines.append(f"    step temporaries ({TEMPORARY_ARRAYS} arrays of (3, N+G)): {self.temporaries / 2**20:.1f} MiB")
         if self.compilation:
             lines.append(f"compilation: {self.compilation}")
         lines.append(f"memory estimate: {self.memory_bytes() / 2**20:.1f} MiB")
@@ -53,7 +58,15 @@ class Plan:
                                for o in self.ops],
                 "n_particles": self.n_particles, "n_ghost_max": self.n_ghost_max,
                 "n_cells": self.n_cells, "dtype": self.dtype, "memory_bytes": self.memory_bytes(),
+                "temporaries_bytes": self.temporaries,
                 "compilation": self.compilation}
+
+
+#: the step's short-lived tensors (gathers, relative velocities, random draws of the torch ops
+#: between the buffers), as a number of (3, N+G) arrays of the run's dtype: the measured peak
+#: memory of eager SRD, AT, AT+a, extended and a slit with rods, less the buffers, is 6-11 such
+#: arrays (docs/reliability.md; tests/core/test_memory_estimate.py holds the estimate to the peak)
+TEMPORARY_ARRAYS = 8
 
 
 def n_rods(scene) -> int:
@@ -149,4 +162,4 @@ def compile_plan(scene) -> Plan:
     if scene.sort_interval():
         ops.append(SortByCell(scene, sizes))
     return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=sizes.C, dtype=scene.run.dtype,
-                compilation=compilation(scene))
+                compilation=compilation(scene), temporaries=TEMPORARY_ARRAYS * 3 * sizes.M * sizes.isz)
