@@ -31,10 +31,12 @@ def test_periodic_at_plan_is_minimal():
     assert plan.names == ["stream_periodic", "grid_shift", "bin_cells", "collide_at", "sort_by_cell"]
     for w in WALL_WORDS + INERTIA_WORDS + OBS_WORDS + ("lees", "force"):
         assert w not in names and w not in bufs, w
-    # memory: particle state + binning + AT scratch + sorting, nothing else
+    # memory: particle state + binning + AT scratch + sorting + the step's temporaries, nothing else
+    from engine.core.plan import TEMPORARY_ARRAYS
     N, C = plan.n_particles, plan.n_cells
     expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 4 * C) + (3 * N * 4 + 3 * C * 4) + (16 * N + 3 * N * 4)
-    assert plan.memory_bytes() == expected
+    assert plan.temporaries == TEMPORARY_ARRAYS * 3 * N * 4
+    assert plan.memory_bytes() == expected + plan.temporaries
 
 
 @pytest.mark.parametrize("scene,present,absent", [
