@@ -8,7 +8,7 @@ scene:
   box: {cells: [32, 32, 6]}
   boundaries: {walls: true}
   fluid: {rule: at, n0: 3, dt: 0.1}
-  rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 24}
+  rods: {radius: 1.5, B1: 0.1, confinement: constraint, trajectory_every: 20}   # 12 snapshots, 11 analysed (>= 10: decidable)
   run: {steps: 240}
 segment_steps: 150       # each run as two chained jobs (150 + 90 steps), as on a cluster
 analysis: {start: 1, blocks: 3}

@@ -378,6 +378,9 @@ def test_bench_leaves_out_the_steps_in_which_torch_compile_built_a_graph(monkeyp
     built = {"n": 0}
     monkeypatch.setattr(B, "compiled_graphs", lambda: built["n"])
 
+    clock = {"t": 0.0}                 # a fake clock: a step takes 1 ms, a step that builds a graph 1 s
+    monkeypatch.setattr(B.time, "perf_counter", lambda: clock["t"])
+
     class FakeSim:
         device = types.SimpleNamespace(type="cpu")
 
@@ -388,17 +391,20 @@ def test_bench_leaves_out_the_steps_in_which_torch_compile_built_a_graph(monkeyp
             self.steps += 1
             if self.steps in self.late:              # a graph built in this step, which takes long
                 built["n"] += 1
-                time.sleep(0.05)
+                clock["t"] += 1.0
+            else:
+                clock["t"] += 0.001
 
         def step_timed(self, t):
-            t0 = time.perf_counter()
+            t0 = B.time.perf_counter()
             self.step()
-            t["op"] = t.get("op", 0.0) + time.perf_counter() - t0
+            t["op"] = t.get("op", 0.0) + B.time.perf_counter() - t0
 
     sim = FakeSim({3, 7})
     wall, timings, kept, left_out = B.timed_steps(sim, 10, breakdown=True)
     assert (kept, left_out, sim.steps) == (10, 2, 12)
-    assert wall < 0.04 and timings["op"] <= wall          # the two slow steps are not in the figure
+    # the two slow steps are not in the figure: exactly ten 1-ms steps
+    assert wall == pytest.approx(0.010) and timings["op"] == pytest.approx(0.010)
     sim = FakeSim(set(range(1, 100)))                       # compiling every step: gives up, says so
     assert B.timed_steps(sim, 10)[2:] == (0, 30)
 

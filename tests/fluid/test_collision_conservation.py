@@ -29,11 +29,15 @@ def _cell_sums(sim, v):
     return mom, ang, energy
 
 
-def _sums_around_collision(sim):
-    """Per-cell (momentum, angular momentum, energy) just before and just after the collision."""
+def _sums_around_collision(sim, velocities=None):
+    """Per-cell (momentum, angular momentum, energy) just before and just after the collision;
+    with a list ``velocities``, the velocities before and after are appended to it."""
     collide = _prepare(sim)
     before = _cell_sums(sim, sim.v_all)
+    v0 = sim.v_all.clone()
     collide()
+    if velocities is not None:
+        velocities += [v0, sim.v_all.clone()]
     return before, _cell_sums(sim, sim.v_all)
 
 
@@ -49,10 +53,22 @@ def scene_for(make_scene, rule, **kw):
 def test_cell_momentum_conserved(make_scene, rule):
     sim = Simulation(scene_for(make_scene, rule))
     sim.run(3)
-    (m0, _, _), (m1, _, _) = _sums_around_collision(sim)
+    v = []
+    (m0, _, _), (m1, _, _) = _sums_around_collision(sim, v)
     assert torch.allclose(m0, m1, rtol=0, atol=1e-11 * float(m0.abs().max()) + 1e-12)
-    # and the velocities did change
-    assert sim.v_fluid.abs().sum() > 0
+    # and the collision did something: a rule that leaves the velocities as they are conserves
+    # momentum too, so the velocities must change by a thermal amount (sqrt(kT/m) = 1 here) in
+    # a good part of the particles (the extended rule collides ~40 % of the cells at c = 0.5;
+    # the others all of them)
+    assert _collided(*v)
+    # the negative control: the same check on a collision that does nothing
+    assert not _collided(v[0], v[0].clone())
+
+
+def _collided(v0, v1):
+    dv = (v1 - v0).norm(dim=0)
+    moved = dv > 0.05
+    return bool(moved.double().mean() > 0.3) and bool(moved.any() and dv[moved].mean() > 0.3)
 
 
 @pytest.mark.parametrize("rule,conserves", [("at_a", True), ("extended", True), ("at", False), ("srd", False)])

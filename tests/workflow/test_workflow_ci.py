@@ -45,8 +45,16 @@ def test_run_table_has_one_row_per_run_with_a_state(ci_run):
     assert runs["state"].isin(STATES).all() and runs["state_reason"].str.len().gt(0).all()
     undecided = runs["state"] == UNDECIDED
     assert runs.loc[undecided, "undecided_reason"].str.len().gt(0).all()
+    # what config/ci.yaml is known to produce: 240 steps from the start leave the rods' velocities
+    # correlated beyond l_S by the start (C̃_v [l_S, 2 l_S] 0.05-0.13 on the EPYC VM), in boxes of
+    # 10 and 20 rods where no cluster of >= 10 rods moves: the transition from disordered to swarms
+    # (undecided, L8455-L8463), or disordered where the noise puts C̃_v below 0.05. The features
+    # are measured, not missing: no run is undecided for want of snapshots or of a measure.
+    assert runs["state"].isin(["disordered", UNDECIDED]).all()
+    assert runs.loc[undecided, "undecided_reason"].str.contains("the transition from disordered to swarms").all()
+    assert runs["feature_cv_beyond_ls"].notna().all() and runs["n_snapshots"].ge(10).all()
     assert sorted(runs["grid.phi"].unique()) == [0.2, 0.4] and sorted(runs["seed"].unique()) == [1, 2]
-    assert runs["n_rods"].gt(0).all() and runs["n_snapshots"].ge(5).all()
+    assert runs["n_rods"].gt(0).all()
     csv = pd.read_csv(ci_run / "results/tables/ci_runs.csv")
     assert list(csv["state"]) == list(runs["state"])
 
@@ -94,8 +102,11 @@ def test_runs_in_chained_segments_are_complete(ci_run):
         assert (run / "segment~1.done").exists()
         meta = json.loads((run / "run.json").read_text())
         assert meta["status"] == "complete" and meta["step"] == 240
+        # the cost of both segments (two processes), CPU time each, and their sum
+        assert [(s["from_step"], s["to_step"]) for s in meta["segments"]] == [(0, 150), (150, 240)]
+        assert all(s["cpu_s"] > 0 for s in meta["segments"]) and meta["core_hours"] > 0
         with h5py.File(run / "trajectory.h5") as h5:
-            assert list(h5["particles/rods/position/step"][:]) == list(range(24, 241, 24))
+            assert list(h5["particles/rods/position/step"][:]) == list(range(20, 241, 20))
             assert h5["h5md"].attrs["complete"]
     logs = sorted(p.name for p in (ci_run / "results/logs/ci/simulate").iterdir())
     assert sum("_segment~1" in n for n in logs) == 4
