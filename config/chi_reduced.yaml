@@ -23,7 +23,7 @@ grid:     # most diagnostic first; a block's `seeds` replaces the study's
   - {alpha: [2.5], phi: [0.2, 0.77], chi: [1.0]}
 seeds: [1]
 targets:
-  compressibility: 1          # MPCD-AT (the rule check: docs/chi_study.md)
+  compressibility: 1          # an ideal-gas fluid (MPCD-AT's n0 and dt; the rule is set in `scene`)
   radius: 1.5
   box_rod_lengths: 10.3       # E(k)'s maximum near 0.2 k_c is a wavelength of 5 l_S
   slit_radii: 6               # the papers' dz = 6R: the force dipole dominates the near field
@@ -31,7 +31,7 @@ targets:
   equilibration_swim_times: 15
 scene:
   boundaries: {walls: {enabled: true, ghosts: thermal}}   # the papers' zero-mean wall ghosts, as the neutral study
-  fluid: {kT: 1.0}
+  fluid: {rule: at_a, angular_momentum: true, kT: 1.0}   # MPCD-AT+a: the rule check (docs/chi_study.md)
   rods: {n_spheres: 10, B1: 0.11, beta: 0.0, confinement: constraint, trajectory_every: 250}
   run: {checkpoint_every: 5000, compile: true, device: cpu, dtype: float32}
 threads_per_run: 1
