@@ -21,7 +21,7 @@ def _inside(sim):
     return int((ins >= 0).sum())
 
 
-@pytest.mark.parametrize("rule", ["at", "srd", "extended"])
+@pytest.mark.parametrize("rule", ["at", "at_a", "srd", "extended"])
 def test_fluid_plus_rod_momentum_conserved_per_step(rule):
     """Bounce-back, rod ghosts, MD and overlap repair hand every momentum change to the rod:
     fluid + rod linear momentum is conserved to round-off, step by step."""
