@@ -282,8 +282,7 @@ class RodTrajectory(Observer):
         self.every = every
 
     def sample_bytes(self, samples, scene):
-        from engine.core.plan import n_rods
-        n = n_rods(scene)
+        n = scene.n_rods
         return {f"rod snapshots in memory ({samples} x 4 x {n} x 3) float64": samples * 4 * n * 3 * 8}
 
     def measure(self, sim, pre=None):

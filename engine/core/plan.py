@@ -70,13 +70,8 @@ TEMPORARY_ARRAYS = 8
 
 
 def n_rods(scene) -> int:
-    r = scene.rods
-    if not r.enabled:
-        return 0
-    if r.count:
-        return r.count
-    Lx, Ly, _ = scene.box.cells
-    return int(round(r.phi * Lx * Ly / r.shape().midplane_area))
+    """Rods in the box (Scene.n_rods)."""
+    return scene.n_rods
 
 
 def max_ghosts(scene) -> int:

@@ -442,12 +442,11 @@ class Scene:
                              f"speed and heat the fluid faster than a collision thermalises it; the validation "
                              f"flows use g dt < 10^-3)", self.boundaries.body_force.g)
         if self.rods.enabled:
-            from engine.core.plan import n_rods
             Lx, Ly, Lz = self.box.cells
-            filled = n_rods(self) * self.rods.shape().volume / float(Lx * Ly * Lz)
+            filled = self.n_rods * self.rods.shape().volume / float(Lx * Ly * Lz)
             if filled >= 1.0 or (self.n_particles < 1 and filled > 0.5):
                 field, value = ("rods.count", self.rods.count) if self.rods.count else ("rods.phi", self.rods.phi)
-                raise InputError(field, f"small enough to leave room for the fluid ({n_rods(self)} rods fill "
+                raise InputError(field, f"small enough to leave room for the fluid ({self.n_rods} rods fill "
                                         f"{filled:.0%} of the box volume)", value)
         if self.n_particles < 1:
             raise InputError("fluid.n0", f"large enough for at least one fluid particle in the box "
@@ -488,9 +487,19 @@ class Scene:
         Lx, Ly, Lz = self.box.cells
         V = float(Lx * Ly * Lz)
         if self.rods.enabled:
-            from engine.core.plan import n_rods
-            V -= n_rods(self) * self.rods.shape().volume
+            V -= self.n_rods * self.rods.shape().volume
         return int(round(self.fluid.n0 * V))
+
+    @property
+    def n_rods(self) -> int:
+        """Rods in the box: rods.count, or the count that gives the area fraction rods.phi."""
+        r = self.rods
+        if not r.enabled:
+            return 0
+        if r.count:
+            return r.count
+        Lx, Ly, _ = self.box.cells
+        return int(round(r.phi * Lx * Ly / r.shape().midplane_area))
 
 
 def read_scene_file(path) -> dict:
