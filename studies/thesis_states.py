@@ -105,29 +105,24 @@ def classify_all(stored, runs):
     # the reference of an α: every dilute run of it at hand (the lowest φ <= 0.2), analysed and
     # stored alike, as seeds of one point: their mean, and the scatter between them as its error
     # (one run: its block error, which does not cover the run-to-run scatter: 9.8 against 19.0
-    # l_S/v0 for the two α = 3.25 runs at φ = 0.1, block errors 0.2 and 1.5)
-    dilute = {}
+    # l_S/v0 for the two α = 3.25 runs at φ = 0.1, block errors 0.2 and 1.5). The selection is
+    # analysis.study_references', on a table of all runs at hand (the same α; all are neutral AT).
+    from analysis.summary import study_references
+    pool = []
     for (study, point, seed), run in sorted(runs.items()):
         alpha, phi = _grid(point)
-        if phi <= t.reference_phi_max:
-            dilute.setdefault(alpha, []).append((phi, run.features.ce_decay_time, run.features.swim_speed,
-                                                 run.feature_errors.get("ce_decay_time", np.nan),
-                                                 run.feature_errors.get("swim_speed", np.nan), f"{study}/{point} seed {seed}"))
+        pool.append(dict(aspect_ratio=alpha, phi=phi, point=f"{study}/{point} seed {seed}",
+                         feature_ce_decay_time=run.features.ce_decay_time, feature_swim_speed=run.features.swim_speed,
+                         feature_ce_decay_time_err=run.feature_errors.get("ce_decay_time", np.nan),
+                         feature_swim_speed_err=run.feature_errors.get("swim_speed", np.nan)))
     for r in stored.itertuples():      # a stored run and its rerun are two runs of the point
-        if r.phi <= t.reference_phi_max:
-            dilute.setdefault(r.alpha, []).append((r.phi, r.f_ce_decay_time, r.f_swim_speed, r.e_ce_decay_time,
-                                                   r.e_swim_speed, f"round-2 stored {r.point}"))
+        pool.append(dict(aspect_ratio=r.alpha, phi=r.phi, point=f"round-2 stored {r.point}",
+                         feature_ce_decay_time=r.f_ce_decay_time, feature_swim_speed=r.f_swim_speed,
+                         feature_ce_decay_time_err=r.e_ce_decay_time, feature_swim_speed_err=r.e_swim_speed))
+    pool = pd.DataFrame(pool)
     refs = {}
-    for alpha, items in dilute.items():
-        low = min(i[0] for i in items)
-        items = [i for i in items if np.isclose(i[0], low)]
-        ce, v = np.array([i[1] for i in items]), np.array([i[2] for i in items])
-        if len(items) > 1:
-            ce_err, v_err = ce.std(ddof=1) / np.sqrt(ce.size), v.std(ddof=1) / np.sqrt(v.size)
-        else:
-            ce_err, v_err = items[0][3], items[0][4]
-        refs[alpha] = (Reference(float(ce.mean()), float(v.mean()), float(ce_err), float(v_err),
-                                 " + ".join(i[5] for i in items)), low)
+    for i, ref in study_references(pool, t, keys=("aspect_ratio",)).items():
+        refs.setdefault(pool.loc[i, "aspect_ratio"], (ref,))
     names = [f.name for f in __import__("dataclasses").fields(StateFeatures)]
     rows = []
     for r in stored.to_dict("records"):
