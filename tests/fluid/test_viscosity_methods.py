@@ -23,6 +23,18 @@ def test_kolmogorov_viscosity_at():
     assert out["equilibration"] == round(7 * out["relaxation_time"] / 0.1)
 
 
+def test_kolmogorov_viscosity_at_a():
+    """MPCD-AT+a in Kolmogorov flow against its measured reference, 16.2 (engine.theory, no
+    closed form for the angular-momentum correction at these n0 and dt). The AT+a correction
+    lowers eta well below AT's at the same settings, so a rule that silently ran as AT fails."""
+    out = validate_kolmogorov(rule="at_a", cells=6, length=16, steps=3000, seed=3)
+    assert out["theory"] == 16.2 and out["stat_error"] < 0.06 * out["theory"]
+    assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.01 * out["theory"]
+    at = theory.at_viscosity(out["n0"], out["dt"])["total"]
+    assert abs(out["measured"] - at) > 5 * out["stat_error"]      # not AT's viscosity
+    assert out["relaxation_time_source"] == "measured" and out["transient_ok"]
+
+
 def test_kolmogorov_bin_average():
     """The profile observer averages over bins: the least-squares basis is the bin-averaged sine."""
     Ly, bins = 16, 8
