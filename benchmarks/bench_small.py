@@ -55,16 +55,16 @@ def _timer():
                          + inspect.getsource(bench.timed_steps))
 
 
-def scene_dict(rods: bool, compiled: bool):
+def scene_dict(rods: bool, compiled: bool, scene=None):
     import yaml
-    d = yaml.safe_load(open(SCENE))
+    d = yaml.safe_load(open(scene or SCENE))
     d.setdefault("run", {}).update(compile=compiled, check_every=0)
     d["rods"]["enabled"] = rods
     return d
 
 
-def run_once(code, rods, compiled, threads, steps, warmup):
-    cfg = {"scene": scene_dict(rods, compiled), "steps": steps, "warmup": warmup}
+def run_once(code, rods, compiled, threads, steps, warmup, scene=None):
+    cfg = {"scene": scene_dict(rods, compiled, scene), "steps": steps, "warmup": warmup}
     env = {**os.environ, "PYTHONPATH": os.path.abspath(code), "OMP_NUM_THREADS": str(threads)}
     out = subprocess.check_output([sys.executable, "-c", _timer(), json.dumps(cfg), str(threads)], text=True,
                                   cwd=os.path.abspath(code), env=env, stderr=subprocess.DEVNULL)
@@ -80,6 +80,8 @@ def main():
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--code", action="append", help="checkout to time (default: this one); repeat to compare")
     ap.add_argument("--tag", default="")
+    ap.add_argument("--scene", default=SCENE, help="the scene (default: the small slit); the chi study's largest: "
+                                                   "benchmarks/scenes/chi_alpha325_phi077.yaml")
     a = ap.parse_args()
     codes = a.code or [ROOT]
     configs = [(code, th, mode, rods) for th in map(int, a.threads.split(",")) for mode in a.modes.split(",")
@@ -88,7 +90,7 @@ def main():
     for r in range(a.repeats):
         for c in configs:
             code, th, mode, rods = c
-            samples[c].append(run_once(code, rods, mode == "compiled", th, a.steps, a.warmup))
+            samples[c].append(run_once(code, rods, mode == "compiled", th, a.steps, a.warmup, a.scene))
             print(f"repeat {r + 1}: {os.path.basename(os.path.abspath(code))} {th} thr {mode} "
                   f"{'rods' if rods else 'no rods'}: {samples[c][-1]['ms_per_step']:.2f} ms", flush=True)
     machine = f"{platform.node()} {platform.machine()} {os.cpu_count()} cores"
