@@ -139,7 +139,10 @@ def test_extended_temperature_with_angular_momentum(make_scene, n0):
     kT: within 3 errors + 0.3 % of fluid.kT at n0 = 8 and 20. Measured over 3 seeds x 8000
     steps (6^3, dt = 0.005, benchmarks/results/extended_temperature.md): eq. (2) as printed
     0.9950 +- 0.0021 (n0 = 8) and 0.9979 +- 0.0006 (n0 = 20), without the correction 0.9991 and
-    0.9995, with restore_kT 1.0001 +- 0.0014 and 0.9989 +- 0.0005."""
+    0.9995, with restore_kT 1.0001 +- 0.0014 and 0.9989 +- 0.0005. This test itself runs 400
+    sampled steps at dt = 0.02: it catches errors of the temperature above ~1.5 % (n0 = 8) and
+    ~0.6 % (n0 = 20), not the 0.1-0.5 % effects above (4000 steps still leave 0.3 % and 0.13 %
+    errors; those need the long measurement of the benchmark)."""
     sc = make_scene("extended", cells=(6, 6, 6), n0=n0, dt=0.02, dtype="float32",
                     observables={"every": 1, "temperature": True}, run={"steps": 400, "equilibration": 200})
     sim = Simulation(sc)
