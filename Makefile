@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: test install clean demo slurm-test
+.PHONY: test test-long install clean demo slurm-test
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -18,7 +18,12 @@ install: $(BIN)/.installed
 # core per process; modules with a module fixture stay on one worker (xdist_group); one thread
 # per worker and per subprocess (tests/conftest.py), so that the two do not oversubscribe 2 cores
 test: $(BIN)/.installed
-	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup tests
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup -m "not long" tests
+
+# the long tier (minutes per test: statistics that the fast tier cannot resolve); its last
+# results, with the commit, are in docs/validation.md
+test-long: $(BIN)/.installed
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup -m long tests
 
 # the default study (config/config.yaml): simulate, analyse, tables, state diagram, HTML report
 demo: $(BIN)/.installed

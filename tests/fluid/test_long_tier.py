@@ -1,0 +1,37 @@
+"""The long tier (`make test-long`): statistics the fast tier cannot resolve. Their last results,
+with the commit, are in docs/validation.md."""
+import pytest
+
+from engine import Scene, Simulation, theory
+from engine.validate import validate_kolmogorov
+
+pytestmark = pytest.mark.long
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_extended_viscosity_against_eq33_41(seed):
+    """The extended rule (n0 = 20, dt = 0.005, c = 0.01, bounded) in Kolmogorov flow against
+    paper I's eqs. (33) + (41) (an approximation: the validation table measures 2-5 % below it at
+    these settings), within 3 errors + 8 %. One run: ~100 s on the 2-core VM, a 10 % error."""
+    out = validate_kolmogorov(rule="extended", cells=6, length=16, steps=6000, seed=seed)
+    th = theory.theory_viscosity({"rule": "extended", "n0": 20, "dt": 0.005, "c": 0.01,
+                                  "probability": "bounded"})["total"]
+    assert out["theory"] == pytest.approx(th)
+    assert abs(out["measured"] - th) < 3 * out["stat_error"] + 0.08 * th, out
+    assert out["relaxation_time_source"] == "measured"
+
+
+@pytest.mark.parametrize("n0", [8, 20])
+def test_extended_temperature_to_a_tenth_of_a_percent(n0):
+    """kT of the extended rule with the angular-momentum correction and restore_kT, 40 000 steps
+    (6^3, dt = 0.02): within 3 block errors + 0.1 % of fluid.kT. The printed eq. (2) without the
+    restoration was 0.5 % low at n0 = 8 (benchmarks/results/extended_temperature.md); at 4000
+    steps the error is still 0.3 %, so the fast tier cannot see it."""
+    sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "extended", "n0": n0, "dt": 0.02},
+                          "observables": {"every": 1, "temperature": True},
+                          "run": {"steps": 40000, "equilibration": 200, "dtype": "float32", "seed": 3}})
+    sim = Simulation(sc)
+    sim.run(40200, progress=False)
+    s = sim.summary()
+    assert s["kT_global_err"] < 0.0012
+    assert abs(s["kT_global"] - 1.0) < 3 * s["kT_global_err"] + 0.001, s
