@@ -21,12 +21,13 @@ def test_extended_viscosity_against_eq33_41(seed):
     assert out["relaxation_time_source"] == "measured"
 
 
-@pytest.mark.parametrize("n0", [8, 20])
+@pytest.mark.parametrize("n0", [20])
 def test_extended_temperature_to_a_tenth_of_a_percent(n0):
     """kT of the extended rule with the angular-momentum correction and restore_kT, 40 000 steps
-    (6^3, dt = 0.02): within 3 block errors + 0.1 % of fluid.kT. The printed eq. (2) without the
-    restoration was 0.5 % low at n0 = 8 (benchmarks/results/extended_temperature.md); at 4000
-    steps the error is still 0.3 %, so the fast tier cannot see it."""
+    (6^3, n0 = 20, dt = 0.02; ~4 min on a quiet core): within 3 block errors + 0.1 % of fluid.kT.
+    Without the restoration the printed eq. (2) was 0.2 % low at n0 = 20 and 0.5 % at n0 = 8
+    (benchmarks/results/extended_temperature.md); at 4000 steps the error is still 0.13 %, so the
+    fast tier cannot see it. (n0 = 8 would need ~10^5 steps for the same resolution.)"""
     sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "extended", "n0": n0, "dt": 0.02},
                           "observables": {"every": 1, "temperature": True},
                           "run": {"steps": 40000, "equilibration": 200, "dtype": "float32", "seed": 3}})
