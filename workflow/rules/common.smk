@@ -48,7 +48,8 @@ def _format(key, value):
 
 def _grid_frame(grid):
     """One row per grid point (strings in the fixed float format); union of block products.
-    A block's own `seeds` list replaces the study's `seeds` for its points (column `seeds`)."""
+    A block's own `seeds` list replaces the study's `seeds` for its points (column `seeds`).
+    """
     blocks = grid if isinstance(grid, list) else [grid]
     defaults = config["scene"].get("rods", {})
     rows = []
