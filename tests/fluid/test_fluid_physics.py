@@ -78,14 +78,17 @@ def test_lees_edwards_linear_profile(make_scene):
     assert chi2 < 3.0   # linear within the errors
 
 
-@pytest.mark.parametrize("ghosts", ["mirror", "thermal"])
-def test_slit_poiseuille_no_slip(ghosts):
-    """Poiseuille flow between walls (MPCD-AT, n0 = 10, dt = 0.1): the fitted parabola's zero
-    lies at the wall within its error with the reflected-mean ghosts (`mirror`); the papers'
-    zero-mean ghosts (`thermal`) leave a slip length of about 0.16 a0 (measured, 7 % of v_max).
-    eta from the curvature matches the exact theory."""
+@pytest.mark.parametrize("rule, ghosts, time_units", [("srd", "mirror", 300.0), ("at", "mirror", 300.0),
+                                                      ("at", "thermal", 300.0), ("at_a", "mirror", 200.0)])
+def test_slit_poiseuille_no_slip(rule, ghosts, time_units):
+    """Poiseuille flow between walls (each rule at its paper parameters, studies/wall_slip.py): the
+    fitted parabola's zero lies at the wall within its error with the reflected-mean ghosts
+    (`mirror`); the papers' zero-mean ghosts (`thermal`) leave a slip length of about 0.17 a0
+    (measured for every rule, 7 % of v_max: benchmarks/results/wall_slip.md). eta from the
+    curvature matches the rule's reference (exact theory for SRD and AT, the measured 16.2 for
+    AT+a) within 3 sigma + 4 %. The extended rule (dt = 0.005) is in the long tier."""
     from studies.wall_slip import slip_run
-    r = slip_run("at", ghosts, seed=4, cells=(12, 12, 10), time_units=300.0, v_max=0.3)
+    r = slip_run(rule, ghosts, seed=4, cells=(12, 12, 10), time_units=time_units, v_max=0.3)
     b, eb = r["slip_length"], r["slip_length_err"]
     assert eb < 0.03
     if ghosts == "mirror":

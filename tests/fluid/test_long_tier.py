@@ -36,3 +36,17 @@ def test_extended_temperature_to_a_tenth_of_a_percent(n0):
     s = sim.summary()
     assert s["kT_global_err"] < 0.0012
     assert abs(s["kT_global"] - 1.0) < 3 * s["kT_global_err"] + 0.001, s
+
+
+def test_extended_slit_poiseuille_no_slip():
+    """No-slip walls for the extended rule (n0 = 20, dt = 0.005; the reflected-mean ghosts over
+    5 time units): the fitted parabola's zero lies at the wall within 3 errors + 0.01 a0, and eta
+    from the curvature within 3 errors + 4 % of eqs. (33) + (41). 150 time units (30 000 steps)
+    of a 12 x 12 x 10 slit: ~18 min on one core (benchmarks/results/wall_slip.md: +0.008 ± 0.012
+    over 4 seeds)."""
+    from studies.wall_slip import slip_run
+    r = slip_run("extended", "mirror", seed=4, cells=(12, 12, 10), time_units=150.0, v_max=0.3)
+    b, eb = r["slip_length"], r["slip_length_err"]
+    assert eb < 0.03
+    assert abs(b) < 3 * eb + 0.01, r
+    assert abs(r["eta"] - r["eta_reference"]) < 3 * r["eta_err"] + 0.04 * r["eta_reference"], r
