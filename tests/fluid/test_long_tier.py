@@ -50,3 +50,16 @@ def test_extended_slit_poiseuille_no_slip():
     assert eb < 0.03
     assert abs(b) < 3 * eb + 0.01, r
     assert abs(r["eta"] - r["eta_reference"]) < 3 * r["eta_err"] + 0.04 * r["eta_reference"], r
+
+
+@pytest.mark.parametrize("aspect_ratio", [1.0, 1.75])
+def test_swim_speed_against_theory(aspect_ratio):
+    """One squirmer (alpha = 1: Lighthill-Blake, v = 2/3 B1 = v0 exactly in Stokes flow) and one
+    neutral rod (alpha = 1.75: eq. (15)'s surface average, thesis L4740) in a 24-wide periodic box,
+    MPCD-AT, 3000 steps: v/v0 within 3 errors + 5 % of the theory (5 %: the bounce-back resolution
+    of an R = 3 surface; the sphere measured 0.90 +- 0.05 and the rod 1.22 +- 0.04 against 1.21,
+    benchmarks/results/swim.md). ~3 min each on one core."""
+    from engine.validate import validate_swim
+    out = validate_swim(rule="at", aspect_ratio=aspect_ratio, cells=24, steps=3000, seed=2)
+    assert out["stat_error"] < 0.05
+    assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.05 * out["theory"], out

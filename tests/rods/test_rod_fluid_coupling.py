@@ -48,21 +48,42 @@ def test_no_fluid_particle_inside_rods_or_walls():
     assert float(sim.rods.axis[:, 2].abs().max()) == 0.0
 
 
-def test_rod_swims_forward_along_its_axis():
-    """A neutral rod (chi = 0) swims along +e: after a short start-up its velocity along e is
-    positive and of the order of v0 = 2/3 B1 (measured precisely by `mpcd validate swim`)."""
-    sim = Simulation(_scene(B1=0.3, cells=(32, 16, 16)))
-    sim.run(60)
-    v_along = float((sim.rods.velocity * sim.rods.axis).sum())
-    v0 = 2 / 3 * 0.3
-    assert 0.3 * v0 < v_along < 2.0 * v0
+def test_rod_swims_at_the_speed_of_eq15():
+    """One neutral rod (alpha = 1.75, B1 = 0.1, MPCD-AT) swims along +e at the surface-average
+    speed of eq. (15) (paper 1; thesis L4740), through `validate_swim`. alpha = 1.75 is the regime
+    where eq. (15) holds: in a 24-wide box the measured 1.219 +- 0.035 against 1.213
+    (benchmarks/results/swim.md); the sphere and the wide box are in the long tier. This box is
+    16 wide (2000 steps, a 3 % error), whose backflow and images lower the speed by ~9 %
+    (measured 1.10 +- 0.04), so the bound is 3 errors + 12 %. A wrong v0 (2/3 B1), a slip of the
+    wrong sign or a rod that does not couple fall far outside it."""
+    from engine.validate import validate_swim
+    out = validate_swim(rule="at", aspect_ratio=1.75, cells=16, steps=2000, seed=3)
+    assert out["stat_error"] < 0.05
+    assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.12 * out["theory"], out
 
 
 def test_fluid_density_outside_rods_is_n0():
-    sc = _scene()
-    sim = Simulation(sc)
-    V = 30 * 16 * 16 - sim.rod_shape.volume
-    assert abs(sim.n_fluid / V - 8) < 1e-3
+    """The fluid fills the box outside the rod at n0, and none of it lies inside: the free volume is
+    measured independently of RodShape.volume, by Monte Carlo points tested against the rod's
+    spheres directly (|x - c_k| < R), 4e5 points (a 0.2 % error on the rod's volume)."""
+    sim = Simulation(_scene())
+    g = torch.Generator().manual_seed(1)
+    box = torch.tensor([30.0, 16.0, 16.0], dtype=torch.float64)
+    pts = torch.rand(400_000, 3, generator=g, dtype=torch.float64) * box
+    offs = torch.tensor(sim.rod_shape.offsets_list, dtype=torch.float64)
+    centres = sim.rods.position[0].double() + offs[:, None] * sim.rods.axis[0].double()     # (N_sq, 3)
+    R = float(sim.rod_shape.radius)
+
+    def inside(x):
+        d = x[:, None, :] - centres[None]
+        d -= box * torch.round(d / box)
+        return ((d * d).sum(-1) < R * R).any(1)
+
+    f = float(inside(pts).double().mean())
+    V_free = float(box.prod()) * (1 - f)
+    err = float(box.prod()) * (f * (1 - f) / pts.shape[0]) ** 0.5
+    assert abs(sim.n_fluid - 8 * V_free) < 3 * 8 * err + 8, (sim.n_fluid, 8 * V_free, 8 * err)
+    assert not inside(sim.x_fluid.T.double()).any()
 
 
 @pytest.mark.parametrize("rods,field", [
