@@ -1,4 +1,4 @@
-"""Fluid + rod angular momentum through the rods' operations, periodic and in a slit (issue 43).
+"""Fluid + rod angular (and linear) momentum through the rods' operations, periodic and in a slit (issue 43).
 
 The box has periodic seams, across which a global angular momentum is not defined, so each
 operation is checked where it acts, about the rod's centre c with minimum-image lever arms (the
@@ -63,6 +63,7 @@ def test_rod_operations_conserve_fluid_plus_rod_angular_momentum(rule, walls):
         v_before = None
         for op in sim._ops:
             if op.name in ("bounce_back_rods", "rod_md"):
+                P0 = sim.total_momentum_with_rods()
                 L0 = _fluid_L(sim, c, box) + _rod_L(sim, c, box)
                 rod0 = _rod_L(sim, c, box)
                 op(sim)
@@ -72,6 +73,9 @@ def test_rod_operations_conserve_fluid_plus_rod_angular_momentum(rule, walls):
                 # torque that remove its z momentum and in-plane angular momentum, so only L_z holds
                 comp = slice(2, 3) if walls and op.name == "rod_md" else slice(0, 3)
                 assert float((L1 - L0)[comp].abs().max()) < 1e-10 * scale, (op.name, L1 - L0)
+                # linear momentum too (in the slit: x and y; the confinement takes the rod's p_z)
+                dP = sim.total_momentum_with_rods() - P0
+                assert float(dP[slice(0, 2) if walls else slice(0, 3)].abs().max()) < 1e-9, (op.name, dP)
                 checked[op.name] += 1
             elif op.name.startswith("collide"):
                 v_before = sim.v_fluid.T.double().clone()
