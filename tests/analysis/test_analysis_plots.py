@@ -24,7 +24,25 @@ def test_figures_are_written(tmp_path):
             plots.plot_snapshot(tr.box, tr.positions[0], tr.orientations[0], g),
             plots.plot_velocity_field(field, color="vorticity"),
             plots.plot_velocity_field(field, color="speed")]
-    assert len(axes[0].get_legend().get_texts()) == len(OUTCOMES)     # all states + undecided
+    import numpy as np
+    from analysis.plots import STATE_MARKERS
+    # state diagram: all states + undecided in the legend, one marker per row, at its (phi, alpha),
+    # in its state's marker
+    assert len(axes[0].get_legend().get_texts()) == len(OUTCOMES)
+    lines = axes[0].get_lines()
+    assert len(lines) == len(table)
+    for line, (_, row) in zip(lines, table.iterrows()):
+        assert (line.get_xdata()[0], line.get_ydata()[0]) == (row.phi, row.aspect_ratio)
+        assert line.get_marker() == STATE_MARKERS[row.state]["marker"]
+    # the curves are the data they were given
+    np.testing.assert_allclose(axes[1].get_lines()[0].get_ydata(), run.phi_loc.distribution)
+    np.testing.assert_allclose(axes[2].get_lines()[0].get_xdata(), run.r / g.length)
+    # snapshot: every sphere of every rod in the box is drawn (images only add)
+    circles = axes[4].collections[0]
+    assert len(circles.get_offsets()) >= tr.positions.shape[1] * g.n_spheres
+    # velocity field: the image is the vorticity, then the speed
+    np.testing.assert_allclose(axes[5].get_images()[0].get_array(), field.vorticity)
+    np.testing.assert_allclose(axes[6].get_images()[0].get_array(), field.speed)
     for i, ax in enumerate(axes):
         out = tmp_path / f"fig{i}.png"
         ax.figure.savefig(out, dpi=60)

@@ -30,11 +30,25 @@ def run_dir(tmp_path_factory):
 
 def test_pyh5md_opens_the_trajectory(run_dir):
     pyh5md = pytest.importorskip("pyh5md")
+    from analysis import read_rod_trajectory
+    tr = read_rod_trajectory(run_dir / "trajectory.h5")
     with pyh5md.File(str(run_dir / "trajectory.h5"), "r") as f:
         rods = f.particles_group("rods")
-        pos = pyh5md.element(rods, "position")
-        assert pos.value.shape == (4, 3, 3) and list(pos.step[:]) == [5, 10, 15, 20]
         assert f["h5md/creator"].attrs["name"] == b"squirmer-mpcd"
+        # every time-dependent element, with its steps and times, equals what h5py and the analysis read
+        read = {}
+        for name in ("position", "orientation", "velocity", "angular_velocity"):
+            el = pyh5md.element(rods, name)
+            assert el.value.shape == (4, 3, 3), name
+            assert list(el.step[:]) == [5, 10, 15, 20], name
+            np.testing.assert_allclose(el.time[:], 0.1 * np.array([5, 10, 15, 20]), err_msg=name)
+            read[name] = el.value[:]
+        np.testing.assert_array_equal(read["position"], tr.positions)
+        np.testing.assert_array_equal(read["orientation"], tr.orientations)
+        np.testing.assert_allclose(np.linalg.norm(read["orientation"], axis=-1), 1.0, rtol=1e-6)
+        np.testing.assert_array_equal(read["velocity"], tr.velocities)
+        edges = rods["box"]["edges"]
+        np.testing.assert_allclose(np.asarray(edges[()]).ravel()[:3], [24.0, 24.0, 6.0])
 
 
 def test_h5md_layout_units_and_initial_configuration(run_dir):

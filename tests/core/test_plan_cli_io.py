@@ -64,10 +64,20 @@ def test_plan_contents(scene, present, absent):
 
 
 def test_plan_drives_the_simulation():
-    """The operations a simulation runs are exactly the plan's (observers as one operation)."""
+    """A slit's step is the physics' order, written out here (not read back from the plan):
+    stream, bounce off the walls, wrap x and y, shift the grid, fill the wall ghosts, bin, collide,
+    sort; `mpcd plan` shows that list, and a step calls each of its operations once, in that order."""
     sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": "at"}, "boundaries": {"walls": True}})
+    expected = ["stream", "bounce_back_walls", "wrap_periodic", "grid_shift", "wall_ghosts", "bin_cells",
+                "collide_at", "sort_by_cell"]
     sim = Simulation(sc)
-    assert [op.name for op in sim._ops] == sim.plan.names and all(callable(op) for op in sim._ops)
+    assert sim.plan.names == expected
+    called = []
+    for op in sim._ops:
+        op.__class__ = type("Recorded" + type(op).__name__, (type(op),),
+                            {"__call__": lambda self, s, _f=type(op).__call__: (called.append(self.name), _f(self, s))})
+    sim.step()
+    assert called == expected
 
 
 def _run_cli(*args):

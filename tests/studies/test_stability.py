@@ -62,7 +62,12 @@ def test_half_passive_rods_swim_forward_and_conserve_momentum(chi):
 
 
 def test_tiny_n0_stays_finite_and_conserves_momentum():
-    """Cells with 0 or 1 particles (Poisson at n0 = 0.5, 1) under AT+a, extended and AT."""
+    """Cells with 0 or 1 particles (Poisson at n0 = 0.5, 1) under AT+a, extended and AT: finite,
+    momentum to round-off, the Poisson occupancy, and kT within 0.1. That bound is a stability
+    check, not a temperature measurement: 256-512 particles over 90 sampled steps scatter by
+    0.02 from seed to seed (seeds 3-5 of all three rules: 0.965-1.042; the block error of one run,
+    0.002-0.025, understates it), so 0.1 is 5 seed errors. The temperature itself is measured in
+    tests/fluid/test_fluid_physics.py and the long tier."""
     rows = S.small_n0(n0s=(0.5, 1.0), rules=("at_a", "extended", "at"), cells=8, steps=120)
     for r in rows:
         assert r["finite"], r
