@@ -81,3 +81,20 @@ def test_stated_errors_cover_seed_scatter():
     assert out["errors_cover_scatter"] is True
     th = theory.at_viscosity(10, 0.1)["total"]
     assert abs(out["measured"] - th) < 3 * out["stat_error"]
+
+
+def test_shear_stress_observable_against_eqs_34_and_24():
+    """The `shear_stress` observable in Lees-Edwards shear (MPCD-AT, n0 = 10, dt = 0.1, 8^3, rate
+    0.05, 4000 steps): its kinetic part against eq. (34) and its collisional part against eq. (24)
+    of paper I (thesis L6445, L6751), and their sum against the exact total, each within 3 of its
+    block errors + 2 %; the kinetic part, 8 % of the total, has a ~10 % error at this size and a
+    molecular-chaos theory, so it is held to 3 errors + 25 %. A stress summed with the wrong sign
+    or without its collisional flux is off by 90 % or more."""
+    from engine.validate import validate_shear
+    out = validate_shear(rule="at", cells=8, steps=4000, seed=2)
+    assert out["stat_error"] < 0.04 * out["theory"], out
+    assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.02 * out["theory"], out
+    c, ec, tc = out["eta_collisional"], out["eta_collisional_err"], out["eta_collisional_theory"]
+    assert abs(c - tc) < 3 * ec + 0.02 * tc, out
+    k, ek, tk = out["eta_kinetic"], out["eta_kinetic_err"], out["eta_kinetic_theory"]
+    assert abs(k - tk) < 3 * ek + 0.25 * tk, out
