@@ -6,6 +6,7 @@ import time
 import torch
 
 from engine.core.scene import Scene
+from engine.fluid import rules
 from engine.core.simulation import Simulation
 
 
@@ -16,12 +17,7 @@ def scene_for(rule="srd", cells=64, n0=10.0, device="cpu", dtype="float32", wall
     constraint, 3 MD substeps as in paper 4) at that area fraction."""
     fluid = {"rule": rule, "n0": n0}
     fluid.update(extra_fluid or {})
-    if rule == "at_a":
-        fluid.setdefault("dt", 0.02)
-    elif rule == "extended":
-        fluid.setdefault("dt", 0.005)
-    else:
-        fluid.setdefault("dt", 0.1)
+    fluid.setdefault("dt", rules.get(rule).paper_parameters["dt"])     # the papers' time step
     walls = bool(walls or slit)
     d = {}
     if rods_phi:

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, field
 
 from engine import theory
+from engine.fluid import rules
 from engine.core.errors import InputError
 
 #: expected rod speed in units of v0 (measured 1.11 in the reduced study; papers 1.1-1.2)
@@ -133,7 +134,7 @@ def choose_scene(targets: dict) -> Choice:
             dt = _solve_dt(sc_of, 1e-3, 2.0, target, False, f"schmidt {target:g}", f"MPCD-AT at n0 = {n0:g}", warn)
         else:
             dt = 0.1
-        eta = theory.theory_viscosity({"rule": rule, "n0": n0, "dt": dt})["total"]
+        eta = rules.viscosity({"rule": rule, "n0": n0, "dt": dt})["total"]
         beta_got = 1.0
         fluid.update(n0=n0, dt=dt)
         sc = (eta / (n0 * m * theory.at_self_diffusion(n0, dt))) if rule == "at" else None

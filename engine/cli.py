@@ -11,7 +11,7 @@ import os
 import sys
 
 from engine.core.errors import InputError, SimulationError
-from engine.core.scene import RULES
+from engine.fluid import rules
 
 
 class _Parser(argparse.ArgumentParser):
@@ -496,7 +496,7 @@ def build_parser():
     v = sub.add_parser("validate", help="one validation case against theory", formatter_class=_Help)
     v.add_argument("name", choices=["eos", "shear", "poiseuille", "kolmogorov", "swim", "multipoles", "dipole"],
                    help="the case (docs/validation.md)")
-    v.add_argument("--rule", default="at", choices=RULES, help="collision rule")
+    v.add_argument("--rule", default="at", choices=rules.names(), help="collision rule")
     v.add_argument("--n0", type=_finite_float("--n0", True), help="particles per cell (default: the case's)")
     v.add_argument("--dt", type=_finite_float("--dt", True), help="time step (default: the case's)")
     v.add_argument("--c", type=_finite_float("--c", True), help="extended rule: collision parameter c")
@@ -530,7 +530,7 @@ def build_parser():
     v.set_defaults(func=cmd_validate)
 
     b = sub.add_parser("bench", help="throughput in particle-steps per second", formatter_class=_Help)
-    b.add_argument("--rule", default="srd", choices=RULES, help="collision rule")
+    b.add_argument("--rule", default="srd", choices=rules.names(), help="collision rule")
     b.add_argument("--cells", type=_positive_int("--cells"), default=64, help="box edge L in cells")
     b.add_argument("--n0", type=_finite_float("--n0", True), default=10.0, help="particles per cell")
     b.add_argument("--steps", type=_positive_int("--steps"), default=20, help="timed steps")

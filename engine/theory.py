@@ -231,34 +231,7 @@ AT_A_MEASURED = {"n0": 10.0, "dt": 0.02, "eta": 16.2, "error": 0.1,
 REFERENCE_KINDS = ("exact theory", "approximation", "measured reference")
 
 
-def viscosity_references(f: dict) -> list:
-    """Every reference value for the shear viscosity of the fluid `f` (a scene's fluid section
-    as a dict), each a dict(value, error, kind, name). The first one is what `mpcd validate`
-    compares against: the exact theory where there is one (SRD, MPCD-AT in molecular chaos, which
-    their measurements confirm), else the measured reference (MPCD-AT+a at the papers'
-    parameters), else the approximation."""
-    rule, n, dt = f["rule"], float(f["n0"]), float(f["dt"])
-    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
-    if rule == "srd":
-        return [{"value": srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)["total"], "error": 0.0,
-                 "kind": "exact theory", "name": "SRD eq. (3.9), Poisson average (thesis L3027)"}]
-    if rule == "at":
-        return [{"value": at_viscosity(n, dt, kT=kT, m=m)["total"], "error": 0.0,
-                 "kind": "exact theory", "name": "MPCD-AT eq. (3.10), Poisson average (thesis L3037)"}]
-    if rule == "at_a":
-        refs = []
-        if abs(n - AT_A_MEASURED["n0"]) < 1e-9 and abs(dt - AT_A_MEASURED["dt"]) < 1e-12 and kT == 1.0 and m == 1.0:
-            refs.append({"value": AT_A_MEASURED["eta"], "error": AT_A_MEASURED["error"],
-                         "kind": "measured reference", "name": AT_A_MEASURED["source"]})
-        refs.append({"value": at_a_viscosity(n, dt, kT=kT, m=m)["total"], "error": 0.0, "kind": "approximation",
-                     "name": "large-n form eq. (3.12) (Noguchi & Gompper 2008)"})
-        return refs
-    e = extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
-    return [{"value": e["total"], "error": 0.0, "kind": "approximation",
-             "name": "paper I eqs. (33)+(41) (closure n_A = n_B = n/2, eta_str approximate)"}]
-
-
-__all__ += ["at_a_viscosity_poisson", "viscosity_references", "AT_A_MEASURED", "REFERENCE_KINDS"]
+__all__ += ["at_a_viscosity_poisson", "AT_A_MEASURED", "REFERENCE_KINDS"]
 
 
 # ----------------------------------------------------------------------------------------
@@ -597,27 +570,5 @@ def md_substeps_needed(epsilon, radius, mass, dt, max_phase=MD_PHASE_STABLE):
 __all__ += ["wca_stiffness", "md_substeps_needed", "MD_PHASE_STABLE", "MD_PHASE_ACCURATE"]
 
 
-# ------------------------------------------------------------- by the scene's fluid section
-def theory_viscosity(f: dict) -> dict:
-    """Viscosity of the fluid described by the scene section `f` (dict), by its rule."""
-    rule, n, dt = f["rule"], f["n0"], f["dt"]
-    kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
-    if rule == "srd":
-        return srd_viscosity(n, dt, f.get("srd_angle", 130.0), kT=kT, m=m)
-    if rule == "at":
-        return at_viscosity(n, dt, kT=kT, m=m)
-    if rule == "at_a":
-        return at_a_viscosity(n, dt, kT=kT, m=m)
-    return extended_viscosity(n, dt, f.get("c", 0.01), f.get("probability", "bounded"), kT=kT, m=m)
+# the viscosity, its references and the pressure by a scene's rule: engine.fluid.rules
 
-
-def theory_pressure(f: dict) -> dict:
-    """Pressure of the fluid described by the scene section `f` (dict), by its rule."""
-    n, kT = f["n0"], f.get("kT", 1.0)
-    if f["rule"] == "extended":
-        return extended_pressure(n, f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
-                                        kT=kT, m=f.get("mass", 1.0))
-    return {"ideal": n * kT, "collisional": 0.0, "total": n * kT, "ratio": 1.0}
-
-
-__all__ += ["theory_viscosity", "theory_pressure"]

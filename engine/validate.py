@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from engine import theory
+from engine.fluid import rules
 
 #: progress lines (steps, rate, time left) on stderr; `mpcd validate` switches them on
 PROGRESS = False
@@ -22,20 +23,9 @@ from engine.core.scene import Scene
 from engine.core.simulation import Simulation
 from engine.stats import block_error
 
-# the papers' parameters per rule (physics.md sec. 1; thesis L4462, L8064)
-PAPER_PARAMETERS = {
-    "srd": dict(n0=10, dt=0.1, srd_angle=130.0),
-    "at": dict(n0=10, dt=0.1),
-    "at_a": dict(n0=10, dt=0.02),
-    "extended": dict(n0=20, dt=0.005, c=0.01, probability="bounded"),
-}
-
-
 def fluid_params(rule, **over):
-    p = dict(PAPER_PARAMETERS[rule])
-    p.update({k: v for k, v in over.items() if v is not None})
-    p["rule"] = rule
-    return p
+    """The papers' fluid section of `rule` (its Rule, engine.fluid.rules), `over` on top."""
+    return rules.paper_parameters(rule, **over)
 
 
 def _steps_for_time(t_units, dt):
@@ -82,7 +72,7 @@ def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, ce
 
     t0 = time.perf_counter()
     sim, P, Perr = measure(f["n0"])
-    th = theory.theory_pressure(f)
+    th = rules.pressure(f)
     pid = f["n0"] * f.get("kT", 1.0)
     out = {"case": "eos", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
            "seed": seed, "device": device, "dtype": dtype, "quantity": "P/P_id",
@@ -107,8 +97,6 @@ def validate_eos(rule="extended", n0=None, dt=None, c=None, probability=None, ce
 
 
 # defaults for the shear and Poiseuille cases, per rule: box edge and run length in MPCD time
-SHEAR_DEFAULTS = {"srd": (16, 800.0), "at": (16, 800.0), "at_a": (16, 200.0), "extended": (8, 200.0)}
-POISEUILLE_DEFAULTS = {"srd": (16, 600.0), "at": (16, 600.0), "at_a": (16, 200.0), "extended": (8, 150.0)}
 
 
 def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=None, steps=None,
@@ -116,8 +104,8 @@ def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=
     """Viscosity from Lees-Edwards shear: eta = (sigma_kin + sigma_coll)/rate with the kinetic
     part eq. (34) and the collisional part eq. (24) of paper I (thesis L6445, L6751)."""
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
-    L = int(cells or SHEAR_DEFAULTS[rule][0])
-    steps = steps or _steps_for_time(SHEAR_DEFAULTS[rule][1], f["dt"])
+    L = int(cells or rules.get(rule).validation["shear"][0])
+    steps = steps or _steps_for_time(rules.get(rule).validation["shear"][1], f["dt"])
     # the paper's rate 0.00625 at L = 64 moves the Lees-Edwards images by +-0.4: keep that
     rate = float(shear_rate) if shear_rate else 0.4 / L
     eq = _steps_for_time(20.0, f["dt"])
@@ -131,7 +119,7 @@ def validate_shear(rule="at", n0=None, dt=None, c=None, probability=None, cells=
     kin, ekin = block_error(a[:, 0])
     coll, ecoll = block_error(a[:, 1])
     tot, etot = block_error(a[:, 2])
-    th = theory.theory_viscosity(f)
+    th = rules.viscosity(f)
     out = {"case": "shear", "rule": rule, **f, "cells": [L, L, L], "steps": steps, "equilibration": eq,
            "shear_rate": rate, "seed": seed, "device": device, "dtype": dtype, "quantity": "eta",
            "measured": tot / rate, "stat_error": etot / rate,
@@ -153,9 +141,9 @@ def poiseuille_profile(y, L, n0, g, eta, mass=1.0):
 
 
 def _viscosity_reference(out, f):
-    """The reference of a viscosity case: the first of theory.viscosity_references (exact
+    """The reference of a viscosity case: the first of rules.viscosity_references (exact
     theory, else measured reference, else approximation), its kind and source, and all others."""
-    refs = theory.viscosity_references(f)
+    refs = rules.viscosity_references(f)
     out.update(theory=refs[0]["value"], theory_error=refs[0]["error"], reference_kind=refs[0]["kind"],
                reference_name=refs[0]["name"], references=refs)
     return out
@@ -201,9 +189,9 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
     `callback(sim)` is called every `callback_every` steps (Simulation.run), e.g. to evaluate the
     running average at several run lengths of one run."""
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
-    L = int(cells or POISEUILLE_DEFAULTS[rule][0])
-    steps = steps or _steps_for_time(POISEUILLE_DEFAULTS[rule][1], f["dt"])
-    eta_guess = theory.theory_viscosity(f)["total"]   # sets only the force and the start-up length
+    L = int(cells or rules.get(rule).validation["poiseuille"][0])
+    steps = steps or _steps_for_time(rules.get(rule).validation["poiseuille"][1], f["dt"])
+    eta_guess = rules.viscosity(f)["total"]   # sets only the force and the start-up length
     if g is None:   # v_max about 0.05 (Mach number ~0.05)
         g = 0.05 * 8 * eta_guess / (f["n0"] * L * L)
     tau = f["n0"] * L * L / (math.pi ** 2 * eta_guess)
@@ -236,8 +224,6 @@ def validate_poiseuille(rule="at", n0=None, dt=None, c=None, probability=None, c
 
 
 # box cross-section L, wavelength Ly and run length (time units) per rule
-KOLMOGOROV_DEFAULTS = {"srd": (12, 32, 800.0), "at": (12, 32, 800.0), "at_a": (12, 32, 300.0),
-                       "extended": (8, 24, 150.0)}
 
 
 def kolmogorov_shape(Ly: int, bins: int):
@@ -257,13 +243,13 @@ def validate_kolmogorov(rule="at", n0=None, dt=None, c=None, probability=None, c
     amplitude of the measured profile on the bin-averaged sine. The flow starts from rest; its
     start-up A (1 - exp(-t/tau)), tau = rho / (eta k^2), is fitted, giving a second, dynamic
     estimate of eta, and the first 7 measured tau are discarded. `cells` = L, `length` = Ly,
-    `steps` = the run after 8 expected tau (defaults per rule: KOLMOGOROV_DEFAULTS)."""
+    `steps` = the run after 8 expected tau (defaults per rule: the Rule's `validation`)."""
     f = fluid_params(rule, n0=n0, dt=dt, c=c, probability=probability)
-    dL, dLy, dT = KOLMOGOROV_DEFAULTS[rule]
+    dL, dLy, dT = rules.get(rule).validation["kolmogorov"]
     L, Ly = int(cells or dL), int(length or dLy)
     steps = steps or _steps_for_time(dT, f["dt"])
     k = 2.0 * math.pi / Ly
-    eta_guess = theory.theory_viscosity(f)["total"]       # sets only the force and the start-up length
+    eta_guess = rules.viscosity(f)["total"]       # sets only the force and the start-up length
     rho = f["n0"] * f.get("mass", 1.0)
     if g is None:   # amplitude about 0.1 (Mach number 0.1, Reynolds number rho A / (eta k) < 1)
         g = 0.1 * eta_guess * k * k / rho

@@ -134,14 +134,15 @@ PREFIXES = (1 / 8, 1 / 4, 1 / 2, 1.0)
 def group_poiseuille(scale=1.0):
     """One run per rule; eta from the first fraction of the production samples."""
     from engine import theory
-    from engine.validate import POISEUILLE_DEFAULTS, fluid_params, poiseuille_profile, validate_poiseuille
+    from engine.fluid import rules
+    from engine.validate import fluid_params, poiseuille_profile, validate_poiseuille
     from engine.stats import block_error
     rows = []
     for rule, steps in POISEUILLE_STEPS.items():
         steps = max(40, int(steps * scale))
         f = fluid_params(rule)
-        L = POISEUILLE_DEFAULTS[rule][0]
-        eta_th = theory.theory_viscosity(f)["total"]
+        L = rules.get(rule).validation["poiseuille"][0]
+        eta_th = rules.viscosity(f)["total"]
         g = 0.05 * 8 * eta_th / (f["n0"] * L * L)
         shape = poiseuille_profile(np.arange(2 * L) + 0.5, L, f["n0"], g, 1.0)
         marks = sorted({max(5, int(round(fr * steps / 5)) * 5) for fr in PREFIXES})

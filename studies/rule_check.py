@@ -75,12 +75,12 @@ def _stored_at():
 def theory_rows():
     import math
 
-    from engine import theory
+    from engine.fluid import rules
     from engine.validate import fluid_params
     out = []
     for rule in ("at", "at_a"):
         f = fluid_params(rule, n0=5, dt=0.1)
-        eta = theory.theory_viscosity(f)["total"]
+        eta = rules.viscosity(f)["total"]
         R, v0 = 1.5, 2 / 3 * 0.11
         pe = R * v0 * 6 * math.pi * eta * R      # Pe = R v0 / D_T, D_T = kBT / (6 pi eta R), kBT = 1
         out.append({"rule": rule, "eta": eta, "peclet": pe, "reynolds": 5 * v0 * R / eta})

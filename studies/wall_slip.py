@@ -18,10 +18,11 @@ import time
 
 import numpy as np
 
-from engine import Scene, Simulation, theory
+from engine import Scene, Simulation
+from engine.fluid import rules
 from engine.boundaries.walls import WALL_FLOW_TIME
 from engine.stats import block_error, seed_consistency
-from engine.validate import PAPER_PARAMETERS
+from engine.fluid import rules
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(os.path.dirname(HERE), "benchmarks", "results")
@@ -29,9 +30,9 @@ RESULTS = os.path.join(os.path.dirname(HERE), "benchmarks", "results")
 
 def slip_run(rule, ghosts, seed=1, cells=(12, 12, 10), time_units=300.0, v_max=0.1):
     """One Poiseuille run between walls; returns the fitted slip length, eta and kT."""
-    f = dict(PAPER_PARAMETERS[rule], rule=rule)
+    f = rules.paper_parameters(rule)
     Lz = cells[2]
-    eta_guess = theory.theory_viscosity(f)["total"]
+    eta_guess = rules.viscosity(f)["total"]
     g = 8 * eta_guess * v_max / (f["n0"] * Lz * Lz)
     tau = f["n0"] * Lz * Lz / (np.pi ** 2 * eta_guess)
     eq = int(np.ceil(8 * tau / f["dt"]))
@@ -58,8 +59,8 @@ def slip_run(rule, ghosts, seed=1, cells=(12, 12, 10), time_units=300.0, v_max=0
             "g": g, "time_units": time_units, "equilibration": eq, "steps": steps,
             "slip_length": b, "slip_length_err": abs(b) * float(np.hypot(eB / B if B else 0.0, eA / A)) if B else abs(eB / (A * Lz)),
             "v_slip_over_vmax": B / (A * Lz * Lz / 4), "eta": eta, "eta_err": eta * eA / A,
-            "eta_reference": theory.viscosity_references(f)[0]["value"],
-            "eta_reference_kind": theory.viscosity_references(f)[0]["kind"], "kT": kT, "kT_err": kT_err,
+            "eta_reference": rules.viscosity_references(f)[0]["value"],
+            "eta_reference_kind": rules.viscosity_references(f)[0]["kind"], "kT": kT, "kT_err": kT_err,
             "wall_flow_time": WALL_FLOW_TIME if ghosts == "mirror" else None,
             "wall_s": time.perf_counter() - t0}
 

@@ -257,17 +257,58 @@ def test_at_a_poisson_average_of_molecular_chaos():
 def test_viscosity_references_are_labelled():
     """Every viscosity reference names its kind; MPCD-AT+a at the papers' parameters compares
     with the measured reference, elsewhere with the (labelled) large-n approximation."""
-    for rule in ("srd", "at", "at_a", "extended"):
+    from engine.fluid import rules
+    for rule in rules.names():
         f = dict(validate_params(rule), rule=rule)
-        refs = T.viscosity_references(f)
+        refs = rules.viscosity_references(f)
         assert refs and all(r["kind"] in T.REFERENCE_KINDS and r["name"] for r in refs)
-    kinds = {r: T.viscosity_references(dict(validate_params(r), rule=r))[0]["kind"] for r in ("srd", "at", "at_a", "extended")}
+    kinds = {r: rules.viscosity_references(dict(validate_params(r), rule=r))[0]["kind"] for r in rules.names()}
     assert kinds == {"srd": "exact theory", "at": "exact theory", "at_a": "measured reference",
                      "extended": "approximation"}
-    other = T.viscosity_references({"rule": "at_a", "n0": 8, "dt": 0.05})
+    other = rules.viscosity_references({"rule": "at_a", "n0": 8, "dt": 0.05})
     assert [r["kind"] for r in other] == ["approximation"]
 
 
+def test_an_unknown_rule_is_an_error_everywhere_never_a_fallback():
+    """theory by rule, validate's parameters, the bench's scene and the scene itself all refuse an
+    unknown rule with the same line (before the registry, theory returned the extended rule's
+    viscosity for any rule it did not know)."""
+    from engine.bench import scene_for
+    from engine.core.errors import InputError
+    from engine.core.scene import Scene
+    from engine.fluid import rules
+    from engine.validate import fluid_params
+    f = {"rule": "mpc", "n0": 10, "dt": 0.1}
+    for call in (lambda: rules.viscosity(f), lambda: rules.viscosity_references(f), lambda: rules.pressure(f),
+                 lambda: fluid_params("mpc"), lambda: scene_for("mpc", cells=4),
+                 lambda: Scene.from_dict({"fluid": f})):
+        with pytest.raises(InputError) as exc:
+            call()
+        assert str(exc.value) == "fluid.rule: must be one of srd, at, at_a, extended (got 'mpc')"
+
+
+def test_schema_enums_are_the_registered_rules():
+    """The workflow schema's rule enums (config/schema.yaml) list exactly the registered rules."""
+    import pathlib
+
+    import yaml
+    from engine.fluid import rules
+    schema = yaml.safe_load((pathlib.Path(__file__).parents[1] / "config" / "schema.yaml").read_text())
+    found = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            if "rule" in node and isinstance(node["rule"], dict) and "enum" in node["rule"]:
+                found.append(node["rule"]["enum"])
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+    walk(schema)
+    assert found and all(list(e) == list(rules.names()) for e in found), found
+
+
 def validate_params(rule):
-    from engine.validate import PAPER_PARAMETERS
-    return PAPER_PARAMETERS[rule]
+    from engine.fluid import rules
+    return rules.get(rule).paper_parameters

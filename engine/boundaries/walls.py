@@ -64,7 +64,7 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
     draws come from `counter_rng` through the fused kernels when given (engine.core.random_numbers),
     else from the torch generator. `shift`: the grid shift (3,) tensor. `thermal=False`: the mean
     velocities only, for a collision that draws the ghosts' thermal part
-    (fluid.cells.GHOST_NOISE_IN_COLLISION). Returns (x, v) (3, Ng)."""
+    (fluid.rules.Rule.ghost_noise_in_collision). Returns (x, v) (3, Ng)."""
     from engine.core.kernels import eager_kernels
     kern = kernels or eager_kernels()
     Lx, Ly, _ = cells

@@ -1,4 +1,13 @@
 """Input errors: one clear line naming the field and the allowed values (exit code 2)."""
+import math
+
+
+def finite_number(x) -> bool:
+    """Is `x` a finite real number (not a bool, not NaN/Inf, not text)? The inputs' one test."""
+    try:
+        return not isinstance(x, bool) and math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
 
 
 class InputError(ValueError):

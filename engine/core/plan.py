@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from engine.core.operation import Operation, Sizes  # noqa: F401  (Operation: the plan's unit)
+from engine.fluid import rules
 from engine.fluid.grid import Grid
 from engine.observables import make_observers
 
@@ -112,10 +113,6 @@ def compile_plan(scene) -> Plan:
     from engine.boundaries.body_force import StreamAccelerated
     from engine.boundaries.lees_edwards import LeesEdwardsBoundary, LeesEdwardsUnbin
     from engine.boundaries.walls import BounceBackWalls, WallGhosts
-    from engine.fluid.at import CollideAT
-    from engine.fluid.at_a import CollideATa
-    from engine.fluid.extended import CollideExtended
-    from engine.fluid.srd import CollideSRD
     from engine.fluid.grid import BinCells, GridShift, SortByCell
     from engine.fluid.streaming import Stream, StreamPeriodic, WrapPeriodic
     from engine.observables import Measure, RecordPreCollision
@@ -147,7 +144,7 @@ def compile_plan(scene) -> Plan:
     observers = make_observers(scene) if (obs.any() or rods) else []
     if any(o.needs_pre_collision for o in observers):
         order.append(RecordPreCollision)
-    order.append({"srd": CollideSRD, "at": CollideAT, "at_a": CollideATa, "extended": CollideExtended}[f.rule])
+    order.append(rules.get(f.rule).operation)
     if rods:
         order += [RodGhostMomentum, RodMD, RepairOverlaps]
     if le:

@@ -13,10 +13,9 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.core.errors import InputError
+from engine.core.errors import InputError, finite_number
+from engine.fluid import rules
 
-RULES = ("srd", "at", "at_a", "extended")
-PROBABILITIES = ("bounded", "linear")  # eq. (5) and eq. (6) of paper I, thesis L6160-L6170
 DTYPES = ("float32", "float64")
 AXES = ("x", "y", "z")
 
@@ -123,8 +122,7 @@ class Fluid:
     thermostat: bool = True           # extended: Maxwell-Boltzmann part of eq. (8)
 
     def validate(self):
-        if self.rule not in RULES:
-            raise InputError("fluid.rule", "one of " + ", ".join(RULES), self.rule)
+        rules.get(self.rule)                    # an unknown rule: fluid.rule, the registered ones
         if not _finite(self.n0) or self.n0 <= 0:
             raise InputError("fluid.n0", "a positive number of particles per cell (> 0)", self.n0)
         if not _finite(self.kT) or self.kT <= 0:
@@ -133,12 +131,8 @@ class Fluid:
             raise InputError("fluid.mass", "a positive particle mass (> 0)", self.mass)
         if not _finite(self.dt) or self.dt <= 0:
             raise InputError("fluid.dt", "a positive time step (> 0)", self.dt)
-        if not _finite(self.srd_angle) or not (0 < self.srd_angle < 180):
-            raise InputError("fluid.srd_angle", "an angle in degrees in (0, 180)", self.srd_angle)
-        if not _finite(self.c) or self.c <= 0:
-            raise InputError("fluid.c", "a positive collision parameter (> 0), e.g. 0.01", self.c)
-        if self.probability not in PROBABILITIES:
-            raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", self.probability)
+        for rule in rules.REGISTRY.values():     # every rule's own fields, used or not (as before)
+            rule.validate(self)
 
 
 CONFINEMENTS = ("none", "constraint", "harmonic")
@@ -562,12 +556,7 @@ def _unique_key_loader():
     return Loader
 
 
-def _finite(x) -> bool:
-    try:
-        import math
-        return not isinstance(x, bool) and math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
+_finite = finite_number
 
 
 def _build(cls, d: Any, prefix: str):

@@ -21,6 +21,7 @@ import torch
 
 from engine.core import checkpoint
 from engine.core.errors import InputError, SimulationError
+from engine.fluid import rules
 from engine.fluid.grid import Grid, bin_particles
 from engine.core.workspace import Workspace
 from engine.observables import make_observers
@@ -102,9 +103,8 @@ class Simulation:
         if init:
             self._initialise()
         self._rule_kw = dict(kT=f.kT, mass=f.mass)
-        from engine.fluid.cells import GHOST_NOISE_IN_COLLISION
-        # the collision draws the ghosts' thermal velocities (fluid.cells.GHOST_NOISE_IN_COLLISION)
-        self.ghost_noise_in_collision = f.rule in GHOST_NOISE_IN_COLLISION
+        # the collision draws the ghosts' thermal velocities (Rule.ghost_noise_in_collision)
+        self.ghost_noise_in_collision = rules.get(f.rule).ghost_noise_in_collision
 
     # ---------------------------------------------------------------- rods
     def _setup_rods(self):
@@ -163,7 +163,7 @@ class Simulation:
         self._accel_bound = 0.0 if bf.kind == "none" else float(max(abs(float(g)) for g in bf.g)) * math.sqrt(3.0)
         # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
         from engine import theory
-        eta = theory.theory_viscosity(dataclasses.asdict(f))["total"]
+        eta = rules.viscosity(dataclasses.asdict(f))["total"]
         v = theory.rod_swim_speed_estimate(shape) if shape.B1 else 0.0
         self.swimmer_numbers = theory.swimmer_numbers(shape.radius, shape.length, v, f.n0, eta, f.kT, f.mass)
         self.swimmer_numbers["eta"] = eta
@@ -255,7 +255,7 @@ class Simulation:
         self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
                                   le_offset=self.le_offset if self._le_rate else 0.0,
                                   le_dvx=self._le_rate * self.cells[1], v=self.v_all,
-                                  position_sums=self.scene.fluid.rule == "extended")
+                                  position_sums=rules.get(self.scene.fluid.rule).position_sums)
 
     def _sampling(self, every=None) -> bool:
         s = self.step_count + 1

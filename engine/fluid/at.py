@@ -3,6 +3,9 @@ The collision, its fused kernels and its plan operation."""
 from __future__ import annotations
 
 from engine.core.operation import Operation
+from engine import theory
+from engine.core.errors import InputError
+from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, thermal_draws)
@@ -24,7 +27,7 @@ def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
 def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float = 1.0, n_fluid: int | None = None):
     """MPCD-AT, eq. (3.3), thesis L2790: v' = u + dv - <dv>, dv ~ N(0, kT/m) per component.
     Written as v' = dv + <v - dv>_cell: one per-cell sum and one gather. `n_fluid`: the columns
-    from it on are ghosts that carry their mean velocity only (cells.GHOST_NOISE_IN_COLLISION)."""
+    from it on are ghosts that carry their mean velocity only (Rule.ghost_noise_in_collision)."""
     C, M = b.n_cells, v.shape[1]
     dv = thermal_draws(ws, gen, M, kT, mass, n_fluid)
     mean = ws.zeros("at_mean", (3, C))
@@ -49,3 +52,21 @@ class CollideAT(Operation):
 
     def __call__(self, sim):
         collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)
+
+
+class ATRule(Rule):
+    """MPCD-AT, the Andersen thermostat (Allahyarov & Gompper 2002; thesis eq. (3.3), L2790):
+    momentum per cell, kT by construction, no angular momentum."""
+
+    def viscosity(self, f):
+        return theory.at_viscosity(f["n0"], f["dt"], kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+
+    def viscosity_references(self, f):
+        return [{"value": self.viscosity(f)["total"], "error": 0.0, "kind": "exact theory",
+                 "name": "MPCD-AT eq. (3.10), Poisson average (thesis L3037)"}]
+
+
+RULE = register(ATRule(
+    name="at", title="MPCD-AT", operation=CollideAT, ghost_noise_in_collision=True,
+    paper_parameters=dict(n0=10, dt=0.1),
+    validation={"shear": (16, 800.0), "poiseuille": (16, 600.0), "kolmogorov": (12, 32, 800.0)}))

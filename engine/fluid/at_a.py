@@ -3,6 +3,9 @@ centre of mass (thesis L2797). The collision, its fused kernels and its plan ope
 from __future__ import annotations
 
 from engine.core.operation import Operation
+from engine import theory
+from engine.core.errors import InputError
+from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cell_angular_velocity, thermal_draws)
@@ -62,3 +65,30 @@ class CollideATa(Operation):
 
     def __call__(self, sim):
         collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)
+
+
+class ATaRule(Rule):
+    """MPCD-AT+a: MPCD-AT with each cell's angular momentum restored (Noguchi & Gompper 2008;
+    thesis L4303, the papers' traditional rule)."""
+
+    def viscosity(self, f):
+        return theory.at_a_viscosity(f["n0"], f["dt"], kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+
+    def viscosity_references(self, f):
+        n, dt = float(f["n0"]), float(f["dt"])
+        kT, m = f.get("kT", 1.0), f.get("mass", 1.0)
+        M = theory.AT_A_MEASURED
+        refs = []
+        if abs(n - M["n0"]) < 1e-9 and abs(dt - M["dt"]) < 1e-12 and kT == 1.0 and m == 1.0:
+            refs.append({"value": M["eta"], "error": M["error"], "kind": "measured reference", "name": M["source"]})
+        refs.append({"value": self.viscosity(f)["total"], "error": 0.0, "kind": "approximation",
+                     "name": "large-n form eq. (3.12) (Noguchi & Gompper 2008)"})
+        return refs
+
+
+RULE = register(ATaRule(
+    name="at_a", title="MPCD-AT+a", operation=CollideATa, conserves_angular_momentum=True,
+    ghost_noise_in_collision=True,
+    paper_parameters=dict(n0=10, dt=0.02),
+    parameters=("angular_momentum",),
+    validation={"shear": (16, 200.0), "poiseuille": (16, 200.0), "kolmogorov": (12, 32, 300.0)}))

@@ -141,17 +141,17 @@ def _inv_counts(b: Binning, dtype):
     return 1.0 / b.counts.to(dtype).clamp(min=1)
 
 
-#: The rules whose collision draws a thermal velocity dv for every particle of a cell, ghosts
-#: included (MPCD-AT eq. (3.3), MPCD-AT+a). A ghost enters such a collision only through v - dv:
-#: the cell sums take v - dv, and its new velocity dv + <v - dv> (+ omega x r for AT+a), so its
-#: momentum change v' - v handed to a rod (eq. 3.16), depends on v and dv only through dv - v.
-#: A ghost's velocity is its mean u_g (rigid motion + slip, the mirror flow) plus a Maxwell-Boltzmann
-#: part eta, so dv - v = (dv - eta) - u_g with dv - eta ~ N(0, 2 kT/m). The ghosts of these rules
-#: therefore get their mean velocity only, and the collision draws their dv with twice the
-#: variance (thermal_draws, n_fluid): every fluid velocity and rod impulse has the same
-#: distribution, from one draw per ghost instead of two (1.9 ms of the small slit's step, measured).
-#: SRD and the extended rule draw no dv and keep the ghosts' own thermal velocities.
-GHOST_NOISE_IN_COLLISION = ("at", "at_a")
+# Ghost noise in the collision (Rule.ghost_noise_in_collision, engine.fluid.rules): the rules whose
+# collision draws a thermal velocity dv for every particle of a cell, ghosts included (MPCD-AT
+# eq. (3.3), MPCD-AT+a). A ghost enters such a collision only through v - dv:
+# the cell sums take v - dv, and its new velocity dv + <v - dv> (+ omega x r for AT+a), so its
+# momentum change v' - v handed to a rod (eq. 3.16), depends on v and dv only through dv - v.
+# A ghost's velocity is its mean u_g (rigid motion + slip, the mirror flow) plus a Maxwell-Boltzmann
+# part eta, so dv - v = (dv - eta) - u_g with dv - eta ~ N(0, 2 kT/m). The ghosts of these rules
+# therefore get their mean velocity only, and the collision draws their dv with twice the
+# variance (thermal_draws, n_fluid): every fluid velocity and rod impulse has the same
+# distribution, from one draw per ghost instead of two (1.9 ms of the small slit's step, measured).
+# SRD and the extended rule draw no dv and keep the ghosts' own thermal velocities.
 
 
 def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float, n_fluid: int | None = None) -> torch.Tensor:

@@ -11,6 +11,9 @@ import math
 import torch
 
 from engine.core.operation import Operation
+from engine import theory
+from engine.core.errors import InputError, finite_number as _finite
+from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import cell_angular_velocity, inertia_about_com, inertia_rows, solve_inertia, solve_rows
@@ -385,3 +388,39 @@ class CollideExtended(Operation):
         f = sim.scene.fluid
         sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
                                          f.angular_momentum, restore_kT=f.restore_kT, **sim._rule_kw)
+
+
+#: the collision probabilities a scene may choose: eq. (5) and eq. (6) of paper I (thesis
+#: L6160-L6170); theory.PROBABILITIES also has eq. (4)'s unbounded form, which is not one
+PROBABILITIES = ("bounded", "linear")
+
+
+class ExtendedRule(Rule):
+    """Extended MPCD with a non-ideal equation of state (paper I, eqs. (2)-(9); thesis L6042):
+    pairwise collisions of virtual particles with probability p(Δu), optional angular-momentum
+    correction; its viscosity (eqs. 33 + 41) and pressure (eq. 21) are approximations."""
+
+    def validate(self, fluid):
+        if not _finite(fluid.c) or fluid.c <= 0:
+            raise InputError("fluid.c", "a positive collision parameter (> 0), e.g. 0.01", fluid.c)
+        if fluid.probability not in PROBABILITIES:
+            raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", fluid.probability)
+
+    def viscosity(self, f):
+        return theory.extended_viscosity(f["n0"], f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
+                                         kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+
+    def viscosity_references(self, f):
+        return [{"value": self.viscosity(f)["total"], "error": 0.0, "kind": "approximation",
+                 "name": "paper I eqs. (33)+(41) (closure n_A = n_B = n/2, eta_str approximate)"}]
+
+    def pressure(self, f):
+        return theory.extended_pressure(f["n0"], f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
+                                        kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+
+
+RULE = register(ExtendedRule(
+    name="extended", title="extended MPCD", operation=CollideExtended, conserves_angular_momentum=True,
+    position_sums=True, paper_parameters=dict(n0=20, dt=0.005, c=0.01, probability="bounded"),
+    parameters=("c", "probability", "angular_momentum", "restore_kT", "thermostat"),
+    validation={"shear": (8, 200.0), "poiseuille": (8, 150.0), "kolmogorov": (8, 24, 150.0)}))

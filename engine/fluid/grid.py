@@ -24,6 +24,7 @@ import torch
 
 from engine.core.errors import SimulationError
 from engine.core.operation import Operation
+from engine.fluid import rules
 
 
 class Grid:
@@ -193,7 +194,7 @@ class BinCells(Operation):
         s = self.s
         out = {"cell index (N+G) int64": 8 * s.M, "position in cell (3, N+G)": 3 * s.M * s.isz,
                "cell counts (C)": s.C * s.isz}
-        if self.scene.fluid.rule == "extended" and not s.le:
+        if rules.get(self.scene.fluid.rule).position_sums and not s.le:
             out["sums of r (3, C)"] = 3 * s.C * s.isz
         return out
 

@@ -8,6 +8,9 @@ import math
 import torch
 
 from engine.core.operation import Operation
+from engine import theory
+from engine.core.errors import InputError, finite_number as _finite
+from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cross)
@@ -102,3 +105,27 @@ class CollideSRD(Operation):
     def __call__(self, sim):
         f = sim.scene.fluid
         collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, **sim._rule_kw)
+
+
+class SRDRule(Rule):
+    """Stochastic rotation dynamics (Malevanets & Kapral 1999; thesis L2730): energy and momentum
+    conserved per cell, not angular momentum; optional cell thermostat."""
+
+    def validate(self, fluid):
+        if not _finite(fluid.srd_angle) or not (0 < fluid.srd_angle < 180):
+            raise InputError("fluid.srd_angle", "an angle in degrees in (0, 180)", fluid.srd_angle)
+
+    def viscosity(self, f):
+        return theory.srd_viscosity(f["n0"], f["dt"], f.get("srd_angle", 130.0), kT=f.get("kT", 1.0),
+                                    m=f.get("mass", 1.0))
+
+    def viscosity_references(self, f):
+        return [{"value": self.viscosity(f)["total"], "error": 0.0, "kind": "exact theory",
+                 "name": "SRD eq. (3.9), Poisson average (thesis L3027)"}]
+
+
+RULE = register(SRDRule(
+    name="srd", title="SRD", operation=CollideSRD,
+    paper_parameters=dict(n0=10, dt=0.1, srd_angle=130.0),
+    parameters=("srd_angle", "srd_thermostat"),
+    validation={"shear": (16, 800.0), "poiseuille": (16, 600.0), "kolmogorov": (12, 32, 800.0)}))

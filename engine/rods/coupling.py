@@ -395,7 +395,7 @@ def fill_rod_ghosts(shift, n0, kT, mass, rods, shape: RodShape, box, periodic, g
     contains it. Velocities: rigid motion + slip at the nearest surface point + Maxwell-Boltzmann
     noise. Uniform and normal draws come from `counter_rng` when given (fused kernels), else from
     the torch generator. `thermal=False`: no noise (the mean velocities only, for a collision that
-    draws the ghosts' thermal part, fluid.cells.GHOST_NOISE_IN_COLLISION). Returns (x (3, G),
+    draws the ghosts' thermal part, fluid.rules.Rule.ghost_noise_in_collision). Returns (x (3, G),
     v (3, G), rod index (G,))."""
     Rn = rods.position.shape[0]
     if Rn == 0:

@@ -27,6 +27,8 @@ from typing import Optional
 
 import torch
 
+from engine.core.errors import finite_number
+
 from engine.core.errors import InputError
 
 __all__ = ["RodShape", "MAX_SPACING_OVER_R", "nearest_sphere_index"]
@@ -36,11 +38,7 @@ __all__ = ["RodShape", "MAX_SPACING_OVER_R", "nearest_sphere_index"]
 MAX_SPACING_OVER_R = 0.85
 
 
-def _finite(x) -> bool:
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
+_finite = finite_number
 
 
 @dataclass

@@ -15,8 +15,9 @@ import yaml
 
 from engine.cli import main
 from engine.core import checkpoint
+from engine.fluid import rules as _rules
 
-RULES = ["srd", "at", "at_a", "extended"]
+RULES = list(_rules.names())        # every registered rule
 
 
 def _scene(rule, compile_=False):

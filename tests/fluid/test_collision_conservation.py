@@ -6,9 +6,10 @@ import pytest
 import torch
 
 from engine import Simulation
+from engine.fluid import rules as _rules
 from engine.fluid.cells import cross
 
-RULES = ["srd", "at", "at_a", "extended"]
+RULES = list(_rules.names())        # every registered rule
 
 
 def _prepare(sim):

@@ -2,7 +2,8 @@
 with the commit, are in docs/validation.md."""
 import pytest
 
-from engine import Scene, Simulation, theory
+from engine import Scene, Simulation
+from engine.fluid import rules
 from engine.validate import validate_kolmogorov
 
 pytestmark = pytest.mark.long
@@ -14,7 +15,7 @@ def test_extended_viscosity_against_eq33_41(seed):
     paper I's eqs. (33) + (41) (an approximation: the validation table measures 2-5 % below it at
     these settings), within 3 errors + 8 %. One run: ~100 s on the 2-core VM, a 10 % error."""
     out = validate_kolmogorov(rule="extended", cells=6, length=16, steps=6000, seed=seed)
-    th = theory.theory_viscosity({"rule": "extended", "n0": 20, "dt": 0.005, "c": 0.01,
+    th = rules.viscosity({"rule": "extended", "n0": 20, "dt": 0.005, "c": 0.01,
                                   "probability": "bounded"})["total"]
     assert out["theory"] == pytest.approx(th)
     assert abs(out["measured"] - th) < 3 * out["stat_error"] + 0.08 * th, out

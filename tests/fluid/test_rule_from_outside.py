@@ -1,0 +1,86 @@
+"""A collision rule added from outside the engine (issue 42's proof of the registry).
+
+The rule is defined here, in the test file: reverse every particle's velocity relative to its
+cell's mean, v' = 2 u - v (an MPCD rule that conserves each cell's momentum and energy, and not its
+angular momentum). Registered with engine.fluid.rules, it runs a scene through the plan, `mpcd
+run`, a checkpoint and a resume, touching no file under engine/. The test checks the physics of
+the rule as the built-in rules are checked, and that resume is exact.
+"""
+import pytest
+import torch
+import yaml
+
+from engine import Scene, Simulation
+from engine.cli import main
+from engine.core import checkpoint
+from engine.core.operation import Operation
+from engine.fluid import rules
+from engine.fluid.cells import _inv_counts
+
+
+class CollideReverse(Operation):
+    """v' = 2 u_cell - v: each velocity reversed relative to its cell's mean (test rule)."""
+    name = "collide_reverse"
+
+    def what(self):
+        return "v' = 2 u - v per cell (a rule defined in tests/fluid/test_rule_from_outside.py)"
+
+    def buffers(self):
+        return {"cell means (3, C)": 3 * self.s.C * self.s.isz}
+
+    def __call__(self, sim):
+        v, b = sim.v_all, sim.bins
+        mean = torch.zeros((3, b.n_cells), dtype=v.dtype, device=v.device)
+        for i in range(3):
+            mean[i].index_add_(0, b.cell, v[i])
+        b.grid.fold(mean)
+        mean.mul_(_inv_counts(b, v.dtype))
+        v.mul_(-1.0).add_(2.0 * mean.index_select(1, b.cell))
+
+
+class ReverseRule(rules.Rule):
+    """The test rule: an ideal gas (the base class' pressure), no viscosity theory."""
+
+
+@pytest.fixture
+def reverse_rule():
+    rules.register(ReverseRule(name="reverse", title="velocity reversal", operation=CollideReverse,
+                               paper_parameters=dict(n0=10, dt=0.1)))
+    yield "reverse"
+    rules.unregister("reverse")
+
+
+def test_a_rule_from_outside_runs_with_its_physics(reverse_rule):
+    sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "n0": 10},
+                          "run": {"dtype": "float64", "seed": 3}})
+    sim = Simulation(sc)
+    assert "collide_reverse" in sim.plan.names and "v' = 2 u - v" in sim.plan.describe()
+    p0, e0 = sim.total_momentum(), sim.kinetic_energy()
+    v0 = sim.v_fluid.clone()
+    sim.run(20)
+    assert float((sim.total_momentum() - p0).abs().max()) < 1e-9       # momentum per cell
+    assert abs(sim.kinetic_energy() - e0) < 1e-9 * e0                  # and energy: v' - u = -(v - u)
+    assert not torch.equal(sim.v_fluid, v0)
+    assert rules.pressure({"rule": reverse_rule, "n0": 10, "dt": 0.1})["total"] == 10.0
+    with pytest.raises(NotImplementedError):
+        rules.viscosity({"rule": reverse_rule, "n0": 10, "dt": 0.1})
+
+
+def test_a_rule_from_outside_checkpoints_and_resumes_exactly(reverse_rule, tmp_path):
+    scene = {"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "n0": 10},
+             "run": {"steps": 10, "checkpoint_every": 5, "seed": 4, "dtype": "float64"}}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(scene))
+    assert main(["plan", str(p)]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--until", "5", "--quiet"]) == 0
+    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--resume", "auto", "--quiet"]) == 0
+    a, b = checkpoint.load(tmp_path / "one" / "checkpoint.pt"), checkpoint.load(tmp_path / "seg" / "checkpoint.pt")
+    assert a["step"] == b["step"] == 10
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
+
+
+def test_the_rule_is_gone_when_unregistered():
+    with pytest.raises(Exception) as exc:
+        Scene.from_dict({"fluid": {"rule": "reverse"}})
+    assert str(exc.value).startswith("fluid.rule: must be one of srd, at, at_a, extended")
