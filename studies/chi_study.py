@@ -1,14 +1,17 @@
 """The reduced pusher/puller study's tables and figures (docs/chi_study.md) from its runs.
 
-    python studies/chi_study.py [--runs runs/chi_reduced] [--trajectories data/trajectories/chi_reduced]
-                                [--out docs] [--config config/chi_reduced.yaml]
+    python studies/chi_study.py [--studies chi_reduced chi_box14] [--runs runs]
+                                [--trajectories data/trajectories] [--out docs]
 
-Every complete run (``<runs>/<point>/seed~<s>/trajectory.h5`` with its run.json, or a committed
-rod-only copy ``<trajectories>/<point>_seed~<s>.h5`` with ``.run.json`` beside it) is analysed in
+Each study is a config (``config/<study>.yaml``, whose `targets.box_rod_lengths` is its box in rod
+lengths). Every complete run (``<runs>/<study>/<point>/seed~<s>/trajectory.h5`` with its run.json,
+or a committed rod-only copy ``<trajectories>/<study>/<point>_seed~<s>.h5`` with ``.run.json``
+beside it) is analysed in
 full and, for the state against run length, on the first 25, 50 and 75 % of its snapshots. Each
 run is classified against the dilute reference of its α, χ and rule (analysis.study_references:
 the runs of the lowest φ <= 0.2 of that α, χ and rule); a truncated run keeps its full run's
 reference. Output under ``<out>``:
+A point is (α, φ, χ, box): the same α, φ, χ in a larger box is a point of its own.
 - ``chi_study_points.md``: the points table (majority state over seeds, the papers' statement and
   the verdict), the state against run length, the turbulent candidates' E(k) slopes and C̃_v
   zero crossings, and the cost in core-hours;
@@ -42,7 +45,7 @@ PAPERS_SLOPES = {"high": (-1.3, -1.1), "low": (1.0, 1.9)}
 
 
 def _grid(point):
-    parts = dict(p.split("~") for p in point.split("_") if "~" in p)
+    parts = dict(p.split("~", 1) for p in point.split("_") if "~" in p)
     return float(parts["alpha"]), float(parts["phi"]), float(parts.get("chi", 0.0))
 
 
@@ -93,16 +96,22 @@ def analyse(runs, analysis):
     return out
 
 
-def runs_table(runs, analyses):
+def runs_table(runs, analyses, boxes=None):
     """One row per run, classified against its α, χ and rule's dilute reference; the state of
-    each run-length fraction against the same reference."""
+    each run-length fraction against the same reference. `boxes`: {(point, seed): box in rod
+    lengths} (column `box`; default: each trajectory's own L / l_S, to one decimal)."""
     from analysis.summary import classify_with_references, study_references
     rows = []
     for point, seed, path, meta in runs:
-        row = analyses[(point, seed)][1.0].summary_row().iloc[0].to_dict()
+        run = analyses[(point, seed)][1.0]
+        row = run.summary_row().iloc[0].to_dict()
         alpha, phi, chi = _grid(point)
         hours, how = cost(meta)
-        row.update(point=point, seed=seed, alpha=alpha, phi=phi, chi=chi, core_hours=hours, cost_measured=how)
+        box = (boxes or {}).get((point, seed))
+        if box is None:
+            box = round(float(run.trajectory.box_edges[0]) / run.geometry.length, 1)
+        row.update(point=point, seed=seed, alpha=alpha, phi=phi, chi=chi, box=box, core_hours=hours,
+                   cost_measured=how)
         rows.append(row)
     table = pd.DataFrame(rows)
     if table.empty:
@@ -126,14 +135,20 @@ def verdict(state, papers):
 
 
 def points_table(table, grid_points):
-    """One row per grid point: majority state over seeds, the papers' statement and the verdict."""
+    """One row per grid point (α, φ, χ) or (α, φ, χ, box): majority state over seeds, the papers'
+    statement and the verdict."""
     out = []
-    for alpha, phi, chi in grid_points:
+    for gp in grid_points:
+        alpha, phi, chi = gp[:3]
+        box = gp[3] if len(gp) > 3 else np.nan
         group = table[np.isclose(table.alpha, alpha) & np.isclose(table.phi, phi) & np.isclose(table.chi, chi)] \
             if not table.empty else table
+        if np.isfinite(box) and not group.empty and "box" in group:
+            group = group[np.isclose(group["box"].astype(float), box, atol=0.25)]
         papers = PAPERS_CHI.get((round(alpha, 2), round(phi, 2), round(chi, 2)), ("", "", ""))
         if group is None or group.empty:
-            out.append(dict(alpha=alpha, phi=phi, chi=chi, seeds="", state="not run", confidence=np.nan, detail="",
+            out.append(dict(alpha=alpha, phi=phi, chi=chi, box=box, seeds="", state="not run", confidence=np.nan,
+                            detail="",
                             papers=papers[0], papers_source=papers[1], stated=papers[2],
                             verdict="not run" if papers[0] else ""))
             continue
@@ -143,22 +158,25 @@ def points_table(table, grid_points):
         reasons = "; ".join(r for r in group["undecided_reason"].astype(str) if r and r != "nan")
         detail = ("seeds disagree: " + ", ".join(f"{s} {n}" for s, n in counts.items())
                   if len(counts) > 1 else reasons if state == "undecided" else str(group["state_detail"].iloc[0] or ""))
-        out.append(dict(alpha=alpha, phi=phi, chi=chi, seeds=" ".join(str(s) for s in group["seed"]), state=state,
+        out.append(dict(alpha=alpha, phi=phi, chi=chi, box=box, seeds=" ".join(str(s) for s in group["seed"]),
+                        state=state,
                         confidence=conf, detail=detail, papers=papers[0], papers_source=papers[1], stated=papers[2],
                         verdict=verdict(state, papers[0]) if papers[0] else ""))
     return pd.DataFrame(out)
 
 
-def grid_points(config_path):
+def grid_points(config_path, with_box=False):
+    """The (α, φ, χ) of a study's config; with `with_box`, (α, φ, χ, box in rod lengths)."""
     import yaml
     cfg = yaml.safe_load(open(config_path))
     blocks = cfg["grid"] if isinstance(cfg["grid"], list) else [cfg["grid"]]
+    box = float((cfg.get("targets") or {}).get("box_rod_lengths", np.nan))
     pts = []
     for b in blocks:
         for a in b["alpha"]:
             for p in b["phi"]:
                 for c in b.get("chi", [0.0]):
-                    pts.append((float(a), float(p), float(c)))
+                    pts.append((float(a), float(p), float(c)) + ((box,) if with_box else ()))
     return pts
 
 
@@ -186,7 +204,9 @@ def diagrams(points, out_dir):
                 ax.annotate(f"paper: {r.papers}", (getattr(r, x), getattr(r, yy)), xytext=(6, -10),
                             textcoords="offset points", fontsize=6, color="0.45")
         ax.set_xlim(0.1, 0.85)
-        ax.set_title(f"reduced χ study, {title} (L = 10.3 l_S, Δz = 6R)", fontsize="medium")
+        boxes = sorted({float(b) for b in sub["box"] if np.isfinite(b)}) if "box" in sub else []
+        ax.set_title(f"reduced χ study, {title} (L = {' and '.join(f'{b:g}' for b in boxes)} l_S, Δz = 6R; "
+                     "a larger box: the later marker)", fontsize="small")
         fig.tight_layout()
         for ext in ("png", "pdf"):
             path = os.path.join(out_dir, f"{name}.{ext}")
@@ -221,7 +241,8 @@ def spectrum_figures(candidates, analyses, out_dir):
         for z in run.cv_zero_crossings:
             b.axvline(z, color="C3", lw=0.8, ls="--")
         b.set_title(f"C̃_v: {len(run.cv_zero_crossings)} significant zero crossing(s)", fontsize=7)
-        fig.suptitle(f"α = {r.alpha:g}, φ = {r.phi:g}, χ = {r.chi:g}, seed {r.seed}: {r.state}", fontsize=8)
+        fig.suptitle(f"α = {r.alpha:g}, φ = {r.phi:g}, χ = {r.chi:g}, L = {r.box:g} l_S, seed {r.seed}: {r.state}",
+                     fontsize=8)
         fig.tight_layout()
         path = os.path.join(out_dir, f"spectrum_{r.point}_seed~{r.seed}.png")
         fig.savefig(path, dpi=130)
@@ -238,12 +259,14 @@ def markdown(points, table, candidates, figures):
     lines = ["# The reduced χ study: points, run length, turbulence, cost", "",
              "Generated by `python studies/chi_study.py`; the design and the discussion: "
              "[chi_study.md](chi_study.md).", "", "## Points", "",
-             "| α | φ | χ | seeds | state (confidence) | detail or undecided reason | papers (paper IV) | verdict |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| α | φ | χ | box L/l_S | seeds | state (confidence) | detail or undecided reason | papers (paper IV) | "
+             "verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in points.itertuples():
         state = r.state if not np.isfinite(r.confidence) else f"{r.state} ({r.confidence:.2f})"
         paper = f"{r.papers}: {r.papers_source} ({r.stated})" if r.papers else "–"
-        lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.seeds or '–'} | {state} | {r.detail or ''} | "
+        lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {_fmt(r.box, 1)} | {r.seeds or '–'} | {state} | "
+                     f"{r.detail or ''} | "
                      f"{paper} | {r.verdict} |")
     done = points[points.state != "not run"]
     stated = done[done.papers != ""]
@@ -254,26 +277,30 @@ def markdown(points, table, candidates, figures):
         lines += ["## State against run length", "",
                   "The state of each run re-analysed on the first 25 / 50 / 75 / 100 % of its sampled snapshots "
                   "(the reference stays the full dilute run's).", "",
-                  "| α | φ | χ | seed | 25 % | 50 % | 75 % | 100 % | swim times sampled |", "|---|---|---|---|---|---|---|---|---|"]
+                  "| α | φ | χ | box | seed | 25 % | 50 % | 75 % | 100 % | swim times sampled |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in table.itertuples():
             cells = [f"{getattr(r, f'state_{p}')} ({_fmt(getattr(r, f'confidence_{p}'))})" for p in (25, 50, 75, 100)]
-            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.seed} | " + " | ".join(cells)
+            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.box:g} | {r.seed} | " + " | ".join(cells)
                          + f" | {_fmt(r.feature_span, 0)} |")
         lines += ["", "## Turbulent candidates", "",
                   "Runs the papers call turbulent, or the classifier does, or whose C̃_v changes sign twice. "
                   "Papers: E(k) ~ k^−1.1…−1.3 above the maximum, k^+1…+1.9 below it, the maximum near 0.2 k_c "
                   "(L9944–L9960).", "",
-                  "| α | φ | χ | seed | argmax E(k) / k_c | interior | slope above (R²) | slope below (R²) | "
-                  "C̃_v zero crossings (l_S) | state |", "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| α | φ | χ | box | seed | argmax E(k) / k_c | interior | slope above (R²) | slope below (R²) | "
+                  "C̃_v zero crossings (l_S) | C̃_v measured to (l_S) | state |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in candidates.itertuples():
-            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.seed} | {_fmt(r.feature_ek_peak)} | "
+            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.box:g} | {r.seed} | {_fmt(r.feature_ek_peak)} | "
                          f"{bool(r.feature_ek_peak_interior)} | {_fmt(r.feature_ek_high_slope)} ({_fmt(r.feature_ek_high_r2)}) | "
-                         f"{_fmt(r.feature_ek_low_slope)} ({_fmt(r.feature_ek_low_r2)}) | {r.cv_zeros_lS or 'none'} | {r.state} |")
+                         f"{_fmt(r.feature_ek_low_slope)} ({_fmt(r.feature_ek_low_r2)}) | {r.cv_zeros_lS or 'none'} | "
+                         f"{_fmt(r.box / 2, 1)} | {r.state} |")
         if candidates.empty:
-            lines.append("| – | | | | | | | | | no candidate among the runs so far |")
-        lines += ["", "## Cost", "", "| α | φ | χ | seed | core-hours | measured by |", "|---|---|---|---|---|---|"]
+            lines.append("| – | | | | | | | | | | | no candidate among the runs so far |")
+        lines += ["", "## Cost", "", "| α | φ | χ | box | seed | core-hours | measured by |", "|---|---|---|---|---|---|---|"]
         for r in table.itertuples():
-            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.seed} | {_fmt(r.core_hours)} | {r.cost_measured} |")
+            lines.append(f"| {r.alpha:g} | {r.phi:g} | {r.chi:g} | {r.box:g} | {r.seed} | {_fmt(r.core_hours)} | "
+                         f"{r.cost_measured} |")
         lines.append(f"\nTotal: {np.nansum(table.core_hours.to_numpy(float)):.1f} core-hours for {len(table)} runs.")
     if figures:
         lines += ["", "## Figures", ""] + [f"- [{os.path.basename(f)}](figures/chi/{os.path.basename(f)})"
@@ -283,17 +310,27 @@ def markdown(points, table, candidates, figures):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", default=os.path.join(ROOT, "runs", "chi_reduced"))
-    ap.add_argument("--trajectories", default=os.path.join(ROOT, "data", "trajectories", "chi_reduced"))
-    ap.add_argument("--config", default=os.path.join(ROOT, "config", "chi_reduced.yaml"))
+    ap.add_argument("--studies", nargs="+", default=["chi_reduced", "chi_box14"],
+                    help="the studies (config/<study>.yaml) whose runs make the tables")
+    ap.add_argument("--runs", default=os.path.join(ROOT, "runs"), help="the run directories' root")
+    ap.add_argument("--trajectories", default=os.path.join(ROOT, "data", "trajectories"),
+                    help="the committed rod trajectories' root")
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
     a = ap.parse_args(argv)
     import yaml
-    analysis = yaml.safe_load(open(a.config))["analysis"]
-    runs = find_runs(a.runs, a.trajectories)
-    analyses = analyse(runs, analysis)
-    table = runs_table(runs, analyses)
-    points = points_table(table, grid_points(a.config))
+    runs, analyses, boxes, pts = [], {}, {}, []
+    for study in a.studies:
+        config = os.path.join(ROOT, "config", f"{study}.yaml")
+        cfg = yaml.safe_load(open(config))
+        box = float(cfg["targets"]["box_rod_lengths"])
+        found = find_runs(os.path.join(a.runs, study), os.path.join(a.trajectories, study))
+        found = [(f"{point}_box~{box:g}", seed, path, meta) for point, seed, path, meta in found]
+        analyses.update(analyse(found, cfg["analysis"]))
+        boxes.update({(point, seed): box for point, seed, _p, _m in found})
+        runs += found
+        pts += grid_points(config, with_box=True)
+    table = runs_table(runs, analyses, boxes)
+    points = points_table(table, pts)
     fig_dir = os.path.join(a.out, "figures", "chi")
     os.makedirs(fig_dir, exist_ok=True)
     figures = diagrams(points, fig_dir)
