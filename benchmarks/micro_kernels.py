@@ -34,7 +34,7 @@ def scatter_rows_cost(L=64, n0=10):
     M, C = n0 * L ** 3, (L + 2) ** 3
     cell = torch.randint(0, C, (M,)).sort().values
     rows = [torch.rand(M) for _ in range(6)]
-    f = torch.compile(K.scatter_rows, dynamic=True, options={"cpp.threads": 1})
+    f = torch.compile(K.KERNELS["scatter_rows"], dynamic=True, options={"cpp.threads": 1})
     for k in (1, 2, 3, 6):
         out = [torch.zeros(C) for _ in range(k)]
         print(f"serial scatter, {k} row(s), {M} particles: {per_call_ms(f, out, cell, rows[:k]):.2f} ms")

@@ -71,7 +71,7 @@ def _points(args):
 
 
 def alone_us(name, args, kw, n=200):
-    f = K.CompiledKernel(getattr(K, name), K._options(name))
+    f = K.CompiledKernel(K.KERNELS[name], K._options(name))
     for _ in range(3):
         f(*args, **kw)
     ts = []

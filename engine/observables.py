@@ -13,6 +13,8 @@ import torch
 
 from engine.stats import block_error
 from engine.core.operation import Operation
+from engine.rods.geometry import min_image_rows
+from engine.core.kernel_registry import kernel
 
 
 class Observer:
@@ -445,3 +447,34 @@ class Measure(Operation):
             o.record(sim.step_count + 1, o.measure(sim, sim._pre))
         if self.last:
             sim._pre = None
+
+
+@kernel(serial=True)
+def flow_field_bins(sums, counts, x0, x1, x2, v0, v1, v2, pos, e, L0: float, L1: float, L2: float,
+                    m0: float, m1: float, m2: float, r_max: float, n_r: int, n_a: int, slit: bool):
+    """Co-moving flow-field accumulator (engine.observables.FlowField): per fluid particle the
+    minimum-image separation d from the rod centre pos (3,), the radial velocity u_r = v.d/|d|
+    and the bin (r, angle) -- bulk: r = |d|, theta = angle(d, e) in [0, pi]; slit: in-plane
+    rho = |d_xy|, phi = signed angle from e_xy in [0, 2 pi) (e_xy normalised by the caller).
+    Sums u_r and counts into the flat (n_r n_a + 1) float64 tables; particles beyond r_max (or
+    at r = 0) go to the last, discarded bin. m_i = 1.0 where direction i is periodic."""
+    d0, d1, d2 = min_image_rows(x0 - pos[0], x1 - pos[1], x2 - pos[2], L0, L1, L2, m0, m1, m2)
+    if slit:
+        r = torch.sqrt(d0 * d0 + d1 * d1)
+        inv = 1.0 / r.clamp(min=1e-12)
+        ur = (v0 * d0 + v1 * d1) * inv
+        ang = torch.atan2(e[0] * d1 - e[1] * d0, e[0] * d0 + e[1] * d1)
+        ang = torch.where(ang < 0.0, ang + 2.0 * 3.141592653589793, ang)
+        a_scale = n_a / (2.0 * 3.141592653589793)
+    else:
+        r = torch.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        inv = 1.0 / r.clamp(min=1e-12)
+        ur = (v0 * d0 + v1 * d1 + v2 * d2) * inv
+        ang = torch.arccos(((d0 * e[0] + d1 * e[1] + d2 * e[2]) * inv).clamp(-1.0, 1.0))
+        a_scale = n_a / 3.141592653589793
+    ir = torch.floor(r * (n_r / r_max)).clamp(0.0, n_r - 1.0)
+    ia = torch.floor(ang * a_scale).clamp(0.0, n_a - 1.0)
+    ok = (r < r_max) & (r > 0.0)
+    k = torch.where(ok, ir * n_a + ia, float(n_r * n_a)).to(torch.int64)
+    sums.index_add_(0, k, ur.to(sums.dtype))
+    counts.index_add_(0, k, torch.ones_like(ur, dtype=counts.dtype))

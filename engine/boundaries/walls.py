@@ -9,6 +9,7 @@ from engine.core.errors import SimulationError
 from engine.core.random_numbers import fill_normal_rows, poisson_group_points
 from engine.core.workspace import flat_rows
 from engine.core.operation import Operation
+from engine.core.kernel_registry import kernel
 
 
 def wall_ghost_layers(cells, shift_z: float):
@@ -22,6 +23,7 @@ def wall_ghost_layers(cells, shift_z: float):
     return out
 
 
+@kernel
 def wall_ghost_state(x, v, cell, u, s, flow, n_bottom, Lx: int, Ly: int, Lz: float):
     """Wall ghosts of both cut layers in one pass (eq. (3.16), thesis L3260): the first n_bottom
     points (a 0-d tensor) lie in the bottom layer's wall part z in [-s_z, 0), the others in the
@@ -65,8 +67,8 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
     else from the torch generator. `shift`: the grid shift (3,) tensor. `thermal=False`: the mean
     velocities only, for a collision that draws the ghosts' thermal part
     (fluid.rules.Rule.ghost_noise_in_collision). Returns (x, v) (3, Ng)."""
-    from engine.core.kernels import eager_kernels
-    kern = kernels or eager_kernels()
+    from engine.core.kernel_registry import EAGER
+    kern = kernels or EAGER
     Lx, Ly, _ = cells
     s = shift.to(dtype)
     sz = float(s[2])
@@ -132,6 +134,7 @@ def update_wall_flow(flow, x_f, v_f, cells, first: bool, weight: float):
     flow.copy_(torch.where(have, flow + w * (mean - flow), flow))
 
 
+@kernel
 def wall_bounce_hits(x, v, idx, a, Lz: float, dt: float):
     """The particles idx (H,) that left [0, Lz] in the last free flight, bounced at the wall
     (thesis L3225, v' = -v at the wall), as one fused pass: taken back to the crossing point,
@@ -162,13 +165,13 @@ def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
     `wall_bounce_hits`. `accel_x` is the body-force acceleration along x (a scalar or a
     per-particle tensor). `ws`: the run's workspace (its kernels, compiled or not).
     Returns the indices of the bounced particles (their momentum change goes to the walls)."""
-    from engine.core.kernels import eager_kernels
+    from engine.core.kernel_registry import EAGER
     z = x[2]
     if ws is not None:
         k = ws.k
         flag = ws.get("wall_flag", (z.shape[0],), dtype=torch.uint8)
     else:
-        k = eager_kernels()
+        k = EAGER
         flag = torch.empty(z.shape[0], dtype=torch.uint8, device=z.device)
     k.wall_flag(flag, z, float(Lz))
     out = torch.nonzero(flag).squeeze(1)
@@ -230,3 +233,9 @@ class WallGhosts(Operation):
         sim.n_ghost = ng
         sim._x[:, sim.n_fluid:sim.n_fluid + ng] = gx
         sim._v[:, sim.n_fluid:sim.n_fluid + ng] = gv
+
+
+@kernel
+def wall_flag(flag, z, Lz: float):
+    """flag (uint8) = 1 where z left [0, Lz] (crossed a wall in the last free flight)."""
+    flag.copy_(torch.where((z < 0.0) | (z > Lz), 1, 0).to(torch.uint8))

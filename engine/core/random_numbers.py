@@ -23,6 +23,10 @@ import math
 import warnings
 
 import torch
+from engine.core.kernel_registry import kernel
+
+#: inductor options of the counter-based draws (engine.core.kernels: why)
+DRAW_OPTIONS = {"realize_opcount_threshold": 4}
 
 _M32 = 0xFFFFFFFF
 _M64 = (1 << 64) - 1
@@ -84,6 +88,7 @@ def _unit(w):
     return ((w >> 8) & 0xFFFFFF).to(torch.float32) * _S24
 
 
+@kernel(options=DRAW_OPTIONS)
 def normal_rows(o0, o1, o2, key, scale: float):
     """Fill three 1-D tensors of length n with scale * N(0, 1) under `key` (0-d int64 tensor), by
     the Box-Muller transform: o0[i], o1[i] from the pair of counter (i, 0); o2 from the pairs of
@@ -133,6 +138,7 @@ def fill_normal_rows(out, sigma: float, gen, kernels, counter_rng=None):
     return out
 
 
+@kernel(options=DRAW_OPTIONS)
 def normal_row(o, key, scale: float):
     """Fill one 1-D tensor with scale * N(0, 1), number i from counter (i, 0) under `key` (one
     Box-Muller value per counter: radius from the first word, phase from the second)."""
@@ -140,6 +146,7 @@ def normal_row(o, key, scale: float):
     o.copy_(torch.sqrt(-2.0 * torch.log(_radius_u(a0))) * torch.cos(_unit(a1) * _TWO_PI) * scale)
 
 
+@kernel(options=DRAW_OPTIONS)
 def uniform_pair(o0, o1, key):
     """Fill two 1-D tensors with U[0, 1) numbers from the two words of counter (i, 0) under
     `key` (24 bits each, exact in float32, for every dtype)."""
@@ -148,6 +155,7 @@ def uniform_pair(o0, o1, key):
     o1.copy_(_unit(a1))
 
 
+@kernel(options=DRAW_OPTIONS)
 def uniform_rows(o0, o1, o2, key):
     """Fill three 1-D tensors with U[0, 1) numbers, number i from counters (i, 0), (i, 1) under
     `key` (24 bits each, exact in float32, for every dtype)."""
@@ -163,6 +171,7 @@ def _uniform3(o0, o1, o2, key):
     return b1
 
 
+@kernel(options=DRAW_OPTIONS)
 def uniform_cells(cell, o0, o1, o2, key, n_cells: int):
     """Points of a homogeneous Poisson process over n_cells equal cells, number i from counters
     (i, 0), (i, 1) under `key`: cell (int64) uniform in [0, n_cells) from the fourth word by

@@ -24,10 +24,10 @@ def flat_rows(shape, dtype, device) -> torch.Tensor:
 
 class Workspace:
     def __init__(self, device, dtype, kernels=None):
-        from engine.core.kernels import eager_kernels
+        from engine.core.kernel_registry import EAGER
         self.device = device
         self.dtype = dtype
-        self.k = kernels or eager_kernels()   # fused per-particle kernels (engine.core.kernels)
+        self.k = kernels or EAGER   # fused per-particle kernels (engine.core.kernels)
         self._store: dict = {}
         self.counter_rng = None   # engine.core.random_numbers.CounterRNG: fused thermal draws (run.rng)
 

@@ -9,14 +9,17 @@ from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, thermal_draws)
+from engine.core.kernel_registry import kernel
 
 
+@kernel(split=((0,), (1, 2, 3, 4, 5, 6, 7)))
 def at_sums(out, cell, v0, v1, v2, d0, d1, d2):
     """MPCD-AT: per-cell sums of w = v - dv into out (3 row list)."""
     for o, val in zip(out, (v0 - d0, v1 - d1, v2 - d2)):
         o.index_add_(0, cell, val)
 
 
+@kernel
 def at_finish(v0, v1, v2, d0, d1, d2, cell, mean):
     """MPCD-AT: v <- dv + <v - dv>_cell, mean a per-cell table (3 row list)."""
     v0.copy_(d0 + mean[0].index_select(0, cell))

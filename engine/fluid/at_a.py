@@ -9,8 +9,10 @@ from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cell_angular_velocity, thermal_draws)
+from engine.core.kernel_registry import kernel
 
 
+@kernel(split=((0,), tuple(range(1, 11))))
 def at_a_sums(out, cell, r0, r1, r2, v0, v1, v2, d0, d1, d2):
     """MPCD-AT+a: per-cell sums of [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), w = v - dv (3),
     r x w (3)] into out (15 row list). Fused, the rows are never written to memory."""
@@ -21,6 +23,7 @@ def at_a_sums(out, cell, r0, r1, r2, v0, v1, v2, d0, d1, d2):
         o.index_add_(0, cell, val)
 
 
+@kernel
 def at_a_finish(v0, v1, v2, d0, d1, d2, r0, r1, r2, cell, g):
     """MPCD-AT+a: v <- dv + W + omega x (r - x_xi); g = per-cell table [W, omega, x_xi]
     (9 row list), gathered by cell."""

@@ -9,6 +9,7 @@ import torch
 
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
+from engine.core.kernel_registry import kernel
 
 
 def inertia_rows(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5):
@@ -41,6 +42,7 @@ def solve_rows(I, L0, L1, L2, tiny: float):
             (A02 * L0 + A12 * L1 + A22 * L2) * inv_det, good)
 
 
+@kernel
 def cell_rotation(n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, l0, l1, l2, w0, w1, w2, tiny: float):
     """Per-cell angular velocity omega = I^-1 L (thesis L2797; eq. (2) of paper I).
 

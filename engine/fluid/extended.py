@@ -17,8 +17,10 @@ from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import cell_angular_velocity, inertia_about_com, inertia_rows, solve_inertia, solve_rows
+from engine.core.kernel_registry import kernel
 
 
+@kernel
 def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
     """Per cell the collision plane of the extended rule: the normal e = d[kf] out of the 13
     directions d, kf = floor(13 u) for the cell's uniform draw u, and xcn = e . x_xi, the plane's
@@ -31,6 +33,7 @@ def extended_planes(e0, e1, e2, xcn, u, d0, d1, d2, s0, s1, s2, n):
     xcn.copy_((a0 * s0 + a1 * s1 + a2 * s2) / n.clamp(min=1.0))
 
 
+@kernel
 def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
     """Per particle the normal velocity w_n = n . v and the half relative to the plane through
     the cell's centre of mass: inA = 1.0 where n . r > n . x_xi (half A), else 0.0 (a float flag:
@@ -43,6 +46,7 @@ def extended_sides(inA, wn, cell, r0, r1, r2, v0, v1, v2, n, xcn):
     wn.copy_(n0 * v0 + n1 * v1 + n2 * v2)
 
 
+@kernel(split=((0,), (1, 2, 3)))
 def extended_side_sums(out, cell, inA, wn):
     """Per-cell sums of [inA, inA w_n, w_n] (particles and normal momentum of half A, and of the
     cell). Kept apart from extended_sides: a compiled loop with gathers and scatter sums ran
@@ -52,6 +56,7 @@ def extended_side_sums(out, cell, inA, wn):
     out[2].index_add_(0, cell, wn)
 
 
+@kernel
 def extended_cell(n, nA, WA, W, u, phys, c: float, bounded: bool):
     """Per-cell part of the extended rule (paper I eqs. (3), (5)-(7)): mean normal velocity
     un = n.u (W = sum w_n), relative mean normal velocities vA, vB of the halves, collision
@@ -71,6 +76,7 @@ def extended_cell(n, nA, WA, W, u, phys, c: float, bounded: bool):
     return chi, chi * phys, un + nB / nA.clamp(min=1.0) * vB, un + nA / nB.clamp(min=1.0) * vA
 
 
+@kernel
 def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r1, r2):
     """The particles of colliding cells (indices idx): their cell's slot in the list of colliding
     cells, half flag, w_n and r."""
@@ -82,6 +88,7 @@ def extended_gather(cs, ins, wns, rs0, rs1, rs2, idx, cell, slot, inA, wn, r0, r
     rs2.copy_(r2.index_select(0, idx))
 
 
+@kernel(serial=True)
 def extended_sums(out, cs, ins, wns, mb, rs0, rs1, rs2, angular: bool):
     """Per-cell sums over the particles of colliding cells: [dv_MB over half A, dv_MB] (eq. (8))
     and, for the angular-momentum correction, [r (3), r_i r_j (xx, yy, zz, xy, xz, yz), r over
@@ -95,6 +102,7 @@ def extended_sums(out, cs, ins, wns, mb, rs0, rs1, rs2, angular: bool):
         o.index_add_(0, cs, val)
 
 
+@kernel
 def extended_kicks(gA, gB, n, nA, MA, M):
     """New normal velocity of half h without the particle's own draw (eqs. (7)-(8)):
     h = g_h - <dv_MB>_h."""
@@ -102,6 +110,7 @@ def extended_kicks(gA, gB, n, nA, MA, M):
     return gA - MA / nA.clamp(min=1.0), gB - (M - MA) / nB.clamp(min=1.0)
 
 
+@kernel
 def extended_torque(hA, hB, nA, n, sr0, sr1, sr2, sa0, sa1, sa2, rq0, rq1, rq2, W, M, e0, e1, e2):
     """Angular momentum of the normal kicks of a colliding cell about the cell corner (second line
     of eq. (2), paper I): dw_i = h_half + dv_MB,i - w_n,i, so S = sum r dw = hA sum_A r + hB sum_B r
@@ -114,6 +123,7 @@ def extended_torque(hA, hB, nA, n, sr0, sr1, sr2, sa0, sa1, sa2, rq0, rq1, rq2, 
     return (s1 * e2 - s2 * e1, s2 * e0 - s0 * e2, s0 * e1 - s1 * e0, D * e0, D * e1, D * e2)
 
 
+@kernel
 def extended_finish(v0, v1, v2, idx, cs, ins, wns, mb, rs0, rs1, rs2, g, angular: bool):
     """Extended rule, the particles idx of colliding cells: v += e dw - omega x (r - x_xi) with
     dw = h_half + dv_MB - w_n (eqs. (7)-(8) and the angular-momentum correction of eq. (2));
@@ -188,6 +198,7 @@ def _restore_scale(nK, sr, q, sums, omega_kick, tiny):
     return lam, u, om, xc
 
 
+@kernel
 def extended_restore_cell(out, n, sr0, sr1, sr2, q0, q1, q2, q3, q4, q5, s0, s1, s2, s3, s4, s5, s6,
                           k0, k1, k2, tiny: float):
     """restore_kinetic_energy's per-cell scale in one pass (the formulas of _restore_scale, with
@@ -248,6 +259,7 @@ def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick, ws):
     ws.k.extended_restore_finish(v[0], v[1], v[2], idx, cs, rs[0], rs[1], rs[2], list(g[:10].unbind(0)))
 
 
+@kernel(serial=True)
 def extended_restore_sums(out, cs, idx, v0, v1, v2, rs0, rs1, rs2, b0, b1, b2):
     """restore_kinetic_energy, per colliding cell (slots cs of the particles idx): the sums of
     r x v_old (3 rows), v_old (3) and |v'|^2 (1) into out (7 rows; v' = v at idx, v_old = b)."""
@@ -257,6 +269,7 @@ def extended_restore_sums(out, cs, idx, v0, v1, v2, rs0, rs1, rs2, b0, b1, b2):
         o.index_add_(0, cs, val)
 
 
+@kernel
 def extended_restore_finish(v0, v1, v2, idx, cs, rs0, rs1, rs2, g):
     """restore_kinetic_energy, per colliding particle: v'' = v' + (lambda - 1)(v' - u - omega x
     (r - x_xi)), g = per-cell rows [lambda, u (3), omega (3), x_xi (3)] (idx holds each particle

@@ -25,6 +25,7 @@ import torch
 from engine.core.errors import SimulationError
 from engine.core.operation import Operation
 from engine.fluid import rules
+from engine.core.kernel_registry import kernel
 
 
 class Grid:
@@ -233,3 +234,45 @@ class SortByCell(Operation):
                 t[i].copy_(t[i].index_select(0, perm))
         if getattr(sim, "_rod_cl", None) is not None:
             sim._rod_cl = sim._rod_cl.index_select(0, perm)
+
+
+@kernel
+def bin_cells(x0, x1, x2, s0, s1, s2, r0, r1, r2, cell, m0: float, m1: float, m2: float,
+              nx: int, nxy: int):
+    """Shifted cell coordinates: c = floor(x + s) clamped to the index range [0, m] (guards float
+    rounding at the edges), r = x + s - c (position inside the cell) and the linear
+    extended-grid index cell = c0 + nx c1 + nxy c2 (int64)."""
+    xs0, xs1, xs2 = x0 + s0, x1 + s1, x2 + s2
+    c0 = torch.floor(xs0).clamp(0.0, m0)
+    c1 = torch.floor(xs1).clamp(0.0, m1)
+    c2 = torch.floor(xs2).clamp(0.0, m2)
+    r0.copy_(xs0 - c0)
+    r1.copy_(xs1 - c1)
+    r2.copy_(xs2 - c2)
+    cell.copy_(c0.to(torch.int64) + nx * c1.to(torch.int64) + nxy * c2.to(torch.int64))
+
+
+@kernel(split=((0, 1), (2, 3, 4, 5)))
+def count_cells(counts, sr, cell, r0, r1, r2):
+    """Particles per cell index (counts zeroed by the caller; a NaN position gives an
+    out-of-range index, which index_add_ refuses) and, where the rule needs them (sr: 3 rows,
+    else an empty list), the sums of r in the same serial loop. Kept apart from the parallel
+    bin_cells loop: one loop for both was slower (benchmarks/micro_kernels.py)."""
+    counts.index_add_(0, cell, torch.ones_like(r0))
+    for o, val in zip(sr, (r0, r1, r2)):
+        o.index_add_(0, cell, val)
+
+
+@kernel(split=((0,), (1, 2)))
+def scatter_rows(out, cell, rows):
+    """Per-cell sums: out[k] += rows[k] scattered by cell (lists of 1-D tensors). Row by row,
+    1-D index_add_ is twice as fast as one (K, M) index_add_ along dim 1 (eager, measured)."""
+    for o, val in zip(out, rows):
+        o.index_add_(0, cell, val)
+
+
+@kernel
+def gather_rows(out, cell, table):
+    """out[k] = table[k][cell] (lists of 1-D tensors)."""
+    for o, t in zip(out, table):
+        o.copy_(t.index_select(0, cell))

@@ -14,8 +14,10 @@ from engine.fluid.rules import Rule, register
 from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cross)
+from engine.core.kernel_registry import kernel
 
 
+@kernel
 def unit_rows(a0, a1, a2):
     """Normalise per-cell random vectors in place (SRD rotation axes)."""
     inv = torch.rsqrt((a0 * a0 + a1 * a1 + a2 * a2).clamp(min=1e-30))
@@ -24,6 +26,7 @@ def unit_rows(a0, a1, a2):
     a2.mul_(inv)
 
 
+@kernel
 def srd_rotate(v0, v1, v2, cell, u, n, cos_a: float, sin_a: float):
     """SRD, eq. (3.2): v <- u + R(n, alpha)(v - u) by Rodrigues' formula; u (mean velocity) and
     n (rotation axis) are per-cell tables (3 row lists), gathered by cell."""

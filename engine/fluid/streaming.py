@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 from engine.core.operation import Operation
+from engine.core.kernel_registry import kernel
 
 
 def stream(x, v, dt: float):
@@ -76,3 +77,18 @@ class WrapPeriodic(Operation):
             sim.ws.k.wrap_xy(x[0], x[1], float(sim.cells[0]), float(sim.cells[1]))
             return
         wrap_box(x, sim._L, sim._inv_L, sim.ws.get("wrap_tmp", x.shape))
+
+
+@kernel
+def stream_wrap(x0, x1, x2, v0, v1, v2, dt: float, L0: float, L1: float, L2: float):
+    """Free flight and periodic wrap into [0, L]: x <- (x + v dt) mod L (eq. (1) paper I)."""
+    for x, v, L in ((x0, v0, L0), (x1, v1, L1), (x2, v2, L2)):
+        xn = x + v * dt
+        x.copy_(xn - torch.floor(xn * (1.0 / L)) * L)
+
+
+@kernel
+def wrap_xy(x0, x1, L0: float, L1: float):
+    """Fold x and y into [0, L] in one pass (slit: z is bounded by the walls)."""
+    x0.copy_(x0 - torch.floor(x0 * (1.0 / L0)) * L0)
+    x1.copy_(x1 - torch.floor(x1 * (1.0 / L1)) * L1)

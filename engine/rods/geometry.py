@@ -245,3 +245,9 @@ def nearest_sphere_index(s: torch.Tensor, shape: RodShape) -> torch.Tensor:
         return torch.zeros(s.shape, dtype=torch.long, device=s.device)
     k = torch.round(s / shape.spacing + 0.5 * (n - 1))
     return k.clamp(0, n - 1).long()
+
+
+def min_image_rows(d0, d1, d2, L0: float, L1: float, L2: float, m0: float, m1: float, m2: float):
+    """Minimum image of separation rows (m_i = 1.0 where direction i is periodic, else 0.0)."""
+    return (d0 - m0 * L0 * torch.round(d0 * (1.0 / L0)), d1 - m1 * L1 * torch.round(d1 * (1.0 / L1)),
+            d2 - m2 * L2 * torch.round(d2 * (1.0 / L2)))

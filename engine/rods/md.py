@@ -223,7 +223,7 @@ class FusedRodMD:
         self._fn = torch.compile(md_substeps_loop, dynamic=False, options={"cpp_wrapper": True}) \
             if compiled else md_substeps
         self._compiled = bool(compiled)
-        from engine.core.kernels import CompiledKernel
+        from engine.core.compiled_kernel import CompiledKernel
         self._disp = CompiledKernel(sphere_displacement2) if compiled else sphere_displacement2
 
     @property

@@ -3,7 +3,9 @@ to the one-pass sums, whatever the number of parts, and a failing part leaves no
 import pytest
 import torch
 
-from engine.core import kernels
+import engine.fluid  # noqa: F401  (registers the rules' kernels)
+from engine.core import kernel_registry as R
+from engine.core.kernel_registry import EAGER as kernels
 from engine.core import parallel_scatter
 from engine.core.parallel_scatter import SplitScatter
 
@@ -32,7 +34,7 @@ def test_split_sums_equal_one_pass(small_parts):
     on the threaded calls after it; the scratch tables are zero again after each call."""
     cell, x = _data()
     C = 300
-    k = SplitScatter(kernels.at_a_sums, kernels.at_a_sums, *kernels.SPLIT["at_a_sums"])
+    k = SplitScatter(kernels.at_a_sums, kernels.at_a_sums, *R.SPLIT["at_a_sums"])
     ref = torch.zeros(15, C, dtype=torch.float64)
     kernels.at_a_sums(list(ref.unbind(0)), cell, *x)
     for call in range(3):
@@ -41,7 +43,7 @@ def test_split_sums_equal_one_pass(small_parts):
         assert torch.allclose(out, ref, rtol=1e-12, atol=1e-11)
         assert parallel_scatter.n_parts(cell.numel(), cell.device) == 3
         assert len(k._scratch) == 2 and all(bool((b == 0).all()) for b in k._scratch.values())
-    c = SplitScatter(kernels.count_cells, kernels.count_cells, *kernels.SPLIT["count_cells"])
+    c = SplitScatter(kernels.count_cells, kernels.count_cells, *R.SPLIT["count_cells"])
     for with_sr in (True, False):
         n_ref, s_ref = torch.zeros(C, dtype=torch.float64), torch.zeros(3, C, dtype=torch.float64)
         kernels.count_cells(n_ref, list(s_ref.unbind(0)) if with_sr else [], cell, x[0], x[1], x[2])
@@ -60,7 +62,7 @@ def _at_sums(k, cell, x, start=0.0):
 
 
 def _split_at_sums():
-    return SplitScatter(kernels.at_sums, kernels.at_sums, *kernels.SPLIT["at_sums"])
+    return SplitScatter(kernels.at_sums, kernels.at_sums, *R.SPLIT["at_sums"])
 
 
 def test_outputs_accumulate(small_parts):
@@ -90,7 +92,8 @@ def test_compiled_split_kernel(small_parts):
     cell, x = _data(M=4000)
     inA = (x[0] > 0).float()
     wn = x[1].float()
-    k = kernels.make_kernels(True).extended_side_sums
+    from engine.core.kernels import make_kernels
+    k = make_kernels(True).extended_side_sums
     assert isinstance(k, SplitScatter)
     ref = torch.zeros(3, 300)
     kernels.extended_side_sums(list(ref.unbind(0)), cell, inA, wn)
