@@ -402,7 +402,8 @@ def make_observers(scene):
 
 # ---------------------------------------------------------------- plan operations
 class RecordPreCollision(Operation):
-    """RecordPreCollision (plan operation 'record_pre_collision')"""
+    """Keep the velocities before the collision, which the collisional momentum flux of the
+    shear-stress observable needs (Lees-Edwards; paper I eq. (24)). Buffer: (3, N+G)."""
     name = "record_pre_collision"
 
     def what(self):

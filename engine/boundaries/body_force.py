@@ -36,7 +36,8 @@ def stream_accelerated(x, v, dt: float, kind: str, g, Ly: float):
 
 # ---------------------------------------------------------------- plan operations
 class StreamAccelerated(Operation):
-    """StreamAccelerated (plan operation 'stream_accelerated')"""
+    """Free flight under a body force: x += v dt + g dt^2/2, v += g dt (uniform, double-Poiseuille
+    or Kolmogorov forcing; the kick g dt is bounded by MAX_BODY_KICK thermal speeds). No buffers."""
     name = "stream_accelerated"
 
     def what(self):

@@ -42,7 +42,8 @@ def unbin_lees_edwards(v: torch.Tensor, b):
 
 # ---------------------------------------------------------------- plan operations
 class LeesEdwardsBoundary(Operation):
-    """LeesEdwardsBoundary (plan operation 'lees_edwards_boundary')"""
+    """Lees-Edwards boundary in y: particles crossing y = 0, Ly are shifted by the boundary offset
+    in x and their v_x changed by -+ rate Ly (thesis L6907). No buffers."""
     name = "lees_edwards_boundary"
 
     def what(self):
@@ -56,7 +57,7 @@ class LeesEdwardsBoundary(Operation):
 
 
 class LeesEdwardsUnbin(Operation):
-    """LeesEdwardsUnbin (plan operation 'lees_edwards_unbin')"""
+    """Restore v_x of the Lees-Edwards image particles after the collision. No buffers."""
     name = "lees_edwards_unbin"
 
     def what(self):

@@ -188,7 +188,9 @@ def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
 
 # ---------------------------------------------------------------- plan operations
 class BounceBackWalls(Operation):
-    """BounceBackWalls (plan operation 'bounce_back_walls')"""
+    """No-slip bounce-back at the walls z = 0 and z = Lz: a particle that crossed a wall is put
+    back at the crossing point with reversed velocity for the rest of the step (thesis L3225).
+    No buffers of its own."""
     name = "bounce_back_walls"
 
     def what(self):
@@ -200,7 +202,9 @@ class BounceBackWalls(Operation):
 
 
 class WallGhosts(Operation):
-    """WallGhosts (plan operation 'wall_ghosts')"""
+    """Ghost particles at density n0 in the wall parts of cut cells (eq. (3.16)): zero mean
+    velocity (`thermal`, the papers') or the reflected mean of the near-wall flow (`mirror`).
+    Buffer: the ghosts' random numbers (6, G)."""
     name = "wall_ghosts"
 
     def what(self):

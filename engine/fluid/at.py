@@ -43,7 +43,8 @@ def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float =
 
 
 class CollideAT(Operation):
-    """CollideAT (plan operation 'collide_at')"""
+    """MPCD-AT collision, v' = u + dv - <dv> with Maxwell-Boltzmann draws dv (thesis eq. (3.3),
+    L2790), as one cell sum and one gather. Buffers: the draws (3, N+G), the cell means (3, C)."""
     name = "collide_at"
 
     def what(self):

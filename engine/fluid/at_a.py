@@ -54,7 +54,10 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
 
 
 class CollideATa(Operation):
-    """CollideATa (plan operation 'collide_at_a')"""
+    """MPCD-AT+a collision: MPCD-AT plus the rigid rotation that restores each cell's angular momentum
+    about its centre of mass (Noguchi & Gompper 2008; thesis L2797). Buffers: the draws, the
+    cell sums of momentum, positions and inertia tensors (15, C), the cell mean, omega and
+    centre (9, C)."""
     name = "collide_at_a"
 
     def what(self):

@@ -377,7 +377,10 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
 
 
 class CollideExtended(Operation):
-    """CollideExtended (plan operation 'collide_extended')"""
+    """Extended MPCD collision (paper I, eqs. (2)-(9); thesis L6042): pairwise momentum exchange of
+    the cell halves with probability p(du) (eq. 5 or 6), the angular-momentum correction and the
+    kinetic-energy restoration where set. Buffers: half flags and normal velocities (2, N+G),
+    colliding flags, the cells' draws, normals and half sums (9, C), the colliding cells' sums."""
     name = "collide_extended"
 
     def what(self):

@@ -174,7 +174,8 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
 
 # ---------------------------------------------------------------- plan operations
 class GridShift(Operation):
-    """GridShift (plan operation 'grid_shift')"""
+    """Draw the random grid shift s in [0, a0)^3 for this step's collision cells (Ihle & Kroll's
+    shift, which restores Galilean invariance; thesis L2680). Writes sim._shift; no buffers."""
     name = "grid_shift"
 
     def what(self):
@@ -185,7 +186,10 @@ class GridShift(Operation):
 
 
 class BinCells(Operation):
-    """BinCells (plan operation 'bin_cells')"""
+    """Bin every particle (fluid and ghosts) into the shifted collision grid: its cell index and its
+    position inside the cell, and the per-cell counts (with the position sums where the rule
+    needs them, Rule.position_sums; Lees-Edwards images when sheared). Buffers: the cell index
+    (N+G, int64), positions in the cell (3, N+G), counts (C)."""
     name = "bin_cells"
 
     def what(self):
@@ -213,7 +217,9 @@ class BinCells(Operation):
 
 
 class SortByCell(Operation):
-    """SortByCell (plan operation 'sort_by_cell')"""
+    """Reorder the fluid particles by collision cell (every scene.sort_interval() steps) so that a
+    cell's particles are close in memory; rod clearances follow the permutation. Buffers: sort
+    keys and permutation (2, N), scratch (3, N)."""
     name = "sort_by_cell"
 
     def what(self):

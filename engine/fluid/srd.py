@@ -89,7 +89,10 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
 
 # ---------------------------------------------------------------- plan operations
 class CollideSRD(Operation):
-    """CollideSRD (plan operation 'collide_srd')"""
+    """SRD collision: rotate each particle's velocity relative to its cell mean by the fixed angle
+    about a random axis per cell (Malevanets & Kapral 1999; thesis L2730), with the optional
+    cell thermostat (thesis L2751). Buffers: the cell means and axes (6, C), the gathered u, axis
+    and relative velocities (9, N+G), the thermostat's cell energies and draws (3, C)."""
     name = "collide_srd"
 
     def what(self):

@@ -35,7 +35,8 @@ def gather_columns(x, idx):
 
 # ---------------------------------------------------------------- plan operations
 class Stream(Operation):
-    """Stream (plan operation 'stream')"""
+    """Free flight x += v dt (eq. (1) paper I), without folding (walls: the bounce-back follows,
+    then WrapPeriodic). No buffers."""
     name = "stream"
 
     def what(self):
@@ -49,7 +50,8 @@ class Stream(Operation):
 
 
 class StreamPeriodic(Operation):
-    """StreamPeriodic (plan operation 'stream_periodic')"""
+    """Free flight x += v dt (eq. (1) paper I) folded into the periodic box in the same fused
+    pass (kernel stream_wrap). No buffers."""
     name = "stream_periodic"
 
     def what(self):
@@ -65,7 +67,8 @@ class StreamPeriodic(Operation):
 
 
 class WrapPeriodic(Operation):
-    """WrapPeriodic (plan operation 'wrap_periodic')"""
+    """Fold positions into the periodic box: x and y in a slit, all three otherwise (kernel
+    wrap_xy). No buffers."""
     name = "wrap_periodic"
 
     def what(self):

@@ -500,7 +500,11 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
 
 # ---------------------------------------------------------------- plan operations
 class BounceBackRods(Operation):
-    """BounceBackRods (plan operation 'bounce_back_rods')"""
+    """Bounce-back with slip on the rods' union-of-spheres surface at the entry point (eq. (3.15),
+    thesis L3225): each fluid particle that entered a rod this step leaves it with the rod's
+    rigid velocity plus the squirmer slip, reversed relative to it; the momentum and angular
+    momentum go to the rods (sim._rod_dP, sim._rod_dL). Buffer: the rod cell list (CSR over the
+    box grid)."""
     name = "bounce_back_rods"
 
     def what(self):
@@ -563,7 +567,9 @@ class BounceBackRods(Operation):
 
 
 class RodGhosts(Operation):
-    """RodGhosts (plan operation 'rod_ghosts')"""
+    """Ghost particles at density n0 in the rod parts of cut collision cells, with the rod's rigid
+    velocity + slip + thermal noise (eq. (3.16), thesis L3268), appended after the fluid for the
+    collision. Buffer: the rod ghosts' index and pre-collision velocities (4, G)."""
     name = "rod_ghosts"
 
     def what(self):
@@ -587,7 +593,8 @@ class RodGhosts(Operation):
 
 
 class RodGhostMomentum(Operation):
-    """RodGhostMomentum (plan operation 'rod_ghost_momentum')"""
+    """Hand the rod ghosts' momentum and angular momentum change in the collision to their rods
+    (thesis L3275; fluid + rod momentum conserved). No buffers beyond the ghosts'."""
     name = "rod_ghost_momentum"
 
     def what(self):
@@ -606,7 +613,8 @@ class RodGhostMomentum(Operation):
 
 
 class RepairOverlaps(Operation):
-    """RepairOverlaps (plan operation 'repair_overlaps')"""
+    """Put fluid particles that the rods' MD step covered back on the rods' surface, bounced as
+    in BounceBackRods (thesis L3460); the momentum goes to the rods. No buffers of its own."""
     name = "repair_overlaps"
 
     def what(self):
