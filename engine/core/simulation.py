@@ -182,10 +182,8 @@ class Simulation:
         |dr| + s_max |de| (membership of the union of spheres depends on the centres only)."""
         if self.rods.position.shape[0] == 0:
             return 0.0
-        moved = self.rods.position - pos_ref
-        for i in range(3):
-            if self.rod_periodic[i]:
-                moved[:, i] -= self.rod_box[i] * torch.round(moved[:, i] / self.rod_box[i])
+        from engine.rods.geometry import min_image
+        moved = min_image(self.rods.position - pos_ref, self.rod_box, self.rod_periodic)
         s_max = self.rod_shape.half_span
         return float((moved.norm(dim=1) + s_max * (self.rods.axis - axis_ref).norm(dim=1)).max())
 

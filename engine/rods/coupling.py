@@ -27,7 +27,7 @@ import torch
 from engine.core.errors import SimulationError
 from engine.core.random_numbers import fill_normal_rows, poisson_cell_points
 from engine.core.workspace import flat_rows
-from engine.rods.geometry import RodShape, dot3, min_image_row, min_image_rows, nearest_sphere_index, norm3
+from engine.rods.geometry import RodShape, dot3, min_image, min_image_row, min_image_rows, nearest_sphere_index, norm3
 from engine.rods.squirmer import rod_surface_slip_rows
 from engine.fluid.streaming import gather_columns
 from engine.core.operation import Operation
@@ -35,12 +35,8 @@ from engine.core.kernel_registry import kernel
 
 
 def _min_image(d, box, periodic):
-    """Minimum image of displacements d (..., 3)."""
-    out = d.clone()
-    for i in range(3):
-        if periodic[i]:
-            out[..., i] -= box[i] * torch.round(d[..., i] / box[i])
-    return out
+    """Minimum image of displacements d (..., 3) (geometry.min_image)."""
+    return min_image(d, box, periodic)
 
 
 def _columns(x, idx):

@@ -229,6 +229,23 @@ def dot3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def min_image(d: torch.Tensor, box, periodic=None) -> torch.Tensor:
+    """Minimum image of displacements d (..., k) in a box of k edge lengths: d_i - L_i round(d_i /
+    L_i) in each periodic direction (`periodic[i]`; default: L_i is finite and positive, so that
+    None, 0 or inf marks a bounded direction), d_i elsewhere. `box=None`: no wrapping. The
+    engine's one minimum image for tensors of points; min_image_row and min_image_rows are its
+    forms for the fused kernels' rows."""
+    if box is None:
+        return d
+    out = d.clone()
+    for i, L in enumerate(box):
+        p = periodic[i] if periodic is not None else (L is not None and 0 < float(L) < float("inf"))
+        if p:
+            L = float(L)
+            out[..., i] = d[..., i] - L * torch.round(d[..., i] / L)
+    return out
+
+
 def min_image_row(d: torch.Tensor, L: float, periodic: bool) -> torch.Tensor:
     """Minimum image of one row of separations along a direction of length L (unchanged where
     the direction is not periodic); the rows form of the fused kernels."""

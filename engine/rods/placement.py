@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import torch
 
 from engine.core.errors import InputError
-from engine.rods.geometry import RodShape
+from engine.rods.geometry import RodShape, min_image
 
 __all__ = ["RodPlacement", "place_rods", "LATTICE_PHI", "PLACEMENTS", "rod_pair_min_distance"]
 
@@ -43,8 +43,8 @@ class RodPlacement:
 
 
 def _wrap2(dx, Lx, Ly):
-    return torch.stack((dx[..., 0] - Lx * torch.round(dx[..., 0] / Lx),
-                        dx[..., 1] - Ly * torch.round(dx[..., 1] / Ly)), dim=-1)
+    """In-plane minimum image (x, y) of displacements dx (..., 2 or 3) (geometry.min_image)."""
+    return min_image(dx[..., :2], (Lx, Ly))
 
 
 def rod_pair_min_distance(pa, ea, pb, eb, offsets, Lx, Ly):

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import torch
 
-from engine.rods.geometry import RodShape, dot3, nearest_sphere_index, norm3
+from engine.rods.geometry import RodShape, dot3, min_image, nearest_sphere_index, norm3
 
 __all__ = ["sphere_slip", "sphere_slip_rows", "rod_envelope", "rod_surface_slip", "rod_surface_slip_rows",
            "minimum_image"]
@@ -46,16 +46,9 @@ def rod_envelope(s: torch.Tensor, chi, length) -> torch.Tensor:
 
 
 def minimum_image(dx: torch.Tensor, box) -> torch.Tensor:
-    """Minimum-image displacement for periodic box lengths ``box`` (3 numbers; a length of
-    ``None``, 0 or inf marks a non-periodic direction). ``box=None``: no wrapping."""
-    if box is None:
-        return dx
-    out = dx.clone()
-    for i, L in enumerate(box):
-        if L is None or L == 0 or L == float("inf"):
-            continue
-        out[..., i] = dx[..., i] - L * torch.round(dx[..., i] / L)
-    return out
+    """Minimum-image displacement for periodic box lengths ``box`` (geometry.min_image: None, 0 or
+    inf marks a non-periodic direction; ``box=None``: no wrapping)."""
+    return min_image(dx, box)
 
 
 def rod_surface_slip(points: torch.Tensor, rod_centre: torch.Tensor, e: torch.Tensor,

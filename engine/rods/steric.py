@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import torch
 
 from engine.core.errors import InputError
-from engine.rods.geometry import RodShape, dot3
+from engine.rods.geometry import RodShape, dot3, min_image
 
 __all__ = ["StericResult", "RodWCA", "rod_wca", "rod_wca_bruteforce", "wca_energy_force",
            "sphere_centres"]
@@ -95,14 +95,7 @@ def _check_box(box, shape: RodShape, walls):
 
 
 def _min_image(dx, box, periodic):
-    cols = []
-    for i in range(3):
-        c = dx[:, i]
-        if periodic[i]:
-            L = float(box[i])
-            c = c - L * torch.round(c / L)
-        cols.append(c)
-    return torch.stack(cols, dim=-1)
+    return min_image(dx, box, periodic)
 
 
 def _cell_list_pairs(x: torch.Tensor, rod_id: torch.Tensor, box, periodic, rc: float):
