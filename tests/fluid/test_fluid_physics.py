@@ -152,3 +152,27 @@ def test_extended_temperature_with_angular_momentum(make_scene, n0):
     sim.run(600)
     s = sim.summary()
     assert abs(s["kT_global"] - 1.0) < 3 * s["kT_global_err"] + 0.003, s
+
+
+def test_at_self_diffusion_against_molecular_chaos():
+    """MPCD-AT self-diffusion from the mean-square displacement (8^3, n0 = 10, dt = 1.0: a mean free
+    path of one cell, where molecular chaos holds) against D = kT dt/m [n/(n - 1 + e^-n) - 1/2]
+    (theory.at_self_diffusion; Gompper et al. 2009): within 6 % (three times the seed scatter of
+    2 %, seeds 1-3: 0.989-1.018). At dt = 0.1 the same measurement gives 1.11-1.14 times the
+    formula, the known excess of correlated collisions at small mean free paths, so the test uses
+    dt = 1. Particles are not reordered (run.sort_every 0), so each keeps its index; the
+    displacement is summed from the velocities each streaming step uses."""
+    sc = Scene.from_dict({"box": {"cells": [8, 8, 8]}, "fluid": {"rule": "at", "n0": 10, "dt": 1.0},
+                          "run": {"dtype": "float64", "seed": 1, "sort_every": 0}})
+    sim = Simulation(sc)
+    sim.run(20)
+    disp = torch.zeros_like(sim.x_fluid)
+    msd = []
+    for _ in range(200):
+        disp += sim.v_fluid * 1.0          # the next streaming step moves each particle by v dt
+        sim.step()
+        msd.append(float((disp ** 2).sum(0).mean()))
+    t = np.arange(1, 201, dtype=float)
+    D = np.polyfit(t[50:], np.asarray(msd)[50:], 1)[0] / 6.0
+    D_th = theory.at_self_diffusion(10, 1.0)
+    assert abs(D / D_th - 1.0) < 0.06, (D, D_th)
