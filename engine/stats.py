@@ -61,12 +61,6 @@ def block_error(series, min_blocks: int = 16) -> tuple[float, float]:
     return (float(mean), float(best)) if np.ndim(mean) == 0 else (mean, best)
 
 
-def ratio_error(a, ea, b, eb):
-    """Error of a/b for independent a, b."""
-    r = a / b
-    return abs(r) * np.sqrt((ea / a) ** 2 + (eb / b) ** 2)
-
-
 def relaxation_fit(t, a, tau_guess: float):
     """Fit a(t) = a_inf (1 - exp(-t / tau)) to the start-up of a flow from rest (one dominant
     mode: exact for Kolmogorov flow, the slowest mode for Poiseuille flow). Returns

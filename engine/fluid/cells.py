@@ -167,12 +167,3 @@ def thermal_draws(ws: Workspace, gen, M: int, kT: float, mass: float, n_fluid: i
         dv[:, n_fluid:].mul_(math.sqrt(2.0))
     return dv
 
-
-def _position_moments(r, out):
-    """Rows [x, y, z, xx, yy, zz, xy, xz, yz] of (3, M) positions r, written into out (9, M)."""
-    out[0:3].copy_(r)
-    torch.mul(r, r, out=out[3:6])
-    torch.mul(r[0], r[1], out=out[6])
-    torch.mul(r[0], r[2], out=out[7])
-    torch.mul(r[1], r[2], out=out[8])
-    return out

@@ -162,14 +162,6 @@ def _directions_rows(dtype, device):
     return tuple(EXTENDED_DIRECTIONS.to(dtype=dtype, device=device).unbind(0))
 
 
-def _rows_sum(cs, K, rows):
-    """Per colliding cell (slots cs, K of them) the sums of the given (m,) rows -> (len, K)."""
-    out = torch.zeros(len(rows), K, dtype=rows[0].dtype, device=rows[0].device)
-    for o, r in zip(out, rows):
-        o.index_add_(0, cs, r)
-    return out
-
-
 def _rotational_energy(I, omega):
     """omega . I omega per cell (I as six components xx, yy, zz, xy, xz, yz; omega (3, K))."""
     a, b, c, d, e, f = I
