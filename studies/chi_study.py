@@ -197,16 +197,23 @@ def diagrams(points, out_dir):
         if sub.empty:
             continue
         yy = "aspect_ratio" if y == "alpha" else y
+        boxes = sorted({float(b) for b in sub["box"] if np.isfinite(b)}) if "box" in sub else []
+        if len(boxes) > 1:        # a larger box's marker beside the smaller one's, labelled
+            sub = sub.copy()
+            shift = {b: 0.025 * i for i, b in enumerate(boxes)}
+            sub[x] = sub[x] + sub["box"].map(lambda b: shift.get(float(b), 0.0))
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
         plot_state_diagram(sub, x=x, y=yy, ax=ax, confidence="confidence")
         for r in sub.itertuples():
-            if r.papers:
-                ax.annotate(f"paper: {r.papers}", (getattr(r, x), getattr(r, yy)), xytext=(6, -10),
-                            textcoords="offset points", fontsize=6, color="0.45")
+            label = f"paper: {r.papers}" if r.papers else ""
+            if len(boxes) > 1 and np.isfinite(r.box) and r.box != boxes[0]:
+                label = f"L = {r.box:g} l_S" + (f"; paper: {r.papers}" if r.papers else "")
+            if label:
+                ax.annotate(label, (getattr(r, x), getattr(r, yy)), xytext=(6, -10 if len(boxes) < 2 or
+                            r.box == boxes[0] else 6), textcoords="offset points", fontsize=6, color="0.45")
         ax.set_xlim(0.1, 0.85)
-        boxes = sorted({float(b) for b in sub["box"] if np.isfinite(b)}) if "box" in sub else []
-        ax.set_title(f"reduced χ study, {title} (L = {' and '.join(f'{b:g}' for b in boxes)} l_S, Δz = 6R; "
-                     "a larger box: the later marker)", fontsize="small")
+        ax.set_title(f"reduced χ study, {title} (L = {' and '.join(f'{b:g}' for b in boxes)} l_S, Δz = 6R)",
+                     fontsize="small")
         fig.tight_layout()
         for ext in ("png", "pdf"):
             path = os.path.join(out_dir, f"{name}.{ext}")
