@@ -65,6 +65,12 @@ def stored_rows(path):
     return df
 
 
+#: the χ study's trajectory folders: classified by studies/chi_study.py against the dilute runs of
+#: their own α, χ and rule, with paper IV's statements (docs/chi_study_points.md); this script's
+#: references and confusion table are the neutral runs' (paper II)
+CHI_STUDIES = ("chi_",)
+
+
 def _trajectory_files(run_dirs, trajectory_dir):
     found = []
     for d in run_dirs or []:
@@ -75,6 +81,8 @@ def _trajectory_files(run_dirs, trajectory_dir):
                 found.append((os.path.basename(os.path.normpath(d)), point, seed, p))
     if trajectory_dir:
         for p in sorted(glob.glob(os.path.join(trajectory_dir, "*", "*_seed~*.h5"))):
+            if os.path.basename(os.path.dirname(p)).startswith(CHI_STUDIES):
+                continue     # pushers and pullers: their references and paper IV's verdicts are chi_study.py's
             name = os.path.basename(p)[:-3]
             point, seed = name.rsplit("_seed~", 1)
             found.append((os.path.basename(os.path.dirname(p)), point, int(seed), p))
