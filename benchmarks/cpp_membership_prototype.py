@@ -92,7 +92,7 @@ def main():
     sim.run(40)
     # the positions after one more streaming step (x + v dt, folded; clamped between the walls),
     # where the bounce-back searches
-    occ, rods, dt = sim._rod_occ, sim.rods, sim.scene.fluid.dt
+    occ, rods, dt = sim.rod_coupling.occupancy, sim.rods, sim.scene.fluid.dt
     x = sim.x_fluid + sim.v_fluid * dt
     for i, L in enumerate(sim.rod_box):
         x[i] = torch.remainder(x[i], L) if sim.rod_periodic[i] else x[i].clamp(1e-6, L - 1e-6)

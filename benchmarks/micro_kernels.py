@@ -106,7 +106,7 @@ def rods():
 
     def ghosts():
         ops["rod_ghosts"](sim)
-        sim._rod_ghost, sim.n_ghost = None, 0
+        sim.rod_coupling.ghost, sim.n_ghost = None, 0
 
     print(f"rod MD (18 rods, 3 substeps) {per_call_ms(lambda: ops['rod_md'](sim)):.2f} ms per step; "
           f"rod ghosts {per_call_ms(ghosts):.2f} ms per step (slit 60 x 60 x 18, n0 = 20)")

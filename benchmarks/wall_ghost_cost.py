@@ -20,7 +20,7 @@ d["rods"]["enabled"] = False
 d["run"]["compile"] = False
 sim = Simulation(Scene.from_dict(d))
 sim.run(10)
-f, shift = sim.scene.fluid, sim._shift
+f, shift = sim.scene.fluid, sim.shift
 
 
 def ms(fn, n=50):

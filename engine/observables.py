@@ -416,8 +416,8 @@ class RecordPreCollision(Operation):
         return f"every {self.scene.observables.every} steps"
 
     def __call__(self, sim):
-        if sim._sampling():
-            sim._pre = sim.v_all.clone()
+        if sim.sampling():
+            sim.pre_collision_v = sim.v_all.clone()
 
 
 class Measure(Operation):
@@ -444,10 +444,10 @@ class Measure(Operation):
 
     def __call__(self, sim):
         o = sim.observers[self.index]
-        if sim._sampling(o.every):
-            o.record(sim.step_count + 1, o.measure(sim, sim._pre))
+        if sim.sampling(o.every):
+            o.record(sim.step_count + 1, o.measure(sim, sim.pre_collision_v))
         if self.last:
-            sim._pre = None
+            sim.pre_collision_v = None
 
 
 @kernel(serial=True)

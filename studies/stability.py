@@ -340,7 +340,7 @@ def small_n0(n0s=(0.5, 1.0, 2.0, 3.0), rules=("at", "at_a", "extended", "srd"), 
             def cb(s):
                 if len(occ) < 50:     # occupancy of the collision cells of this step (shifted grid)
                     L = torch.tensor(s.cells, dtype=s.dtype).view(3, 1)
-                    c = torch.floor(torch.remainder(s.x_fluid + s._shift.view(3, 1), L)).long()
+                    c = torch.floor(torch.remainder(s.x_fluid + s.shift.view(3, 1), L)).long()
                     c = torch.minimum(c, L.long() - 1)
                     idx = c[0] + s.cells[0] * (c[1] + s.cells[1] * c[2])
                     cnt = torch.bincount(idx, minlength=int(s.volume))

@@ -48,7 +48,7 @@ class StreamAccelerated(Operation):
 
     def __call__(self, sim):
         bf = sim.scene.boundaries.body_force
-        if sim._walls:  # bounce-back needs the acceleration of this step
-            sim._accel_x = (bf.g[0] if bf.kind == "uniform" else
+        if sim.walls:  # bounce-back needs the acceleration of this step
+            sim.body_accel_x = (bf.g[0] if bf.kind == "uniform" else
                              body_force_acceleration(sim.x_fluid, bf.kind, bf.g, sim.cells[1]))
         stream_accelerated(sim.x_fluid, sim.v_fluid, sim.scene.fluid.dt, bf.kind, bf.g, sim.cells[1])

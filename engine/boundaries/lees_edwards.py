@@ -52,8 +52,8 @@ class LeesEdwardsBoundary(Operation):
     def __call__(self, sim):
         t = sim.time + sim.scene.fluid.dt
         Lx, Ly, _ = sim.cells
-        sim.le_offset = math.fmod(sim._le_rate * Ly * t, Lx)
-        sim.le_momentum += lees_edwards_wrap(sim.x_fluid, sim.v_fluid, sim.cells, sim.le_offset, sim._le_rate)
+        sim.le_offset = math.fmod(sim.shear_rate * Ly * t, Lx)
+        sim.le_momentum += lees_edwards_wrap(sim.x_fluid, sim.v_fluid, sim.cells, sim.le_offset, sim.shear_rate)
 
 
 class LeesEdwardsUnbin(Operation):
@@ -65,5 +65,5 @@ class LeesEdwardsUnbin(Operation):
 
     def __call__(self, sim):
         unbin_lees_edwards(sim.v_all, sim.bins)
-        if sim._pre is not None:      # keep pre-collision velocities in the same frame
-            unbin_lees_edwards(sim._pre, sim.bins)
+        if sim.pre_collision_v is not None:      # keep pre-collision velocities in the same frame
+            unbin_lees_edwards(sim.pre_collision_v, sim.bins)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import torch
 
-from engine.core.errors import SimulationError
 from engine.core.random_numbers import fill_normal_rows, poisson_group_points
 from engine.core.workspace import flat_rows
 from engine.core.operation import Operation
@@ -197,7 +196,7 @@ class BounceBackWalls(Operation):
         return "no-slip bounce-back at z = 0, Lz at the crossing point (thesis L3225)"
 
     def __call__(self, sim):
-        accel = getattr(sim, "_accel_x", None)
+        accel = sim.body_accel_x
         bounce_back_walls(sim.x_fluid, sim.v_fluid, float(sim.cells[2]), sim.scene.fluid.dt, accel, ws=sim.ws)
 
 
@@ -227,16 +226,10 @@ class WallGhosts(Operation):
                 update_wall_flow(sim.wall_flow, sim.x_fluid, sim.v_fluid, sim.cells, first,
                                  wall_flow_weight(f.dt))
             flow = sim.wall_flow
-        gx, gv = fill_wall_ghosts(sim.cells, sim._shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
+        gx, gv = fill_wall_ghosts(sim.cells, sim.shift, f.n0, f.kT, f.mass, sim.gen, sim.dtype, sim.device,
                                   kernels=sim.ws.k, counter_rng=sim.ws.counter_rng, flow=flow,
                                   thermal=not sim.ghost_noise_in_collision)
-        ng = gx.shape[1]
-        cap = sim._x.shape[1] - sim.n_fluid
-        if ng > cap:
-            raise SimulationError(f"step {sim.step_count}: {ng} ghost particles exceed the buffer of {cap}")
-        sim.n_ghost = ng
-        sim._x[:, sim.n_fluid:sim.n_fluid + ng] = gx
-        sim._v[:, sim.n_fluid:sim.n_fluid + ng] = gv
+        sim.append_ghosts(gx, gv)
 
 
 @kernel

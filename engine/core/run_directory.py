@@ -58,8 +58,8 @@ def _flatten(d, prefix=""):
         key = f"{prefix}{k}"
         if isinstance(v, dict):
             out.update(_flatten(v, key + "."))
-        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], dict):
-            out[key] = json.dumps(v)
+        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], (dict, str)):
+            out[key] = json.dumps(list(v))       # lists of sections or names: one JSON string
         else:
             out[key] = v
     return out
@@ -177,7 +177,7 @@ class RunDirectory:
                         v = "none"
                     p.attrs[k] = v if not isinstance(v, (list, tuple)) else np.asarray(v)
             if sim.rods is not None and "particles/rods/box" not in h5:
-                boundary = ["periodic", "periodic", "none" if sim._walls else "periodic"]
+                boundary = ["periodic", "periodic", "none" if sim.walls else "periodic"]
                 h5md.write_box(h5.require_group("particles/rods"), sim.cells, boundary)
                 # the initial configuration (step 0, time-independent H5MD elements)
                 init = h5.require_group("particles/rods_initial")

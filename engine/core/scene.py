@@ -143,7 +143,7 @@ class Rods:
     """Rigid squirmer rods (physics.md sec. 2-3): `count` rods or area fraction `phi` in the slit
     midplane; geometry (n_spheres, radius, spacing d or aspect_ratio alpha; 0 = not given),
     squirmer slip B1, beta and pusher/puller chi; WCA epsilon (kBT), MD substeps per MPCD step,
-    midplane confinement. A single rod (count 1) sits at `position` (default: box centre)
+    midplane confinement, further one-body `forces` by name. A single rod (count 1) sits at `position` (default: box centre)
     along `axis`. `trajectory_every`: steps between rod snapshots (0 = observables.every)."""
     enabled: bool = False
     count: int = 0
@@ -160,6 +160,8 @@ class Rods:
     # 1 % (theory.md_substeps_needed at MD_PHASE_ACCURATE, from the rod mass, epsilon and dt)
     substeps: int | str = field(default="auto", metadata={"auto_or_int": True})
     confinement: str = "none"
+    # one-body forces on each rod by registered name (engine.rods.forces), beside WCA and walls
+    forces: tuple = ()
     position: tuple = ()
     axis: tuple = (1.0, 0.0, 0.0)
     trajectory_every: int = 0
@@ -199,6 +201,12 @@ class Rods:
             raise InputError("rods.substeps", "auto or an integer >= 1 (MD steps per MPCD step)", self.substeps)
         if self.confinement not in CONFINEMENTS:
             raise InputError("rods.confinement", "one of " + ", ".join(CONFINEMENTS), self.confinement)
+        from engine.rods import forces as rod_forces
+        if isinstance(self.forces, str) or not all(isinstance(n, str) for n in self.forces):
+            raise InputError("rods.forces", "a list of names of registered rod forces: "
+                             + ", ".join(rod_forces.names()), self.forces)
+        for name in self.forces:
+            rod_forces.check(name)
         from engine.rods.placement import PLACEMENTS
         if self.placement not in PLACEMENTS:
             raise InputError("rods.placement", "one of " + ", ".join(PLACEMENTS), self.placement)

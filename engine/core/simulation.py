@@ -11,11 +11,9 @@ an uninterrupted one.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
-import warnings
 
 import torch
 
@@ -75,17 +73,17 @@ class Simulation:
         self.le_momentum = 0.0        # x momentum per mass added by the Lees-Edwards boundary
         self.bins = None
         self.last_chi = None
-        self._pre = None
+        self.pre_collision_v = None   # velocities before this step's collision, while an observer samples it
         self.observers = make_observers(scene) if (scene.observables.any() or scene.rods.enabled) else []
         self._ops = list(self.plan.ops)     # engine.core.operation: each applies itself to this state
-        self._sort_interval = scene.sort_interval()
         self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
         self._ran = False             # run() has stepped (its progress rate leaves the first step out)
-        self._walls = scene.boundaries.walls.enabled
+        self.walls = scene.boundaries.walls.enabled
         self.wall_flow = None      # time-averaged near-wall flow of mirror ghosts (engine.boundaries.walls)
-        self._le_rate = scene.boundaries.lees_edwards.shear_rate
-        self._shift = torch.zeros(3, dtype=self.dtype, device=self.device)
-        self.grid = Grid(self.cells, self._walls)
+        self.body_accel_x = None   # this step's body-force acceleration along x, for the walls' bounce-back
+        self.shear_rate = scene.boundaries.lees_edwards.shear_rate
+        self.shift = torch.zeros(3, dtype=self.dtype, device=self.device)   # this step's grid shift
+        self.grid = Grid(self.cells, self.walls)
         from engine.core.kernels import make_kernels
         self.compiled = scene.run.compiled() if compiled is None else bool(compiled)
         self.md_compiled = self.compiled or (scene.run.md_compiled() if md_compiled is None else bool(md_compiled))
@@ -93,8 +91,8 @@ class Simulation:
         if scene.run.rng_kind(self.compiled) == "counter":
             from engine.core.random_numbers import CounterRNG
             self.ws.counter_rng = CounterRNG(scene.run.seed, self.device)
-        self._L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
-        self._inv_L = 1.0 / self._L
+        self.box_lengths = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
+        self.inv_box_lengths = 1.0 / self.box_lengths
         self.wall_s = 0.0
         self.segments = []          # cost per process that ran this run (engine.core.run_directory)
         self.rods = None
@@ -102,105 +100,41 @@ class Simulation:
             self._setup_rods()
         if init:
             self._initialise()
-        self._rule_kw = dict(kT=f.kT, mass=f.mass)
         # the collision draws the ghosts' thermal velocities (Rule.ghost_noise_in_collision)
         self.ghost_noise_in_collision = rules.get(f.rule).ghost_noise_in_collision
 
     # ---------------------------------------------------------------- rods
     def _setup_rods(self):
-        """Rod shape, placement, rigid-body state and integrator (engine.rod_* modules)."""
-        from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRodIntegrator, RodState
-        from engine.rods.placement import place_rods
-        rs, f = self.scene.rods, self.scene.fluid
-        self.rod_shape = shape = rs.shape()
-        box = [float(c) for c in self.cells]
-        self.rod_box = box
-        self.rod_periodic = (True, True, not self._walls)
-        dev, dt_ = self.device, self.dtype
-        if rs.count == 1:
-            pos = torch.tensor([list(rs.position) if rs.position else [0.5 * b for b in box]], dtype=dt_, device=dev)
-            ax = torch.tensor([list(rs.axis)], dtype=dt_, device=dev)
-        else:
-            pl = place_rods(shape, box, phi=rs.phi if not rs.count else None, n_rods=rs.count or None,
-                            generator=self.gen, dtype=dt_, device=dev, method=rs.placement)
-            pos, ax = pl.position, pl.axis
-        rho0 = f.n0 * f.mass
-        self.rods = RodState.from_shape(shape, rho0, pos, ax)
-        self.md_substeps = substeps = rs.md_substeps(f)
-        from engine import theory as _th
-        if pos.shape[0] > 1 or self._walls:
-            k_min = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt)
-            if substeps < k_min:
-                raise InputError("rods.substeps", f"at least {k_min} for rods.epsilon = {rs.epsilon:g} kBT, "
-                                 f"rod mass {self.rods.mass:.4g} and dt = {f.dt:g} (WCA contacts need "
-                                 f"omega dt/K <= 0.5), or a softer epsilon", substeps)
-            k_acc = _th.md_substeps_needed(rs.epsilon, shape.radius, self.rods.mass, f.dt, _th.MD_PHASE_ACCURATE)
-            if substeps < k_acc:
-                warnings.warn(f"rods.substeps = {substeps} resolves WCA contacts only coarsely at rods.epsilon = "
-                              f"{rs.epsilon:g} kBT: {k_acc} keep the energy error of a contact below 1 % "
-                              f"(stability suite)", stacklevel=2)
-        constraint = MidplaneConstraint() if rs.confinement == "constraint" else None
-        harmonic = MidplaneHarmonic(0.5 * box[2]) if rs.confinement == "harmonic" else None
-        if pos.shape[0] > 1 or self._walls:
-            # all K substeps as one fixed-shape function (engine.rods.md), compiled with the run,
-            # or alone in shorter runs (run.compile auto: scene.COMPILE_MD_AUTO_STEPS)
-            from engine.rods.md import FusedRodMD
-            self.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=self._walls,
-                                             constraint=constraint, harmonic=harmonic,
-                                             compiled=self.md_compiled)
-        else:                       # one free rod: no steric forces
-            self.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=[harmonic] if harmonic else [],
-                                                     constraint=constraint)
-        self._rod_dP = torch.zeros_like(pos)
-        self._rod_dL = torch.zeros_like(pos)
-        self._rod_ghost = None
-        self.rod_stats = {"bounced": 0, "repaired": 0}
-        # clearance bounds of the fluid from the rods (see _op_bounce_back_rods); None: test all
-        self._rod_cl, self._rod_pending, self._rod_md_motion, self._rod_skin = None, 0.0, 0.0, 0.0
-        from engine.rods.coupling import RodOccupancy
-        self._rod_skin_on = math.sqrt(3.0 * f.kT / f.mass) * f.dt < 0.1 * RodOccupancy.MARGIN
-        bf = self.scene.boundaries.body_force
-        self._accel_bound = 0.0 if bf.kind == "none" else float(max(abs(float(g)) for g in bf.g)) * math.sqrt(3.0)
-        # Mach and Reynolds numbers of the swimmers (at the estimate eq. 15); warn beyond limits
-        from engine import theory
-        eta = rules.viscosity(dataclasses.asdict(f))["total"]
-        v = theory.rod_swim_speed_estimate(shape) if shape.B1 else 0.0
-        self.swimmer_numbers = theory.swimmer_numbers(shape.radius, shape.length, v, f.n0, eta, f.kT, f.mass)
-        self.swimmer_numbers["eta"] = eta
-        if self.swimmer_numbers["mach"] > theory.MACH_LIMIT or self.swimmer_numbers["reynolds"] > theory.REYNOLDS_LIMIT:
-            warnings.warn(f"fast swimmers: Ma = {self.swimmer_numbers['mach']:.3g} (limit {theory.MACH_LIMIT}), "
-                          f"Re = {self.swimmer_numbers['reynolds']:.3g} (limit {theory.REYNOLDS_LIMIT}); "
-                          f"compressibility or inertia affect the flow (lower rods.B1)", stacklevel=2)
+        """Rod shape, placement, rigid-body state, MD and coupling state (engine.rods.setup)."""
+        from engine.rods.setup import attach_rods
+        attach_rods(self)
 
-    def _rod_occupancy(self):
-        from engine.rods.coupling import RodOccupancy
-        return RodOccupancy(self.rods.position, self.rods.axis, self.rod_shape, self.rod_box, self.rod_periodic,
-                            kernels=self.ws.k)
+    @property
+    def rod_stats(self) -> dict:
+        """Counts of the rod coupling: bounced, tested, repaired and relocated fluid particles."""
+        return self.rod_coupling.stats
 
-    def _rod_motion(self, pos_ref, axis_ref) -> float:
-        """Farthest any rod sphere centre moved from the reference positions and axes:
-        |dr| + s_max |de| (membership of the union of spheres depends on the centres only)."""
-        if self.rods.position.shape[0] == 0:
-            return 0.0
-        from engine.rods.geometry import min_image
-        moved = min_image(self.rods.position - pos_ref, self.rod_box, self.rod_periodic)
-        s_max = self.rod_shape.half_span
-        return float((moved.norm(dim=1) + s_max * (self.rods.axis - axis_ref).norm(dim=1)).max())
+    def rod_occupancy(self):
+        """A fresh cell list of the rods where they are now (engine.rods.coupling.RodOccupancy)."""
+        return self.rod_coupling.build_occupancy()
 
-    def _rod_reach(self) -> float:
-        """Farthest any rod sphere centre moved since the occupancy was built."""
-        return self._rod_motion(self._rod_occ_pos, self._rod_occ_axis)
-
-    def _ensure_capacity(self, n):
+    def append_ghosts(self, x, v) -> int:
+        """Append ghost particles x, v (3, G) after the fluid and the ghosts of this step (the
+        buffer grows when needed); returns the index of the first. The step drops them at its end."""
+        start = self.n_fluid + self.n_ghost
+        n = start + x.shape[1]
         cap = self._x.shape[1]
-        if n <= cap:
-            return
-        new = int(n * 1.2) + 16
-        for name in ("_x", "_v"):
-            old = getattr(self, name)
-            t = torch.zeros(3, new, dtype=old.dtype, device=old.device)
-            t[:, :cap] = old
-            setattr(self, name, t)
+        if n > cap:
+            new = int(n * 1.2) + 16
+            for name in ("_x", "_v"):
+                old = getattr(self, name)
+                t = torch.zeros(3, new, dtype=old.dtype, device=old.device)
+                t[:, :cap] = old
+                setattr(self, name, t)
+        self._x[:, start:n] = x
+        self._v[:, start:n] = v
+        self.n_ghost += x.shape[1]
+        return start
 
     # ---------------------------------------------------------------- views
     @property
@@ -227,16 +161,16 @@ class Simulation:
         N = self.n_fluid
         L = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
         x = torch.rand(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * L
-        if self._walls:
+        if self.walls:
             x[2].clamp_(1e-6, self.cells[2] - 1e-6)
         v = torch.randn(3, N, generator=self.gen, dtype=self.dtype, device=self.device) * math.sqrt(f.kT / f.mass)
         v -= v.mean(1, keepdim=True)
-        if self._le_rate:
-            v[0] += self._le_rate * (x[1] - 0.5 * self.cells[1])
+        if self.shear_rate:
+            v[0] += self.shear_rate * (x[1] - 0.5 * self.cells[1])
         if self.rods is not None:
             # fluid fills the box outside the rods at density n0: redraw positions inside rods
             from engine.rods.coupling import inside_rods
-            occ = self._rod_occupancy()
+            occ = self.rod_occupancy()
             for _ in range(100):
                 inside = inside_rods(x.T, self.rods.position, self.rods.axis, self.rod_shape, self.rod_box,
                                      self.rod_periodic, occ) >= 0
@@ -249,13 +183,15 @@ class Simulation:
 
     # ---------------------------------------------------------------- operations
 
-    def _bin(self):
-        self.bins = bin_particles(self.x_all, self._shift, self.grid, self.ws,
-                                  le_offset=self.le_offset if self._le_rate else 0.0,
-                                  le_dvx=self._le_rate * self.cells[1], v=self.v_all,
+    def bin(self):
+        """Cell indices (and the cell sums the rule needs) of fluid and ghosts in the shifted grid."""
+        self.bins = bin_particles(self.x_all, self.shift, self.grid, self.ws,
+                                  le_offset=self.le_offset if self.shear_rate else 0.0,
+                                  le_dvx=self.shear_rate * self.cells[1], v=self.v_all,
                                   position_sums=rules.get(self.scene.fluid.rule).position_sums)
 
-    def _sampling(self, every=None) -> bool:
+    def sampling(self, every=None) -> bool:
+        """Whether the coming step is one an observer samples (every `every` steps after equilibration)."""
         s = self.step_count + 1
         eq = self.scene.run.equilibration
         return s > eq and (s - eq) % (every or self.scene.observables.every) == 0
@@ -287,7 +223,8 @@ class Simulation:
         run.max_temperature_ratio * kT). Costs two reductions; runs every run.check_every steps."""
         f = self.scene.fluid
         if self.rods is not None and self.rods.position.shape[0]:
-            self._check_rods()           # first: a rod blow-up spreads NaN to the fluid
+            from engine.rods.setup import check_rods
+            check_rods(self)             # first: a rod blow-up spreads NaN to the fluid
         v = self.v_fluid
         e = float((v.double() ** 2).sum())
         if not math.isfinite(e) or not bool(torch.isfinite(self.x_fluid).all()):
@@ -301,32 +238,6 @@ class Simulation:
                 f"step {self.step_count}: temperature run-away, kinetic kT = {kT:.4g} > "
                 f"{self.scene.run.max_temperature_ratio} x fluid.kT (likely cause: SRD without thermostat "
                 f"under a body force or shear, or dt too large)")
-
-    def _check_rods(self):
-        """Rods overlapping deeper than 20 % of the contact distance 2R, NaN rod states, or
-        fluid particles left inside a rod stop the run."""
-        from engine.rods.coupling import inside_rods
-        from engine.rods.steric import rod_wca
-        st, sh = self.rods, self.rod_shape
-        if not bool(torch.isfinite(st.position).all() and torch.isfinite(st.momentum).all()):
-            raise SimulationError(f"step {self.step_count}: rod positions or momenta are NaN/Inf "
-                                  f"(likely cause: WCA epsilon too stiff for the MD substeps, or dt too large)")
-        if st.position.shape[0] > 1:
-            res = rod_wca(st.position, st.axis, sh, self.scene.rods.epsilon, self.rod_box, walls=self._walls)
-            dmin = float(res.min_pair_distance)
-            if dmin < 0.8 * 2 * sh.radius:
-                raise SimulationError(
-                    f"step {self.step_count}: rods overlap, minimum sphere distance {dmin:.3g} < 0.8 x 2R "
-                    f"(likely cause: too few MD substeps (rods.substeps = {self.md_substeps}) for "
-                    f"rods.epsilon = {self.scene.rods.epsilon:g}, or a start configuration that overlaps)")
-        occ = self._rod_occupancy()
-        near = occ.near(self.x_fluid)
-        ins = inside_rods(self.x_fluid[:, near].T, st.position, st.axis, sh, self.rod_box, self.rod_periodic, occ)
-        n_in = int((ins >= 0).sum())
-        if n_in:
-            raise SimulationError(f"step {self.step_count}: {n_in} fluid particles inside rods "
-                                  f"(likely cause: rods moved more than 0.4 a0 in one step -- rod speed or "
-                                  f"dt too large)")
 
     def run(self, steps: int, progress: bool = False, callback=None, callback_every: int = 0):
         """Advance `steps` steps; with `progress`, report steps, rate and time left on stderr.
@@ -375,7 +286,7 @@ class Simulation:
     def total_momentum_with_rods(self):
         p = self.total_momentum()
         if self.rods is not None:
-            p = p + self.rods.momentum.double().sum(0) + self._rod_dP.double().sum(0)
+            p = p + self.rods.momentum.double().sum(0) + self.rod_coupling.dP.double().sum(0)
         return p
 
     def kinetic_energy(self):
@@ -421,8 +332,7 @@ class Simulation:
             for k, t in st["rods"].items():
                 setattr(self.rods, k, t.to(self.device, self.dtype))
             self.rods.force = None       # recomputed at the next MD substep
-            self._rod_occ = None         # the rods' cell list is rebuilt at the next step
-            self._rod_cl = None          # and every particle near a rod is tested
+            self.rod_coupling.forget()   # cell list rebuilt, every particle near a rod tested
 
     def save_checkpoint(self, path):
         """Atomic, checksummed, fsync'ed (engine.core.checkpoint)."""

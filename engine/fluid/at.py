@@ -55,7 +55,8 @@ class CollideAT(Operation):
         return {"thermal draws (3, N+G)": 3 * s.M * s.isz, "cell means (3, C)": 3 * s.C * s.isz}
 
     def __call__(self, sim):
-        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)
+        f = self.scene.fluid
+        collide_at(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, kT=f.kT, mass=f.mass)
 
 
 class ATRule(Rule):

@@ -70,7 +70,8 @@ class CollideATa(Operation):
                 "cell mean, omega, centre (9, C)": 9 * s.C * s.isz}
 
     def __call__(self, sim):
-        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, **sim._rule_kw)
+        f = self.scene.fluid
+        collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, kT=f.kT, mass=f.mass)
 
 
 class ATaRule(Rule):

@@ -395,7 +395,7 @@ class CollideExtended(Operation):
     def __call__(self, sim):
         f = sim.scene.fluid
         sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
-                                         f.angular_momentum, restore_kT=f.restore_kT, **sim._rule_kw)
+                                         f.angular_momentum, restore_kT=f.restore_kT, kT=f.kT, mass=f.mass)
 
 
 #: the collision probabilities a scene may choose: eq. (5) and eq. (6) of paper I (thesis

@@ -175,14 +175,14 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
 # ---------------------------------------------------------------- plan operations
 class GridShift(Operation):
     """Draw the random grid shift s in [0, a0)^3 for this step's collision cells (Ihle & Kroll's
-    shift, which restores Galilean invariance; thesis L2680). Writes sim._shift; no buffers."""
+    shift, which restores Galilean invariance; thesis L2680). Writes sim.shift; no buffers."""
     name = "grid_shift"
 
     def what(self):
         return "random grid shift in [0, a0)^3 (Galilean invariance, thesis L2680)"
 
     def __call__(self, sim):
-        sim._shift = torch.rand(3, generator=sim.gen, dtype=sim.dtype, device=sim.device)
+        sim.shift = torch.rand(3, generator=sim.gen, dtype=sim.dtype, device=sim.device)
 
 
 class BinCells(Operation):
@@ -205,7 +205,7 @@ class BinCells(Operation):
 
     def __call__(self, sim):
         try:
-            sim._bin()
+            sim.bin()
         except SimulationError as exc:
             if sim.rods is not None and not all(bool(torch.isfinite(t).all()) for t in (
                     sim.rods.position, sim.rods.momentum, sim.rods.angular_momentum)):
@@ -222,6 +222,10 @@ class SortByCell(Operation):
     keys and permutation (2, N), scratch (3, N)."""
     name = "sort_by_cell"
 
+    def __init__(self, scene, sizes):
+        super().__init__(scene, sizes)
+        self.every = scene.sort_interval()
+
     def what(self):
         return "reorder particles by cell for memory locality"
 
@@ -229,17 +233,17 @@ class SortByCell(Operation):
         return {"sorted keys and permutation (2, N) int64": 16 * self.s.N, "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
 
     def when(self):
-        return f"first step, then every {self.scene.sort_interval()} steps"
+        return f"first step, then every {self.every} steps"
 
     def __call__(self, sim):
-        if sim.step_count % sim._sort_interval:
+        if sim.step_count % self.every:
             return
         perm = torch.sort(sim.bins.cell[:sim.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
         for t in (sim.x_fluid, sim.v_fluid):
             for i in range(3):        # row by row: the fluid rows are views of a larger buffer
                 t[i].copy_(t[i].index_select(0, perm))
-        if getattr(sim, "_rod_cl", None) is not None:
-            sim._rod_cl = sim._rod_cl.index_select(0, perm)
+        if sim.rods is not None:      # the rods' clearance bounds are per particle
+            sim.rod_coupling.permute(perm)
 
 
 @kernel

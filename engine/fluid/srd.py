@@ -110,7 +110,7 @@ class CollideSRD(Operation):
 
     def __call__(self, sim):
         f = sim.scene.fluid
-        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, **sim._rule_kw)
+        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, kT=f.kT, mass=f.mass)
 
 
 class SRDRule(Rule):

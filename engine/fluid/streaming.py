@@ -76,10 +76,10 @@ class WrapPeriodic(Operation):
 
     def __call__(self, sim):
         x = sim.x_fluid
-        if sim._walls:
+        if sim.walls:
             sim.ws.k.wrap_xy(x[0], x[1], float(sim.cells[0]), float(sim.cells[1]))
             return
-        wrap_box(x, sim._L, sim._inv_L, sim.ws.get("wrap_tmp", x.shape))
+        wrap_box(x, sim.box_lengths, sim.inv_box_lengths, sim.ws.get("wrap_tmp", x.shape))
 
 
 @kernel

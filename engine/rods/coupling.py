@@ -499,7 +499,7 @@ class BounceBackRods(Operation):
     """Bounce-back with slip on the rods' union-of-spheres surface at the entry point (eq. (3.15),
     thesis L3225): each fluid particle that entered a rod this step leaves it with the rod's
     rigid velocity plus the squirmer slip, reversed relative to it; the momentum and angular
-    momentum go to the rods (sim._rod_dP, sim._rod_dL). Buffer: the rod cell list (CSR over the
+    momentum go to the rods (sim.rod_coupling.dP, dL). Buffer: the rod cell list (CSR over the
     box grid)."""
     name = "bounce_back_rods"
 
@@ -510,56 +510,46 @@ class BounceBackRods(Operation):
         return {"rod cell list (CSR over the box grid)": 8 * (self.s.C_box + 2000 * self.s.R)}
 
     def __call__(self, sim):
-        from engine.rods.coupling import bounce_back_rods
-        # The occupancy (cell list of the rods, margin 0.5 a0) is rebuilt only when a rod
-        # moved by more than half its margin since it was built: it then still covers every
-        # point within 0.25 a0 of every rod.
-        reach = None if getattr(sim, "_rod_occ", None) is None else sim._rod_reach()
-        if reach is None or reach > 0.5 * sim._rod_occ.margin:
-            sim._rod_occ = sim._rod_occupancy()
-            sim._rod_occ_pos, sim._rod_occ_axis = sim.rods.position.clone(), sim.rods.axis.clone()
-            reach = 0.0
-        sim._rod_bb_reach = reach
-        cap = sim._rod_occ.margin - reach      # farther than this from every rod not listed in its cell
-        sim._rod_bb_ref = (sim.rods.position.clone(), sim.rods.axis.clone())
+        c = sim.rod_coupling
+        # The occupancy (cell list of the rods, margin 0.5 a0) still covers every point within
+        # 0.25 a0 of every rod (RodCoupling.refresh_occupancy).
+        reach = c.refresh_occupancy()
+        cap = c.occupancy.margin - reach      # farther than this from every rod not listed in its cell
+        c.bounce_ref = (sim.rods.position.clone(), sim.rods.axis.clone())
         # Clearance bounds (a Verlet skin for the fluid): every particle keeps a lower bound of its
         # distance from the rod surfaces; a step lowers it by the particle's path and the rods'
-        # motion (kernels.rod_skin). Only particles whose bound falls below the rods' predicted
-        # motion in this step's MD are tested (exact clearance, bounce-back); the others can be
-        # neither inside a rod now nor covered by one after the MD (checked in the repair).
-        # The skin pays where a particle's path per step is small against the margin (extended
-        # and AT+a time steps); at dt = 0.1 nearly every bound would run out every step.
-        N, dt = sim.n_fluid, sim.scene.fluid.dt
-        cl = getattr(sim, "_rod_cl", None)
-        if not sim._rod_skin_on or cl is None or cl.shape[0] != N:
-            near, sim._rod_skin = None, cap            # all particles in cells of the occupancy
+        # motion (rod_skin). Only particles whose bound falls below the rods' predicted motion in
+        # this step's MD are tested (exact clearance, bounce-back); the others can be neither
+        # inside a rod now nor covered by one after the MD (checked in the repair). At dt = 0.1
+        # nearly every bound would run out every step (RodCoupling.skin_on).
+        N, dt = sim.n_fluid, self.scene.fluid.dt
+        cl = c.clearance
+        if not c.skin_on or cl is None or cl.shape[0] != N:
+            near, c.skin = None, cap            # all particles in cells of the occupancy
         else:
-            D = 2.0 * sim._rod_md_motion + 1e-3
-            par = torch.tensor([dt, sim._rod_pending + sim._accel_bound * dt * dt, D], dtype=sim.dtype,
-                               device=sim.device)
+            D = 2.0 * c.md_motion + 1e-3
+            par = torch.tensor([dt, c.pending + c.accel_bound * dt * dt, D], dtype=sim.dtype, device=sim.device)
             flag = sim.ws.get("rod_flag", (N,), dtype=torch.uint8)
             v = sim.v_fluid
             sim.ws.k.rod_skin(cl, flag, v[0], v[1], v[2], par)
             low = torch.nonzero(flag).squeeze(1)
-            x = sim.x_fluid
-            covered = sim._rod_occ.near(gather_columns(x, low))
+            covered = c.occupancy.near(gather_columns(sim.x_fluid, low))
             cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
-            near, sim._rod_skin = low.index_select(0, covered), min(D, cap)
-        dP, dL, n, sim._rod_near = bounce_back_rods(sim.x_fluid, sim.v_fluid, sim.scene.fluid.mass,
-                                                     dt, sim.rods, sim.rod_shape,
-                                                     sim.rod_box, sim.rod_periodic, sim._rod_occ, near=near)
-        tested, clear = sim._rod_near
-        if not sim._rod_skin_on:
-            sim._rod_cl = None
+            near, c.skin = low.index_select(0, covered), min(D, cap)
+        dP, dL, n, c.near = bounce_back_rods(sim.x_fluid, sim.v_fluid, self.scene.fluid.mass, dt, sim.rods,
+                                             c.shape, c.box, c.periodic, c.occupancy, near=near)
+        tested, clear = c.near
+        if not c.skin_on:
+            c.clearance = None
         else:
             if near is None:
-                sim._rod_cl = torch.full((N,), cap, dtype=sim.dtype, device=sim.device)
-            sim._rod_cl.index_copy_(0, tested, torch.clamp(clear, max=cap))
-        sim._rod_pending = 0.0
-        sim._rod_dP += dP
-        sim._rod_dL += dL
-        sim.rod_stats["bounced"] += n
-        sim.rod_stats["tested"] = sim.rod_stats.get("tested", 0) + int(tested.numel())
+                c.clearance = torch.full((N,), cap, dtype=sim.dtype, device=sim.device)
+            c.clearance.index_copy_(0, tested, torch.clamp(clear, max=cap))
+        c.pending = 0.0
+        c.dP += dP
+        c.dL += dL
+        c.stats["bounced"] += n
+        c.stats["tested"] = c.stats.get("tested", 0) + int(tested.numel())
 
 
 class RodGhosts(Operation):
@@ -575,17 +565,12 @@ class RodGhosts(Operation):
         return {"rod ghost index and pre-collision velocities (4, G)": 4 * self.s.G * self.s.isz}
 
     def __call__(self, sim):
-        from engine.rods.coupling import fill_rod_ghosts
-        f = sim.scene.fluid
-        gx, gv, rod = fill_rod_ghosts(sim._shift, f.n0, f.kT, f.mass, sim.rods, sim.rod_shape, sim.rod_box,
-                                      sim.rod_periodic, sim.gen, sim.dtype, sim.device, kernels=sim.ws.k,
+        c, f = sim.rod_coupling, self.scene.fluid
+        gx, gv, rod = fill_rod_ghosts(sim.shift, f.n0, f.kT, f.mass, sim.rods, c.shape, c.box, c.periodic,
+                                      sim.gen, sim.dtype, sim.device, kernels=sim.ws.k,
                                       counter_rng=sim.ws.counter_rng, thermal=not sim.ghost_noise_in_collision)
-        start = sim.n_fluid + sim.n_ghost
-        sim._ensure_capacity(start + gx.shape[1])
-        sim._x[:, start:start + gx.shape[1]] = gx
-        sim._v[:, start:start + gx.shape[1]] = gv
-        sim.n_ghost += gx.shape[1]
-        sim._rod_ghost = (start, gx, gv, rod)
+        start = sim.append_ghosts(gx, gv)
+        c.ghost = (start, gx, gv, rod)
 
 
 class RodGhostMomentum(Operation):
@@ -597,15 +582,15 @@ class RodGhostMomentum(Operation):
         return "momentum and angular momentum of the rod ghosts' collision handed to the rods (thesis L3275)"
 
     def __call__(self, sim):
-        from engine.rods.coupling import ghost_momentum_to_rods
-        start, gx, gv, rod = sim._rod_ghost
+        c = sim.rod_coupling
+        start, gx, gv, rod = c.ghost
         if gx.shape[1]:
-            v_after = sim._v[:, start:start + gx.shape[1]]
-            dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, sim.scene.fluid.mass, sim.rods,
-                                            sim.rod_box, sim.rod_periodic, kernels=sim.ws.k)
-            sim._rod_dP += dP
-            sim._rod_dL += dL
-        sim._rod_ghost = None
+            v_after = sim.v_all[:, start:start + gx.shape[1]]
+            dP, dL = ghost_momentum_to_rods(gx, gv, v_after, rod, self.scene.fluid.mass, sim.rods,
+                                            c.box, c.periodic, kernels=sim.ws.k)
+            c.dP += dP
+            c.dL += dL
+        c.ghost = None
 
 
 class RepairOverlaps(Operation):
@@ -617,31 +602,30 @@ class RepairOverlaps(Operation):
         return "fluid particles covered by the moved rods put back on their surface and bounced (thesis L3460)"
 
     def __call__(self, sim):
-        from engine.rods.coupling import repair_overlaps
-        moved = sim._rod_motion(*sim._rod_bb_ref)    # sphere-centre motion in the MD
+        c = sim.rod_coupling
+        moved = c.motion(*c.bounce_ref)    # sphere-centre motion in the MD
         # motion since the occupancy was built: at most its value at the bounce-back plus the MD's
-        if sim._rod_bb_reach + moved < 0.4 and moved <= sim._rod_skin:
+        if c.reach + moved < 0.4 and moved <= c.skin:
             # only particles tested at the bounce-back and closer to a rod surface than the rods
             # moved can now be covered (fluid positions have not changed since; the others are
             # farther than the skin)
-            near_idx, clear = sim._rod_near
-            near, occ = near_idx[clear < moved + 1e-6], sim._rod_occ
+            near_idx, clear = c.near
+            near, occ = near_idx[clear < moved + 1e-6], c.occupancy
         else:               # search all particles again
-            sim._rod_occ, sim._rod_cl = None, None
-            near, occ = None, sim._rod_occupancy()
-        dP, dL, n, relocated = repair_overlaps(sim.x_fluid, sim.v_fluid, sim.scene.fluid.mass, sim.rods,
-                                               sim.rod_shape, sim.rod_box, sim.rod_periodic,
-                                               occ, near=near, gen=sim.gen)
-        sim.rod_stats["relocated"] = sim.rod_stats.get("relocated", 0) + relocated
+            c.occupancy, c.clearance = None, None
+            near, occ = None, c.build_occupancy()
+        dP, dL, n, relocated = repair_overlaps(sim.x_fluid, sim.v_fluid, self.scene.fluid.mass, sim.rods,
+                                               c.shape, c.box, c.periodic, occ, near=near, gen=sim.gen)
+        c.stats["relocated"] = c.stats.get("relocated", 0) + relocated
         sim.rods.momentum = sim.rods.momentum + dP
         sim.rods.angular_momentum = sim.rods.angular_momentum + dL
         if sim.rod_integrator.constraint is not None:
             sim.rod_integrator.constraint.apply(sim.rods)
-        sim.rod_stats["repaired"] += n
-        if sim._rod_cl is not None:
-            sim._rod_cl.index_fill_(0, near, 0.0)   # repaired (or relocated) particles: retest
-            sim._rod_pending = moved
-        sim._rod_md_motion = moved
+        c.stats["repaired"] += n
+        if c.clearance is not None:
+            c.clearance.index_fill_(0, near, 0.0)   # repaired (or relocated) particles: retest
+            c.pending = moved
+        c.md_motion = moved
 
 
 @kernel

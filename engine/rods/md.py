@@ -10,8 +10,8 @@ the cut-off are selected by `nonzero`), so a step of 10 substeps costs ~6 ms on 
   (`rigid_body.rotate_about`);
 - WCA between spheres of different rods, eq. (3.17), thesis L3290 (`steric.wca_energy_force`),
   and the wall term of `steric`; forces and torques eq. (3.18);
-- the midplane constraint (`rigid_body.MidplaneConstraint`) or harmonic confinement
-  (`rigid_body.MidplaneHarmonic`).
+- the midplane constraint (`rigid_body.MidplaneConstraint`) and the one-body forces
+  (`engine.rods.forces`: the harmonic confinement `rigid_body.MidplaneHarmonic`, fields a scene adds).
 What differs is the shape of the work: the candidate pairs (all pairs of a small system, or
 the Verlet list of `steric.RodWCA` padded to a fixed capacity) are evaluated with masks
 instead of `nonzero`, per-rod sums are reshapes of the sphere sums, and one substep
@@ -30,7 +30,7 @@ import math
 
 import torch
 
-from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, rotate_about
+from engine.rods.rigid_body import MidplaneConstraint, rotate_about
 from engine.rods.steric import (BRUTE_FORCE_SPHERES, _ACC, _all_pairs, _cell_list_pairs, _check_box, _periodic_flags, _spheres, wca_energy_force)
 from engine.rods.geometry import min_image_row
 from engine.core.operation import Operation
@@ -121,7 +121,7 @@ def sphere_displacement2(pos, axis, spheres, x_ref, box, periodic):
 
 
 def md_substep(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h: float, mass: float, I_perp: float,
-               epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool, harmonic):
+               epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool, forces):
     """One kick-drift-kick substep of length h (eqs. (3.20)-(3.23)); F, T: forces at its start.
     Returns the new (pos, axis, P, L, F, T), the energy, the smallest pair distance² and the
     largest sphere displacement² from x_ref."""
@@ -137,8 +137,8 @@ def md_substep(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h: float, mas
     f, t, energy, r2min, d2 = wca_forces_masked(pos, axis, spheres, i, j, valid, epsilon, radius, box,
                                                 periodic, walls, x_ref)
     F, T = f.to(dtype), t.to(dtype)
-    if harmonic is not None:
-        fh, th, eh = harmonic(pos, axis)
+    for force in forces:                    # one-body forces (engine.rods.forces)
+        fh, th, eh = force(pos, axis)
         F, T, energy = F + fh, T + th, energy + eh.to(_ACC)
     if constraint:                          # MidplaneConstraint.project_forces
         F, T = F * keep_xy, T * keep_z
@@ -153,7 +153,7 @@ def md_substep(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h: float, mas
 
 def md_substeps(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: float, mass: float,
                 I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
-                harmonic):
+                forces):
     """K substeps (`md_substep`) as a Python loop: the eager form. Returns the new (pos, axis,
     P, L, F, T), the last energy and smallest pair distance², and the largest sphere
     displacement² from x_ref over the substeps."""
@@ -161,14 +161,14 @@ def md_substeps(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: f
     for _ in range(K):
         pos, axis, P, L, F, T, energy, r2min, d2 = md_substep(
             pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h, mass, I_perp, epsilon, radius, box,
-            periodic, walls, constraint, harmonic)
+            periodic, walls, constraint, forces)
         disp2 = torch.maximum(disp2, d2)
     return pos, axis, P, L, F, T, energy, r2min, disp2
 
 
 def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int, h: float, mass: float,
                      I_perp: float, epsilon: float, radius: float, box, periodic, walls: bool, constraint: bool,
-                     harmonic):
+                     forces):
     """`md_substeps` as a while_loop, the compiled form: torch.compile builds the substep once
     instead of unrolling K copies of it (60 rods, K = 10, one AVX2 core: 32 s of compilation
     against 240 s, 3.1 against 3.0 ms per step; benchmarks/results/md_loop_epyc.md)."""
@@ -182,7 +182,7 @@ def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int,
     def body(k, pos, axis, P, L, F, T, energy, r2min, disp2):
         pos, axis, P, L, F, T, energy, r2min, d2 = md_substep(
             pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, h, mass, I_perp, epsilon, radius, box,
-            periodic, walls, constraint, harmonic)
+            periodic, walls, constraint, forces)
         return k + 1, pos, axis, P, L, F, T, energy, r2min, torch.maximum(disp2, d2)
 
     out = while_loop(cond, body, (torch.zeros((), dtype=torch.int64, device=pos.device),
@@ -192,12 +192,13 @@ def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int,
 
 class FusedRodMD:
     """One MPCD step of rigid-rod MD (K substeps) with WCA steric forces, slit walls and the
-    midplane confinement, as one fixed-shape function; `compiled`: through torch.compile.
-    Drop-in for `RigidRodIntegrator(dt, K, forces=[RodWCA, (MidplaneHarmonic)], constraint)`."""
+    midplane constraint and the one-body `forces` (engine.rods.forces: the harmonic confinement,
+    fields a scene adds), as one fixed-shape function; `compiled`: through torch.compile.
+    Drop-in for `RigidRodIntegrator(dt, K, forces=[RodWCA, *forces], constraint)`."""
 
     SKIN = 0.5          # Verlet skin in units of R (as steric.RodWCA)
 
-    def __init__(self, shape, epsilon, box, dt, substeps, walls=False, constraint=None, harmonic=None,
+    def __init__(self, shape, epsilon, box, dt, substeps, walls=False, constraint=None, forces=(),
                  compiled=False):
         _check_box(box, shape, walls)
         self.shape, self.epsilon, self.box = shape, float(epsilon), tuple(float(b) for b in box)
@@ -205,9 +206,9 @@ class FusedRodMD:
         self.constraint = constraint if constraint is not None else None
         if self.constraint is not None and not isinstance(self.constraint, MidplaneConstraint):
             raise TypeError("constraint must be a MidplaneConstraint or None")
-        self.harmonic = harmonic
-        if harmonic is not None and not isinstance(harmonic, MidplaneHarmonic):
-            raise TypeError("harmonic must be a MidplaneHarmonic or None")
+        self.forces = tuple(forces)
+        if not all(callable(f) for f in self.forces):
+            raise TypeError("forces must be callables f(positions, axes) -> (force, torque, energy)")
         self.periodic = _periodic_flags(box, walls)
         self.skin = self.SKIN * shape.radius
         self._pairs = None       # (i, j, valid), padded
@@ -313,8 +314,8 @@ class FusedRodMD:
         f, t, e, _, _ = wca_forces_masked(state.position, state.axis, self._spheres_on(state.position), *self._pairs, self.epsilon,
                                           self.shape.radius, self.box, self.periodic, self.walls, self._x_ref)
         F, T = f.to(state.position.dtype), t.to(state.position.dtype)
-        if self.harmonic is not None:
-            fh, th, eh = self.harmonic(state.position, state.axis)
+        for force in self.forces:
+            fh, th, eh = force(state.position, state.axis)
             F, T, e = F + fh, T + th, e + eh.to(_ACC)
         if self.constraint is not None:
             F, T = self.constraint.project_forces(F, T)
@@ -326,7 +327,7 @@ class FusedRodMD:
         return self._fn(state.position, state.axis, state.momentum, state.angular_momentum, state.force,
                         state.torque, self._spheres_on(state.position), *self._pairs, self._x_ref, self.substeps, self.md_dt,
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
-                        self.periodic, self.walls, self.constraint is not None, self.harmonic)
+                        self.periodic, self.walls, self.constraint is not None, self.forces)
 
 
 # ---------------------------------------------------------------- plan operations
@@ -338,8 +339,9 @@ class RodMD(Operation):
         sc = self.scene
         conf = {"none": "", "constraint": ", midplane constraint (paper II L8100)",
                 "harmonic": ", harmonic midplane potential (paper 4 L9425)"}[sc.rods.confinement]
+        extra = "".join(f" + {name}" for name in sc.rods.forces)
         return (f"{sc.rods.md_substeps(sc.fluid)} MD substeps: WCA eps = {sc.rods.epsilon:g} kBT"
-                f"{' + walls' if sc.boundaries.walls.enabled else ''}, symplectic rigid-body integrator "
+                f"{' + walls' if sc.boundaries.walls.enabled else ''}{extra}, symplectic rigid-body integrator "
                 f"eqs. (3.20)-(3.23){conf}")
 
     def buffers(self):
@@ -347,10 +349,7 @@ class RodMD(Operation):
 
     def __call__(self, sim):
         st = sim.rods
-        st.momentum = st.momentum + sim._rod_dP
-        st.angular_momentum = st.angular_momentum + sim._rod_dL
-        sim._rod_dP.zero_()
-        sim._rod_dL.zero_()
+        sim.rod_coupling.hand_over()
         # The MD works on a few hundred spheres: on CPU its small ops are faster on one thread
         # (4.7 against 7.0 ms per step for 18 rods, 3 substeps, measured); no effect on CUDA.
         threads = torch.get_num_threads()

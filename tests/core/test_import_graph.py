@@ -84,3 +84,21 @@ def test_physics_modules_do_not_import_the_compile_machinery():
     physics = [m for m in graph if m.split(".")[1:2] in (["fluid"], ["boundaries"], ["rods"], ["observables"])]
     assert physics
     assert [m for m in physics if "engine.core.kernels" in graph[m]] == []
+
+
+def test_no_operation_reaches_into_the_simulation():
+    """Operations own their state and read the simulation's public state only: no module of the
+    engine but the simulation's own names a private attribute of `sim` (the name every operation
+    gives the simulation it runs on). The rods' shared state is engine.rods.coupling_state."""
+    import re
+    pattern = re.compile(r"\bsim\._[a-zA-Z]")
+    offenders = []
+    for p in ENGINE.rglob("*.py"):
+        if p.name == "simulation.py":
+            continue
+        for i, line in enumerate(p.read_text().splitlines(), 1):
+            if pattern.search(line):
+                offenders.append(f"{p.relative_to(ROOT)}:{i}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
+    # the check can fail: it finds the pattern where it is
+    assert pattern.search("x = sim._x[:, 0]") and not pattern.search("x = sim.x_fluid")

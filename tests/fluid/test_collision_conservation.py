@@ -221,7 +221,7 @@ def test_extended_restore_kT_gives_each_cell_the_uncorrected_energy(n0):
     plain, corrected, restored = one_step(False, False), one_step(True, False), one_step(True, True)
     x = restored.x_fluid
     assert torch.equal(x, plain.x_fluid) and torch.equal(x, corrected.x_fluid)
-    shift = restored._shift.view(3, 1)
+    shift = restored.shift.view(3, 1)
     cell = torch.floor(x + shift).to(torch.int64) % 4
     cid = cell[0] + 4 * (cell[1] + 4 * cell[2])
     r = x + shift - torch.floor(x + shift)                    # position in the cell

@@ -46,7 +46,7 @@ def test_compiled_equals_eager(make_scene, rule, boundaries, rng):
 def test_compiled_rods_equal_eager():
     """A slit with swimming rods (bounce-back with the clearance skin, repair passes, fused
     ghosts, MPCD-AT as in the study, counter-based draws): compiled and eager steps give the
-    same trajectory to float round-off. dt = 0.025 keeps the skin on (Simulation._rod_skin_on)
+    same trajectory to float round-off. dt = 0.025 keeps the skin on (Simulation.rod_coupling.skin_on)
     and still has repairs in 5 steps."""
     from engine import Scene
     runs = []
@@ -62,7 +62,7 @@ def test_compiled_rods_equal_eager():
     a, b = runs
     assert a.rod_stats["bounced"] == b.rod_stats["bounced"] > 0
     assert a.rod_stats["repaired"] == b.rod_stats["repaired"] > 0
-    assert a._rod_skin_on and b._rod_skin_on
+    assert a.rod_coupling.skin_on and b.rod_coupling.skin_on
     assert torch.allclose(a.x_fluid, b.x_fluid, rtol=0, atol=1e-5)
     assert torch.allclose(a.v_fluid, b.v_fluid, rtol=0, atol=1e-5)
     assert torch.allclose(a.rods.position, b.rods.position, rtol=0, atol=1e-8)

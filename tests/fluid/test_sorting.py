@@ -75,11 +75,11 @@ def test_first_step_sorts_by_cell(make_scene):
     from engine.fluid.grid import bin_particles
     sc = make_scene("extended", cells=(6, 6, 6), n0=5, dt=0.005)
     sim = Simulation(sc)
-    assert sim._sort_interval == 400
+    assert sim.scene.sort_interval() == 400
     x0 = sim.x_fluid.clone()
     sim.run(1)
     # the positions after the step (streaming comes first), binned with the step's shift
-    b = bin_particles(sim.x_fluid.clone(), sim._shift, sim.grid, sim.ws)
+    b = bin_particles(sim.x_fluid.clone(), sim.shift, sim.grid, sim.ws)
     c = b.cell
     assert bool((c[1:] >= c[:-1]).all())
-    assert not bool((bin_particles(x0, sim._shift, sim.grid, sim.ws).cell.diff() >= 0).all())
+    assert not bool((bin_particles(x0, sim.shift, sim.grid, sim.ws).cell.diff() >= 0).all())

@@ -38,9 +38,9 @@ def _lever(x, c, box):
 
 def _rod_L(sim, c, box):
     X = _lever(sim.rods.position.double(), c, box)
-    P = sim.rods.momentum.double() + sim._rod_dP.double()
+    P = sim.rods.momentum.double() + sim.rod_coupling.dP.double()
     return (torch.cross(X, P, dim=1).sum(0) + sim.rods.angular_momentum.double().sum(0)
-            + sim._rod_dL.double().sum(0))
+            + sim.rod_coupling.dL.double().sum(0))
 
 
 def _fluid_L(sim, c, box, select=None):

@@ -17,7 +17,7 @@ def _scene(rule="at", cells=(30, 16, 16), walls=False, **rods):
 
 def _inside(sim):
     ins = inside_rods(sim.x_fluid.T, sim.rods.position, sim.rods.axis, sim.rod_shape, sim.rod_box,
-                      sim.rod_periodic, sim._rod_occupancy())
+                      sim.rod_periodic, sim.rod_occupancy())
     return int((ins >= 0).sum())
 
 
@@ -298,7 +298,7 @@ def test_clearance_skin_gives_the_same_trajectory_as_a_full_search(rule, dt):
             assert _inside(sim) == 0
             tested.append(sim.rod_stats.get("tested", 0))
             if full:
-                sim._rod_cl = None
+                sim.rod_coupling.clearance = None
         runs.append((sim, tested))
     (a, ta), (b, tb) = runs
     assert torch.equal(a.x_fluid, b.x_fluid) and torch.equal(a.v_fluid, b.v_fluid)
@@ -336,7 +336,7 @@ def test_rod_ghosts_fill_cut_cells_with_rigid_motion_plus_noise(rng):
             x, v, rod = fill_rod_ghosts(shift, 10, kT, 1.0, st, sim.rod_shape, sim.rod_box, sim.rod_periodic, gen,
                                         torch.float64, "cpu", kernels=make_kernels(False), counter_rng=crng)
             assert (inside_rods(x.T, st.position, st.axis, sim.rod_shape, sim.rod_box, sim.rod_periodic,
-                                sim._rod_occupancy()) >= 0).all()
+                                sim.rod_occupancy()) >= 0).all()
             d = x.T - st.position
             rigid = st.velocity + torch.linalg.cross(st.angular_velocity.expand_as(d), d, dim=-1)
             if which == rng:
@@ -375,7 +375,7 @@ def test_rod_ghosts_have_density_n0_in_the_rod_part_of_cut_cells(rng):
     gen = torch.Generator().manual_seed(8)
     mc = np.random.default_rng(1)
     crng = CounterRNG(5, "cpu") if rng == "counter" else None
-    occ = sim._rod_occupancy()
+    occ = sim.rod_occupancy()
     expected, var_mc, got, ax_g, ax_m, rad_g, rad_m = 0.0, 0.0, 0, [], [], [], []
     ext = half + shape.radius
     for rep in range(30):

@@ -48,7 +48,7 @@ def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled):
     harmonic = MidplaneHarmonic(0.5 * box[2]) if conf == "harmonic" else None
     forces = [RodWCA(shape, 1e4, box, walls=walls)] + ([harmonic] if harmonic else [])
     a = RigidRodIntegrator(0.1, 10, forces=forces, constraint=constraint)
-    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=walls, constraint=constraint, harmonic=harmonic,
+    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=walls, constraint=constraint, forces=forces[1:],
                    compiled=compiled)
     contacts = 0
     for _ in range(60):
@@ -155,7 +155,7 @@ def test_substep_loop_forms_agree():
         b.step(st)
         args = (st.position, st.axis, st.momentum, st.angular_momentum, st.force, st.torque,
                 b._spheres_on(st.position), *b._pairs, b._x_ref, 10, 0.01, float(st.mass), float(st.I_perp),
-                1e4, 1.5, box, b.periodic, True, True, None)
+                1e4, 1.5, box, b.periodic, True, True, ())
         a, c = M.md_substeps(*args), M.md_substeps_loop(*args)
         assert len(a) == len(c) == 9
         for x, y in zip(a, c):
