@@ -23,6 +23,10 @@ class Plan:
     dtype: str
     compilation: str = ""      # what torch.compile builds for this run (`compilation`)
     temporaries: int = 0       # bytes of the step's short-lived tensors (TEMPORARY_ARRAYS)
+    grid: Grid = None          # the collision grid (the simulation uses this one)
+    observers: list = None     # the observers the Measure operations record (the simulation's)
+    compiled: bool = False     # run.compile resolved: the kernels through torch.compile
+    md_compiled: bool = False  # the rods' MD through torch.compile (implied by `compiled`)
 
     @property
     def names(self):
@@ -121,8 +125,9 @@ def compile_plan(scene) -> Plan:
     f, bd, obs = scene.fluid, scene.boundaries, scene.observables
     N, G = scene.n_particles, max_ghosts(scene)
     le = bd.lees_edwards.shear_rate != 0.0
-    sizes = Sizes(N=N, G=G, M=N + G, C=Grid(scene.box.cells, bd.walls.enabled).n_cells,
-                  C_box=Grid(scene.box.cells, False).n_cells, R=n_rods(scene),
+    grid = Grid(scene.box.cells, bd.walls.enabled)
+    Lx, Ly, Lz = scene.box.cells
+    sizes = Sizes(N=N, G=G, M=N + G, C=grid.n_cells, C_box=Lx * Ly * Lz, R=n_rods(scene),
                   isz=4 if scene.run.dtype == "float32" else 8, le=le)
     walls, rods = bd.walls.enabled, scene.rods.enabled
     force = bd.body_force.kind != "none" and any(g != 0.0 for g in bd.body_force.g)
@@ -153,5 +158,8 @@ def compile_plan(scene) -> Plan:
     ops += [Measure(scene, sizes, i, o, last=i == len(observers) - 1) for i, o in enumerate(observers)]
     if scene.sort_interval():
         ops.append(SortByCell(scene, sizes))
+    compiled = scene.run.compiled()
     return Plan(ops=ops, n_particles=N, n_ghost_max=G, n_cells=sizes.C, dtype=scene.run.dtype,
-                compilation=compilation(scene), temporaries=TEMPORARY_ARRAYS * 3 * sizes.M * sizes.isz)
+                compilation=compilation(scene), temporaries=TEMPORARY_ARRAYS * 3 * sizes.M * sizes.isz,
+                grid=grid, observers=observers, compiled=compiled,
+                md_compiled=compiled or scene.run.md_compiled())

@@ -20,9 +20,8 @@ import torch
 from engine.core import checkpoint
 from engine.core.errors import InputError, SimulationError
 from engine.fluid import rules
-from engine.fluid.grid import Grid, bin_particles
+from engine.fluid.grid import bin_particles
 from engine.core.workspace import Workspace
-from engine.observables import make_observers
 from engine.core.plan import compile_plan
 
 DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -74,7 +73,7 @@ class Simulation:
         self.bins = None
         self.last_chi = None
         self.pre_collision_v = None   # velocities before this step's collision, while an observer samples it
-        self.observers = make_observers(scene) if (scene.observables.any() or scene.rods.enabled) else []
+        self.observers = self.plan.observers     # the ones the plan's Measure operations record
         self._ops = list(self.plan.ops)     # engine.core.operation: each applies itself to this state
         self.stop_requested = False   # set (e.g. by a signal handler) to end run() after the current step
         self._ran = False             # run() has stepped (its progress rate leaves the first step out)
@@ -83,10 +82,10 @@ class Simulation:
         self.body_accel_x = None   # this step's body-force acceleration along x, for the walls' bounce-back
         self.shear_rate = scene.boundaries.lees_edwards.shear_rate
         self.shift = torch.zeros(3, dtype=self.dtype, device=self.device)   # this step's grid shift
-        self.grid = Grid(self.cells, self.walls)
+        self.grid = self.plan.grid
         from engine.core.kernels import make_kernels
-        self.compiled = scene.run.compiled() if compiled is None else bool(compiled)
-        self.md_compiled = self.compiled or (scene.run.md_compiled() if md_compiled is None else bool(md_compiled))
+        self.compiled = self.plan.compiled if compiled is None else bool(compiled)
+        self.md_compiled = self.compiled or (self.plan.md_compiled if md_compiled is None else bool(md_compiled))
         self.ws = Workspace(self.device, self.dtype, make_kernels(self.compiled))
         if scene.run.rng_kind(self.compiled) == "counter":
             from engine.core.random_numbers import CounterRNG
