@@ -94,10 +94,10 @@ def fill_wall_ghosts(cells, shift, n0: float, kT: float, mass: float,
 
 #: relaxation time, in time units, of the time-averaged near-wall flow that mirror ghosts reflect:
 #: the instantaneous mean of the ~n0 particles of a column's wall layer is mostly thermal noise,
-#: and reflecting the noise feeds it back (an SRD slit reached kT = 9 by step 100, measured). In
-#: time units, not steps (it was 50 steps): at dt = 0.1 the two agree, but at the extended rule's
-#: dt = 0.005, 50 steps are 0.25 time units, a twentieth of the window, and the average is
-#: close to the instantaneous, noisy mean
+#: and reflecting the noise feeds it back (an SRD slit heats without bound). The window is in
+#: time units, not steps, so that it averages over the same physical time at every rule's dt (at
+#: the extended rule's dt = 0.005 a window of a fixed number of steps would be nearly the
+#: instantaneous, noisy mean)
 WALL_FLOW_TIME = 5.0
 #: the average is updated every WALL_FLOW_EVERY steps (weight WALL_FLOW_EVERY dt / WALL_FLOW_TIME):
 #: the same response time at a fifth of the cost (1.5 ms per update for 1.1e5 particles,

@@ -109,17 +109,16 @@ class Fluid:
     mass: float = 1.0
     dt: float = 0.1
     rule: str = "at"
-    # SRD
-    srd_angle: float = 130.0          # degrees
-    srd_thermostat: bool = False      # cell-level Gamma-distribution rescaling (thesis L2751)
-    # extended MPCD (paper I)
-    c: float = 0.01                   # collision parameter, eq. (5)
-    probability: str = "bounded"      # bounded = eq. (5), linear = eq. (6)
-    angular_momentum: bool = True     # second line of eq. (2) (also used by rule at_a)
-    # extended with angular_momentum: give each colliding cell back the kinetic energy the
-    # correction takes (non-rotational part rescaled; keeps kT exact); false = eq. (2) as printed
+    # The rules' own keys, kept flat as the scene files write them; each rule reads and checks
+    # them as its parameter dataclass (Rule.params: srd.SRDParameters, at_a.ATaParameters,
+    # extended.ExtendedParameters), whose defaults these equal (tests/fluid/test_rule_parameters.py)
+    srd_angle: float = 130.0
+    srd_thermostat: bool = False
+    c: float = 0.01
+    probability: str = "bounded"
+    angular_momentum: bool = True
     restore_kT: bool = True
-    thermostat: bool = True           # extended: Maxwell-Boltzmann part of eq. (8)
+    thermostat: bool = True
 
     def validate(self):
         rules.get(self.rule)                    # an unknown rule: fluid.rule, the registered ones

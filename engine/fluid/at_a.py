@@ -2,6 +2,8 @@
 centre of mass (thesis L2797). The collision, its fused kernels and its plan operation."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from engine.core.operation import Operation
 from engine import theory
 from engine.core.errors import InputError
@@ -74,9 +76,23 @@ class CollideATa(Operation):
         collide_at_a(sim.v_all, sim.bins, sim.gen, sim.ws, n_fluid=sim.n_fluid, kT=f.kT, mass=f.mass)
 
 
+@dataclass(frozen=True)
+class ATaParameters:
+    """MPCD-AT+a's key of a scene's `fluid` section: the angular-momentum restoration, which
+    defines the rule (shared with the extended rule's correction)."""
+    angular_momentum: bool = True
+
+
 class ATaRule(Rule):
     """MPCD-AT+a: MPCD-AT with each cell's angular momentum restored (Noguchi & Gompper 2008;
     thesis L4303, the papers' traditional rule)."""
+
+    def validate(self, fluid):
+        p = self.params_of(fluid)
+        rule = fluid.get("rule") if isinstance(fluid, dict) else getattr(fluid, "rule", None)
+        if rule == self.name and p.angular_momentum is not True:
+            raise InputError("fluid.angular_momentum", "true for rule at_a (MPCD-AT+a restores each cell's "
+                             "angular momentum by definition; rule at is MPCD-AT without it)", p.angular_momentum)
 
     def viscosity(self, f):
         return theory.at_a_viscosity(f["n0"], f["dt"], kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
@@ -97,5 +113,5 @@ RULE = register(ATaRule(
     name="at_a", title="MPCD-AT+a", operation=CollideATa, conserves_angular_momentum=True,
     ghost_noise_in_collision=True,
     paper_parameters=dict(n0=10, dt=0.02),
-    parameters=("angular_momentum",),
+    params=ATaParameters,
     validation={"shear": (16, 200.0), "poiseuille": (16, 200.0), "kolmogorov": (12, 32, 300.0)}))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 
 import torch
 
@@ -375,27 +376,31 @@ class CollideExtended(Operation):
     colliding flags, the cells' draws, normals and half sums (9, C), the colliding cells' sums."""
     name = "collide_extended"
 
+    def __init__(self, scene, sizes):
+        super().__init__(scene, sizes)
+        self.p = ExtendedParameters.of(scene.fluid)
+
     def what(self):
-        f = self.scene.fluid
-        return ("extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090" + f", {f.probability} probability"
-                + (", angular-momentum correction" if f.angular_momentum else "")
-                + (" with the kinetic energy restored (kT exact)" if f.angular_momentum and f.restore_kT else ""))
+        p = self.p
+        return ("extended MPCD, non-ideal EOS, eqs. (2)-(9) paper I, thesis L6090" + f", {p.probability} probability"
+                + (", angular-momentum correction" if p.angular_momentum else "")
+                + (" with the kinetic energy restored (kT exact)" if p.angular_momentum and p.restore_kT else ""))
 
     def buffers(self):
         # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
         s = self.s
         out = {"half flags, normal velocities (2, N+G)": 2 * s.M * s.isz, "colliding flags (N+G) uint8": s.M,
                "cell draws, normals, half sums (9, C)": 9 * s.C * s.isz, "cell slots (C) int64": 8 * s.C}
-        if self.scene.fluid.angular_momentum:
+        if self.p.angular_momentum:
             # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
             # (<chi> = 0.05 measured at the papers' c = 0.01; sized for up to C/10)
             out["colliding-cell sums incl. inertia tensors (28, C/10)"] = 28 * s.C * s.isz // 10
         return out
 
     def __call__(self, sim):
-        f = sim.scene.fluid
-        sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, f.c, f.probability,
-                                         f.angular_momentum, restore_kT=f.restore_kT, kT=f.kT, mass=f.mass)
+        f, p = self.scene.fluid, self.p
+        sim.last_chi = collide_extended(sim.v_all, sim.bins, sim.gen, sim.ws, p.c, p.probability,
+                                         p.angular_momentum, restore_kT=p.restore_kT, kT=f.kT, mass=f.mass)
 
 
 #: the collision probabilities a scene may choose: eq. (5) and eq. (6) of paper I (thesis
@@ -403,32 +408,56 @@ class CollideExtended(Operation):
 PROBABILITIES = ("bounded", "linear")
 
 
+@dataclass(frozen=True)
+class ExtendedParameters:
+    """The extended rule's keys of a scene's `fluid` section (paper I)."""
+    c: float = 0.01                   # collision parameter, eq. (5)
+    probability: str = "bounded"      # bounded = eq. (5), linear = eq. (6)
+    angular_momentum: bool = True     # the angular-momentum correction, second line of eq. (2)
+    # with angular_momentum: give each colliding cell back the kinetic energy the correction takes
+    # (non-rotational part rescaled; keeps kT exact); false = eq. (2) as printed
+    restore_kT: bool = True
+    thermostat: bool = True           # the Maxwell-Boltzmann part of eq. (8): always drawn
+
+    @classmethod
+    def of(cls, fluid):
+        return RULE.params_of(fluid)
+
+    def validate(self):
+        if not _finite(self.c) or self.c <= 0:
+            raise InputError("fluid.c", "a positive collision parameter (> 0), e.g. 0.01", self.c)
+        if self.probability not in PROBABILITIES:
+            raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", self.probability)
+        for name in ("angular_momentum", "restore_kT"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"fluid.{name}", "true or false", getattr(self, name))
+        if self.thermostat is not True:
+            raise InputError("fluid.thermostat", "true (the extended rule always draws the Maxwell-Boltzmann "
+                             "part of eq. (8); a collision without it is not implemented)", self.thermostat)
+
+
 class ExtendedRule(Rule):
     """Extended MPCD with a non-ideal equation of state (paper I, eqs. (2)-(9); thesis L6042):
     pairwise collisions of virtual particles with probability p(Δu), optional angular-momentum
     correction; its viscosity (eqs. 33 + 41) and pressure (eq. 21) are approximations."""
 
-    def validate(self, fluid):
-        if not _finite(fluid.c) or fluid.c <= 0:
-            raise InputError("fluid.c", "a positive collision parameter (> 0), e.g. 0.01", fluid.c)
-        if fluid.probability not in PROBABILITIES:
-            raise InputError("fluid.probability", "one of bounded (eq. 5), linear (eq. 6)", fluid.probability)
-
     def viscosity(self, f):
-        return theory.extended_viscosity(f["n0"], f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
-                                         kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+        p = self.params_of(f)
+        return theory.extended_viscosity(f["n0"], f["dt"], p.c, p.probability, kT=f.get("kT", 1.0),
+                                         m=f.get("mass", 1.0))
 
     def viscosity_references(self, f):
         return [{"value": self.viscosity(f)["total"], "error": 0.0, "kind": "approximation",
                  "name": "paper I eqs. (33)+(41) (closure n_A = n_B = n/2, eta_str approximate)"}]
 
     def pressure(self, f):
-        return theory.extended_pressure(f["n0"], f["dt"], f.get("c", 0.01), f.get("probability", "bounded"),
-                                        kT=f.get("kT", 1.0), m=f.get("mass", 1.0))
+        p = self.params_of(f)
+        return theory.extended_pressure(f["n0"], f["dt"], p.c, p.probability, kT=f.get("kT", 1.0),
+                                        m=f.get("mass", 1.0))
 
 
 RULE = register(ExtendedRule(
     name="extended", title="extended MPCD", operation=CollideExtended, conserves_angular_momentum=True,
     position_sums=True, paper_parameters=dict(n0=20, dt=0.005, c=0.01, probability="bounded"),
-    parameters=("c", "probability", "angular_momentum", "restore_kT", "thermostat"),
+    params=ExtendedParameters,
     validation={"shear": (8, 200.0), "poiseuille": (8, 150.0), "kolmogorov": (8, 24, 150.0)}))

@@ -14,6 +14,7 @@ its docs.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from engine.core.errors import InputError
@@ -37,13 +38,35 @@ class Rule:
     #: do wall and rod ghosts carry only their mean velocity, the collision drawing their thermal
     #: part (engine.fluid.cells.thermal_draws with n_fluid; MPCD-AT and AT+a)
     ghost_noise_in_collision: bool = False
-    #: the `fluid` fields the rule reads beside n0, kT, mass, dt
+    #: the `fluid` fields the rule reads beside n0, kT, mass, dt (default: the fields of `params`)
     parameters: tuple = ()
     #: `mpcd validate` defaults per case: box edge (cells) and sampled time units
     validation: dict = field(default_factory=dict)
+    #: the rule's own keys of a scene's `fluid` section as a frozen dataclass: its defaults are the
+    #: scene's, its `validate()` raises InputError naming `fluid.<key>` (None: the rule has none)
+    params: type = None
+
+    def __post_init__(self):
+        if self.params is not None and not self.parameters:
+            object.__setattr__(self, "parameters", tuple(f.name for f in dataclasses.fields(self.params)))
+
+    def params_of(self, fluid):
+        """The rule's parameters of a fluid section (the scene's Fluid or a dict; a missing key
+        takes its default), validated; None for a rule without parameters."""
+        if self.params is None:
+            return None
+        if isinstance(fluid, dict):
+            values = {f.name: fluid.get(f.name, f.default) for f in dataclasses.fields(self.params)}
+        else:
+            values = {f.name: getattr(fluid, f.name, f.default) for f in dataclasses.fields(self.params)}
+        p = self.params(**values)
+        if hasattr(p, "validate"):
+            p.validate()
+        return p
 
     def validate(self, fluid) -> None:
         """Check the rule's own fields of a scene's `fluid` section (InputError naming the field)."""
+        self.params_of(fluid)
 
     def viscosity(self, f: dict) -> dict:
         """Shear viscosity of fluid section `f` (kinetic, collisional, total)."""

@@ -4,6 +4,7 @@ energy, thesis L2751). The collision, its fused kernels and its plan operation."
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 
@@ -55,7 +56,7 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
         ws.k.normal_rows(axis[0], axis[1], axis[2], ws.counter_rng.next_key(), 1.0)
     else:
         torch.randn(3, C, generator=gen, out=axis)
-    ws.k.unit_rows(axis[0], axis[1], axis[2])    # (a strided norm over dim 0 cost 60 ms at L = 64)
+    ws.k.unit_rows(axis[0], axis[1], axis[2])    # row by row: a strided norm over dim 0 is far slower
     b.grid.mirror(axis)
     ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
     if not thermostat:
@@ -95,34 +96,51 @@ class CollideSRD(Operation):
     and relative velocities (9, N+G), the thermostat's cell energies and draws (3, C)."""
     name = "collide_srd"
 
+    def __init__(self, scene, sizes):
+        super().__init__(scene, sizes)
+        self.p = SRDParameters.of(scene.fluid)
+
     def what(self):
-        f = self.scene.fluid
         return "SRD rotation of relative velocities, eq. (3.2) thesis L2712" + (
-            " + cell thermostat (thesis L2751)" if f.srd_thermostat else "")
+            " + cell thermostat (thesis L2751)" if self.p.srd_thermostat else "")
 
     def buffers(self):
-        s, f = self.s, self.scene.fluid
+        s = self.s
         out = {"cell mean velocity + axis (6, C)": 6 * s.C * s.isz}
-        if f.srd_thermostat:
+        if self.p.srd_thermostat:
             out["gathered u, axis, relative velocities (9, N+G)"] = 9 * s.M * s.isz
             out["cell energies and Gamma draws (3, C)"] = 3 * s.C * s.isz
         return out
 
     def __call__(self, sim):
-        f = sim.scene.fluid
-        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, f.srd_angle, f.srd_thermostat, kT=f.kT, mass=f.mass)
+        f = self.scene.fluid
+        collide_srd(sim.v_all, sim.bins, sim.gen, sim.ws, self.p.srd_angle, self.p.srd_thermostat, kT=f.kT,
+                    mass=f.mass)
+
+
+@dataclass(frozen=True)
+class SRDParameters:
+    """SRD's keys of a scene's `fluid` section."""
+    srd_angle: float = 130.0          # rotation angle in degrees (thesis L2712)
+    srd_thermostat: bool = False      # cell-level Gamma-distribution rescaling (thesis L2751)
+
+    @classmethod
+    def of(cls, fluid):
+        return RULE.params_of(fluid)
+
+    def validate(self):
+        if not _finite(self.srd_angle) or not (0 < self.srd_angle < 180):
+            raise InputError("fluid.srd_angle", "an angle in degrees in (0, 180)", self.srd_angle)
+        if not isinstance(self.srd_thermostat, bool):
+            raise InputError("fluid.srd_thermostat", "true or false", self.srd_thermostat)
 
 
 class SRDRule(Rule):
     """Stochastic rotation dynamics (Malevanets & Kapral 1999; thesis L2730): energy and momentum
     conserved per cell, not angular momentum; optional cell thermostat."""
 
-    def validate(self, fluid):
-        if not _finite(fluid.srd_angle) or not (0 < fluid.srd_angle < 180):
-            raise InputError("fluid.srd_angle", "an angle in degrees in (0, 180)", fluid.srd_angle)
-
     def viscosity(self, f):
-        return theory.srd_viscosity(f["n0"], f["dt"], f.get("srd_angle", 130.0), kT=f.get("kT", 1.0),
+        return theory.srd_viscosity(f["n0"], f["dt"], self.params_of(f).srd_angle, kT=f.get("kT", 1.0),
                                     m=f.get("mass", 1.0))
 
     def viscosity_references(self, f):
@@ -132,6 +150,5 @@ class SRDRule(Rule):
 
 RULE = register(SRDRule(
     name="srd", title="SRD", operation=CollideSRD,
-    paper_parameters=dict(n0=10, dt=0.1, srd_angle=130.0),
-    parameters=("srd_angle", "srd_thermostat"),
+    paper_parameters=dict(n0=10, dt=0.1, srd_angle=130.0), params=SRDParameters,
     validation={"shear": (16, 800.0), "poiseuille": (16, 600.0), "kolmogorov": (12, 32, 800.0)}))

@@ -65,9 +65,8 @@ class RodOccupancy:
         ext = shape.radius + margin
         # the cells [c, c + 1) that meet the open interval (min - ext, max + ext) of each rod's
         # box: the points closer than `margin` to the rod (in float64, so that an end at an
-        # integer, e.g. a rod of R = 1.5 at z = 3 with margin 0.5, stays exact; a cell touching
-        # the interval only at its edge holds no such point: 15 % fewer points near the rods of
-        # the small slit, whose top layer was listed and bottom layer not)
+        # integer, e.g. a rod of R = 1.5 at z = 3 with margin 0.5, stays exact and symmetric; a
+        # cell touching the interval only at its edge holds no such point and is not listed)
         p64, a64 = positions.double(), axes.double()
         ends = torch.stack((p64 - half * a64, p64 + half * a64))                  # (2, R, 3)
         lo = torch.floor(ends.min(0).values - ext).to(torch.int64)                 # (R, 3)
