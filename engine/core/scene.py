@@ -119,6 +119,9 @@ class Fluid:
     angular_momentum: bool = True
     restore_kT: bool = True
     thermostat: bool = True
+    # the keys of rules registered from outside the engine (their Rule.params fields that are not
+    # fields here), as a scene file writes them flat beside the others
+    rule_keys: dict = field(default_factory=dict)
 
     def validate(self):
         rules.get(self.rule)                    # an unknown rule: fluid.rule, the registered ones
@@ -578,8 +581,18 @@ def _build(cls, d: Any, prefix: str):
     kwargs = {}
     for key, val in d.items():
         name = f"{prefix}.{key}" if prefix else key
+        if cls is Fluid and key == "rule_keys":
+            if not isinstance(val, dict):
+                raise InputError(name, "a mapping of the keys of rules registered from outside", val)
+            kwargs.setdefault("rule_keys", {}).update(val)
+            continue
+        if cls is Fluid and key not in fields and key in rules.own_keys():
+            kwargs.setdefault("rule_keys", {})[key] = val       # a key of a rule from outside
+            continue
         if key not in fields:
-            raise InputError(name, "a known key: one of " + ", ".join(fields), "unknown key")
+            known = list(fields) + (sorted(k for k in rules.own_keys() if k not in fields) if cls is Fluid else [])
+            raise InputError(name, "a known key: one of " + ", ".join(k for k in known if k != "rule_keys"),
+                             "unknown key")
         ftype = fields[key].default_factory if fields[key].default_factory is not dataclasses.MISSING else None
         if ftype is not None and dataclasses.is_dataclass(ftype):
             if isinstance(val, bool) and "enabled" in {g.name for g in dataclasses.fields(ftype)}:

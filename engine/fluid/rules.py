@@ -56,9 +56,12 @@ class Rule:
         if self.params is None:
             return None
         if isinstance(fluid, dict):
-            values = {f.name: fluid.get(f.name, f.default) for f in dataclasses.fields(self.params)}
+            extra = fluid.get("rule_keys") or {}
+            values = {f.name: fluid.get(f.name, extra.get(f.name, f.default)) for f in dataclasses.fields(self.params)}
         else:
-            values = {f.name: getattr(fluid, f.name, f.default) for f in dataclasses.fields(self.params)}
+            extra = getattr(fluid, "rule_keys", None) or {}
+            values = {f.name: getattr(fluid, f.name, extra.get(f.name, f.default))
+                      for f in dataclasses.fields(self.params)}
         p = self.params(**values)
         if hasattr(p, "validate"):
             p.validate()
@@ -96,6 +99,11 @@ def register(rule: Rule) -> Rule:
 def unregister(name: str) -> None:
     """Remove a rule (tests that add one from outside the engine clean up with this)."""
     REGISTRY.pop(name, None)
+
+
+def own_keys() -> set:
+    """The keys of a scene's `fluid` section that the registered rules' parameters declare."""
+    return {f.name for r in REGISTRY.values() if r.params is not None for f in dataclasses.fields(r.params)}
 
 
 def names() -> tuple:

@@ -6,6 +6,8 @@ angular momentum). Registered with engine.fluid.rules, it runs a scene through t
 run`, a checkpoint and a resume, touching no file under engine/. The test checks the physics of
 the rule as the built-in rules are checked, and that resume is exact.
 """
+from dataclasses import dataclass
+
 import pytest
 import torch
 import yaml
@@ -13,17 +15,34 @@ import yaml
 from engine import Scene, Simulation
 from engine.cli import main
 from engine.core import checkpoint
+from engine.core.errors import InputError
 from engine.core.operation import Operation
 from engine.fluid import rules
 from engine.fluid.cells import _inv_counts
 
 
+@dataclass(frozen=True)
+class ReverseParameters:
+    """The test rule's own key of the scene's `fluid` section: v' - u = -strength (v - u)."""
+    strength: float = 1.0
+
+    def validate(self):
+        if not (0.0 < float(self.strength) <= 1.0):
+            raise InputError("fluid.strength", "a number in (0, 1] (the reversal's strength)", self.strength)
+
+
 class CollideReverse(Operation):
-    """v' = 2 u_cell - v: each velocity reversed relative to its cell's mean (test rule)."""
+    """v' = u_cell - s (v - u_cell): each velocity reversed relative to its cell's mean, scaled by
+    the strength s (test rule; s = 1: v' = 2 u - v)."""
     name = "collide_reverse"
 
+    def __init__(self, scene, sizes):
+        super().__init__(scene, sizes)
+        self.p = rules.get(scene.fluid.rule).params_of(scene.fluid)      # the rule's parameters
+
     def what(self):
-        return "v' = 2 u - v per cell (a rule defined in tests/fluid/test_rule_from_outside.py)"
+        return (f"v' = u - {self.p.strength:g} (v - u) per cell (a rule defined in "
+                f"tests/fluid/test_rule_from_outside.py)")
 
     def buffers(self):
         return {"cell means (3, C)": 3 * self.s.C * self.s.isz}
@@ -35,7 +54,8 @@ class CollideReverse(Operation):
             mean[i].index_add_(0, b.cell, v[i])
         b.grid.fold(mean)
         mean.mul_(_inv_counts(b, v.dtype))
-        v.mul_(-1.0).add_(2.0 * mean.index_select(1, b.cell))
+        u = mean.index_select(1, b.cell)
+        v.sub_(u).mul_(-float(self.p.strength)).add_(u)
 
 
 class ReverseRule(rules.Rule):
@@ -45,7 +65,7 @@ class ReverseRule(rules.Rule):
 @pytest.fixture
 def reverse_rule():
     rules.register(ReverseRule(name="reverse", title="velocity reversal", operation=CollideReverse,
-                               paper_parameters=dict(n0=10, dt=0.1)))
+                               paper_parameters=dict(n0=10, dt=0.1), params=ReverseParameters))
     yield "reverse"
     rules.unregister("reverse")
 
@@ -54,7 +74,7 @@ def test_a_rule_from_outside_runs_with_its_physics(reverse_rule):
     sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "n0": 10},
                           "run": {"dtype": "float64", "seed": 3}})
     sim = Simulation(sc)
-    assert "collide_reverse" in sim.plan.names and "v' = 2 u - v" in sim.plan.describe()
+    assert "collide_reverse" in sim.plan.names and "v' = u - 1 (v - u)" in sim.plan.describe()
     p0, e0 = sim.total_momentum(), sim.kinetic_energy()
     v0 = sim.v_fluid.clone()
     sim.run(20)
@@ -84,3 +104,30 @@ def test_the_rule_is_gone_when_unregistered():
     with pytest.raises(Exception) as exc:
         Scene.from_dict({"fluid": {"rule": "reverse"}})
     assert str(exc.value).startswith("fluid.rule: must be one of srd, at, at_a, extended")
+
+
+def test_a_rule_from_outside_brings_its_own_scene_key(reverse_rule, tmp_path):
+    """The rule's parameter is a key of the scene's fluid section like the built-in rules' (flat),
+    checked by the rule's own dataclass; the engine's files were not touched to add it."""
+    sc = Scene.from_dict({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "n0": 10, "strength": 0.5},
+                          "run": {"dtype": "float64", "seed": 3}})
+    sim = Simulation(sc)
+    assert "v' = u - 0.5 (v - u)" in sim.plan.describe()
+    p0, e0 = sim.total_momentum(), sim.kinetic_energy()
+    sim.run(10)
+    assert float((sim.total_momentum() - p0).abs().max()) < 1e-9       # momentum per cell
+    assert sim.kinetic_energy() < 0.9 * e0                             # s < 1 removes relative energy
+    assert Scene.from_dict(sc.to_dict()).fluid.rule_keys == {"strength": 0.5}     # round trip
+    with pytest.raises(InputError) as exc:
+        Scene.from_dict({"fluid": {"rule": reverse_rule, "strength": 2.0}})
+    assert exc.value.field == "fluid.strength"
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump({"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "strength": 0.5},
+                                 "run": {"steps": 4}}))
+    assert main(["run", str(p), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+
+
+def test_a_key_of_no_registered_rule_is_unknown():
+    with pytest.raises(InputError) as exc:
+        Scene.from_dict({"fluid": {"rule": "srd", "strength": 0.5}})
+    assert exc.value.field == "fluid.strength" and "known key" in str(exc.value)
