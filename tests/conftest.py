@@ -34,3 +34,23 @@ def make_scene():
                 d[k] = v
         return Scene.from_dict(d)
     return _make
+
+
+@pytest.fixture
+def one_run_and_two_segments(tmp_path):
+    """run(scene_dict, until) -> (checkpoint of one uninterrupted `mpcd run`, checkpoint of the same
+    scene run to step `until`, then resumed with --resume auto), after `mpcd plan` of the scene."""
+    import yaml
+
+    from engine.cli import main
+    from engine.core import checkpoint
+
+    def run(scene, until):
+        p = tmp_path / "s.yaml"
+        p.write_text(yaml.safe_dump(scene))
+        assert main(["plan", str(p)]) == 0
+        assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
+        assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--until", str(until), "--quiet"]) == 0
+        assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--resume", "auto", "--quiet"]) == 0
+        return checkpoint.load(tmp_path / "one" / "checkpoint.pt"), checkpoint.load(tmp_path / "seg" / "checkpoint.pt")
+    return run

@@ -14,7 +14,6 @@ import yaml
 
 from engine import Scene, Simulation
 from engine.cli import main
-from engine.core import checkpoint
 from engine.core.errors import InputError
 from engine.core.operation import Operation
 from engine.fluid import rules
@@ -86,16 +85,10 @@ def test_a_rule_from_outside_runs_with_its_physics(reverse_rule):
         rules.viscosity({"rule": reverse_rule, "n0": 10, "dt": 0.1})
 
 
-def test_a_rule_from_outside_checkpoints_and_resumes_exactly(reverse_rule, tmp_path):
+def test_a_rule_from_outside_checkpoints_and_resumes_exactly(reverse_rule, one_run_and_two_segments):
     scene = {"box": {"cells": [6, 6, 6]}, "fluid": {"rule": reverse_rule, "n0": 10},
              "run": {"steps": 10, "checkpoint_every": 5, "seed": 4, "dtype": "float64"}}
-    p = tmp_path / "s.yaml"
-    p.write_text(yaml.safe_dump(scene))
-    assert main(["plan", str(p)]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--until", "5", "--quiet"]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--resume", "auto", "--quiet"]) == 0
-    a, b = checkpoint.load(tmp_path / "one" / "checkpoint.pt"), checkpoint.load(tmp_path / "seg" / "checkpoint.pt")
+    a, b = one_run_and_two_segments(scene, 5)
     assert a["step"] == b["step"] == 10
     assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
 

@@ -8,11 +8,8 @@ resume, touching no file under engine/.
 """
 import pytest
 import torch
-import yaml
 
 from engine import Scene, Simulation
-from engine.cli import main
-from engine.core import checkpoint
 from engine.core.errors import InputError
 from engine.rods import forces as rod_forces
 
@@ -58,14 +55,8 @@ def test_a_rod_force_from_outside_adds_its_impulse_and_nothing_else(push_x, push
     assert float((dp - expected).abs().max()) < 1e-9, (dp, expected)
 
 
-def test_a_rod_force_from_outside_checkpoints_and_resumes_exactly(push_x, tmp_path):
-    p = tmp_path / "s.yaml"
-    p.write_text(yaml.safe_dump(_scene([push_x], steps=10, checkpoint_every=5)))
-    assert main(["plan", str(p)]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "one"), "--quiet"]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--until", "5", "--quiet"]) == 0
-    assert main(["run", str(p), "--out", str(tmp_path / "seg"), "--resume", "auto", "--quiet"]) == 0
-    a, b = checkpoint.load(tmp_path / "one" / "checkpoint.pt"), checkpoint.load(tmp_path / "seg" / "checkpoint.pt")
+def test_a_rod_force_from_outside_checkpoints_and_resumes_exactly(push_x, one_run_and_two_segments):
+    a, b = one_run_and_two_segments(_scene([push_x], steps=10, checkpoint_every=5), 5)
     assert a["step"] == b["step"] == 10
     assert torch.equal(a["x"], b["x"]) and torch.equal(a["v"], b["v"])
     for k in ("position", "axis", "momentum", "angular_momentum"):
