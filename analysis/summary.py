@@ -349,11 +349,16 @@ def study_references(table: pd.DataFrame, thresholds: StateThresholds = StateThr
                      keys=("aspect_ratio", ("rods.chi", "chi"), ("fluid.rule", "rule"))) -> dict:
     """The dilute reference of every row of a runs table: {row index: Reference or None}. The
     reference of a row is the mean over the seeds of the lowest-φ runs with φ <=
-    ``reference_phi_max`` that share its ``keys`` (the first of each set of alternative names
+    ``reference_phi_max`` (the requested φ, column ``phi``; ``phi_box`` where a row lacks it) that
+    share its ``keys`` (the first of each set of alternative names
     that the table has): the same α, χ and rule."""
     keys = [next((a for a in ((k,) if isinstance(k, str) else k) if a in table.columns), None) for k in keys]
     keys = [k for k in keys if k is not None]
-    phi = table["phi_box"] if "phi_box" in table.columns else table["phi"]
+    # the φ a run asked for (rods.phi); the box's N A_rod / (Lx Ly) where the table lacks it. The
+    # box's value differs from the request by the rounding of N, and may lie just above the bound.
+    phi = table["phi"] if "phi" in table.columns else pd.Series(np.nan, index=table.index)
+    if "phi_box" in table.columns:
+        phi = phi.astype(float).fillna(table["phi_box"].astype(float))
     out = {}
     for i, row in table.iterrows():
         same = np.ones(len(table), dtype=bool)
@@ -374,7 +379,7 @@ def study_references(table: pd.DataFrame, thresholds: StateThresholds = StateThr
             v_err = float(ref.get("feature_swim_speed_err", pd.Series([np.nan])).iloc[0])
         name = next((str(ref[c].iloc[0]) for c in ("point", "path") if c in ref), "dilute run")
         out[i] = Reference(float(ce.mean()), float(v.mean()), float(ce_err), float(v_err),
-                           f"{name} (φ = {phi[lowest].iloc[0]:.3g}, {len(ref)} run(s))")
+                           f"{name} (φ = {float(phi[lowest].iloc[0]):.3g}, {len(ref)} run(s))")
     return out
 
 

@@ -89,3 +89,21 @@ def test_dotted_engine_parameter_names(tmp_path):
     from analysis.io import read_rod_trajectory
     back = read_rod_trajectory(path)
     assert back.geometry == tr.geometry and back.v0 == pytest.approx(tr.v0)
+
+
+def test_the_reference_is_found_by_the_requested_area_fraction():
+    """The χ study's dilute pullers asked for φ = 0.2 and their box holds 0.2006 (N rounded up):
+    they are their own and the dense pullers' reference; a run that asked for 0.3 is no
+    reference, and a run of another χ does not borrow the pullers'."""
+    from analysis.summary import study_references
+    table = pd.DataFrame({"point": ["dilute", "dense", "denser", "pushers"], "aspect_ratio": [2.5] * 4,
+                          "rods.chi": [1.0, 1.0, 1.0, -1.0], "fluid.rule": ["at_a"] * 4,
+                          "phi": [0.2, 0.77, 0.3, 0.77], "phi_box": [0.200597, 0.77126, 0.2995, 0.7701],
+                          "feature_ce_decay_time": [5.2, 9.9, 7.0, 4.0], "feature_swim_speed": [0.97, 0.3, 0.8, 0.5],
+                          "feature_ce_decay_time_err": [0.5] * 4, "feature_swim_speed_err": [0.01] * 4})
+    refs = study_references(table)
+    assert refs[0] is not None and refs[0].source == "dilute (φ = 0.2, 1 run(s))"
+    assert refs[1] == refs[0] and refs[2] == refs[0] and refs[1].ce_decay_time == 5.2
+    assert refs[3] is None
+    # without the requested φ the box's own value decides, and 0.2006 is above the bound
+    assert study_references(table.drop(columns="phi"))[1] is None
