@@ -31,7 +31,11 @@ def cmd_plan(args):
     from engine.core.plan import compile_plan
     from engine.core.scene import Scene
     scene = Scene.from_yaml(args.scene)
-    plan = compile_plan(scene)
+    if args.allocated:
+        from engine.core.simulation import Simulation
+        plan = Simulation(scene).plan       # built: each operation attached, its buffers allocated
+    else:
+        plan = compile_plan(scene)
     print(json.dumps(plan.to_dict(), indent=2) if args.json else plan.describe())
     return 0
 
@@ -266,6 +270,8 @@ def build_parser():
     pl = sub.add_parser("plan", help="print the step plan and memory estimate of a scene", formatter_class=_Help)
     pl.add_argument("scene", help="scene YAML file")
     pl.add_argument("--json", action="store_true", help="the plan as JSON")
+    pl.add_argument("--allocated", action="store_true",
+                    help="build the simulation and report the buffers its operations really allocated")
     pl.set_defaults(func=cmd_plan)
 
     ch = sub.add_parser("choose", help="a scene from physical targets (Pe, Ma, Re, Sc, compressibility, box, run length)",

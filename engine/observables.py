@@ -409,7 +409,7 @@ class RecordPreCollision(Operation):
     def what(self):
         return "velocities before the collision for the collisional momentum flux"
 
-    def buffers(self):
+    def held(self):
         return {"pre-collision velocities (3, N+G)": 3 * self.s.M * self.s.isz}
 
     def when(self):
@@ -436,7 +436,7 @@ class Measure(Operation):
     def what(self):
         return self._what
 
-    def buffers(self):
+    def held(self):
         return self._buffers
 
     def when(self):

@@ -43,7 +43,7 @@ class StreamAccelerated(Operation):
     def what(self):
         return f"free flight under body force ({self.scene.boundaries.body_force.kind}), x += v dt + g dt^2/2, v += g dt"
 
-    def buffers(self):
+    def held(self):
         return self.state_buffers()
 
     def __call__(self, sim):

@@ -189,11 +189,14 @@ def bounce_back_walls(x, v, Lz: float, dt: float, accel_x=None, ws=None):
 class BounceBackWalls(Operation):
     """No-slip bounce-back at the walls z = 0 and z = Lz: a particle that crossed a wall is put
     back at the crossing point with reversed velocity for the rest of the step (thesis L3225).
-    No buffers of its own."""
+    Buffer: the flags of the particles that left the slit (N, uint8)."""
     name = "bounce_back_walls"
 
     def what(self):
         return "no-slip bounce-back at z = 0, Lz at the crossing point (thesis L3225)"
+
+    def scratch(self):
+        return {"wall_flag": ("particles out of the slit (N) uint8", (self.s.N,), torch.uint8)}
 
     def __call__(self, sim):
         accel = sim.body_accel_x
@@ -211,7 +214,7 @@ class WallGhosts(Operation):
                 + (", mean velocity the odd reflection of the time-averaged near-wall flow (no slip)"
                    if self.scene.boundaries.walls.ghosts == "mirror" else ", zero mean"))
 
-    def buffers(self):
+    def held(self):
         return {"ghost random numbers (6, G)": 6 * self.s.G * self.s.isz}
 
     def __call__(self, sim):

@@ -44,18 +44,26 @@ class Plan:
         ghosts = f", up to {self.n_ghost_max} ghosts" if self.n_ghost_max else ""
         lines = [f"step plan: {self.n_particles} fluid particles{ghosts}, "
                  f"{self.n_cells} collision cells, {self.dtype}"]
+        attached = any(op.workspace is not None for op in self.ops)
         for i, op in enumerate(self.ops, 1):
             buffers = op.buffers()
             mem = sum(buffers.values())
             mtxt = f"  [{mem / 2**20:.1f} MiB]" if mem else ""
             lines.append(f"{i:2d}. {op.name:<28s} {op.what()} ({op.when()}){mtxt}")
+            real = {label for label, _shape, _dtype in op.scratch().values()} if op.workspace is not None else set()
             for b, nbytes in buffers.items():
-                lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB")
+                lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB" + (" (allocated)" if b in real else ""))
         if self.temporaries:
             lines.append(f"    step temporaries ({TEMPORARY_ARRAYS} arrays of (3, N+G)): {self.temporaries / 2**20:.1f} MiB")
         if self.compilation:
             lines.append(f"compilation: {self.compilation}")
         lines.append(f"memory estimate: {self.memory_bytes() / 2**20:.1f} MiB")
+        if attached:
+            ws = next(op.workspace for op in self.ops if op.workspace is not None)
+            ledger = ws.ledger()
+            lines.append(f"workspace allocated: {sum(b for *_, b in ledger) / 2**20:.1f} MiB in {len(ledger)} "
+                         f"buffers reserved by the operations (the rest of the estimate is held by the state, "
+                         f"the operations' own tables and the step's temporaries)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:

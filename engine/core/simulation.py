@@ -90,6 +90,8 @@ class Simulation:
         if scene.run.rng_kind(self.compiled) == "counter":
             from engine.core.random_numbers import CounterRNG
             self.ws.counter_rng = CounterRNG(scene.run.seed, self.device)
+        for op in self._ops:
+            op.attach(self)           # each reserves its scratch buffers (engine.core.operation)
         self.box_lengths = torch.tensor(self.cells, dtype=self.dtype, device=self.device).view(3, 1)
         self.inv_box_lengths = 1.0 / self.box_lengths
         self.wall_s = 0.0

@@ -1,4 +1,9 @@
-"""Preallocated scratch buffers, reused every step (large allocations cost page faults on CPU)."""
+"""The step's scratch buffers, named, reused every step (large allocations cost page faults on CPU).
+
+Each operation reserves the buffers it fetches by name when the simulation attaches it
+(Operation.attach, at the scene's bounds: M = N + G_max particles); the workspace records the
+owner of each buffer and whether one had to grow during the run, so that `mpcd plan --allocated`
+and the tests can tell what each operation really holds."""
 from __future__ import annotations
 
 import torch
@@ -29,6 +34,8 @@ class Workspace:
         self.dtype = dtype
         self.k = kernels or EAGER   # fused per-particle kernels (engine.core.kernels)
         self._store: dict = {}
+        self._owner: dict = {}     # (name, dtype) -> the operation that reserved it (None: fetched unreserved)
+        self.grown: set = set()    # keys whose buffer had to grow after its reservation
         self.counter_rng = None   # engine.core.random_numbers.CounterRNG: fused thermal draws (run.rng)
 
     def get(self, name: str, shape, dtype=None) -> torch.Tensor:
@@ -41,9 +48,30 @@ class Workspace:
         key = (name, dtype)
         buf = self._store.get(key)
         if buf is None or buf.numel() < n:
+            if buf is None:
+                self._owner.setdefault(key, None)
+            elif self._owner.get(key) is not None:
+                self.grown.add(key)
             buf = torch.empty(headroom(n), dtype=dtype, device=self.device)     # (headroom: see there)
             self._store[key] = buf
         return buf[:n].view(*shape)
+
+    def reserve(self, name: str, shape, dtype=None, owner: str | None = None) -> torch.Tensor:
+        """Allocate buffer `name` for views up to `shape` now, owned by `owner` (an operation's
+        name); a later `get` of at most this size returns a view of it."""
+        t = self.get(name, shape, dtype)
+        self._owner[(name, dtype or self.dtype)] = owner
+        return t
+
+    def nbytes_of(self, name: str, dtype=None) -> int:
+        """Bytes of buffer `name` as allocated (0 if it is not)."""
+        buf = self._store.get((name, dtype or self.dtype))
+        return 0 if buf is None else buf.numel() * buf.element_size()
+
+    def ledger(self) -> list:
+        """[(name, dtype, owner, bytes)] of every buffer held; owner None: fetched by the step
+        without a reservation."""
+        return [(k[0], k[1], self._owner.get(k), b.numel() * b.element_size()) for k, b in self._store.items()]
 
     def zeros(self, name: str, shape, dtype=None) -> torch.Tensor:
         t = self.get(name, shape, dtype)

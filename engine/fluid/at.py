@@ -50,9 +50,9 @@ class CollideAT(Operation):
     def what(self):
         return "MPCD-AT, eq. (3.3) thesis L2790"
 
-    def buffers(self):   # per-particle gathers and sums are fused (engine.core.kernels): per-cell tables only
+    def scratch(self):   # per-particle gathers and sums are fused (engine.core.kernels): per-cell tables only
         s = self.s
-        return {"thermal draws (3, N+G)": 3 * s.M * s.isz, "cell means (3, C)": 3 * s.C * s.isz}
+        return {"at_dv": ("thermal draws (3, N+G)", (3, s.M), None), "at_mean": ("cell means (3, C)", (3, s.C), None)}
 
     def __call__(self, sim):
         f = self.scene.fluid

@@ -65,11 +65,13 @@ class CollideATa(Operation):
     def what(self):
         return "MPCD-AT+a with angular-momentum conservation, thesis L2797"
 
-    def buffers(self):
+    def scratch(self):
         s = self.s
-        return {"thermal draws (3, N+G)": 3 * s.M * s.isz,
-                "cell sums incl. inertia tensors (15, C)": 15 * s.C * s.isz,
-                "cell mean, omega, centre (9, C)": 9 * s.C * s.isz}
+        return {"at_dv": ("thermal draws (3, N+G)", (3, s.M), None),
+                "ata_sums": ("cell sums incl. inertia tensors (15, C)", (15, s.C), None)}
+
+    def held(self):
+        return {"cell omega and centre (6, C), made in the call": 6 * self.s.C * self.s.isz}
 
     def __call__(self, sim):
         f = self.scene.fluid

@@ -386,11 +386,21 @@ class CollideExtended(Operation):
                 + (", angular-momentum correction" if p.angular_momentum else "")
                 + (" with the kinetic energy restored (kT exact)" if p.angular_momentum and p.restore_kT else ""))
 
-    def buffers(self):
+    def scratch(self):
+        import torch
+        C, M = self.s.C, self.s.M
+        out = {"ext_u": ("cell draws (2, C)", (2, C), None), "ext_e": ("cell plane normals and offsets (4, C)", (4, C), None),
+               "ext_inA": ("half flags (N+G)", (M,), None), "ext_wn": ("normal velocities (N+G)", (M,), None),
+               "ext_s2": ("half sums (3, C)", (3, C), None), "ext_flag": ("colliding flags (N+G) uint8", (M,), torch.uint8),
+               "ext_slot": ("cell slots (C) int64", (C,), torch.int64)}
+        if self.s.le:       # no position sums from the binning under Lees-Edwards shear
+            out["ext_s1"] = ("cell position sums (3, C)", (3, C), None)
+        return out
+
+    def held(self):
         # (+ the colliding cells' particles, ~<chi> (N+G) of them: index, slot, draws, r (7 rows))
         s = self.s
-        out = {"half flags, normal velocities (2, N+G)": 2 * s.M * s.isz, "colliding flags (N+G) uint8": s.M,
-               "cell draws, normals, half sums (9, C)": 9 * s.C * s.isz, "cell slots (C) int64": 8 * s.C}
+        out = {}
         if self.p.angular_momentum:
             # 17 sums incl. inertia tensors and 11 per-cell rows over the colliding cells only
             # (<chi> = 0.05 measured at the papers' c = 0.01; sized for up to C/10)

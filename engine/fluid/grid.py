@@ -195,12 +195,12 @@ class BinCells(Operation):
     def what(self):
         return "cell index and position inside the cell" + (", Lees-Edwards images" if self.s.le else "")
 
-    def buffers(self):
+    def scratch(self):
         s = self.s
-        out = {"cell index (N+G) int64": 8 * s.M, "position in cell (3, N+G)": 3 * s.M * s.isz,
-               "cell counts (C)": s.C * s.isz}
+        out = {"bin_cell": ("cell index (N+G) int64", (s.M,), torch.int64),
+               "bin_r": ("position in cell (3, N+G)", (3, s.M), None), "bin_counts": ("cell counts (C)", (s.C,), None)}
         if rules.get(self.scene.fluid.rule).position_sums and not s.le:
-            out["sums of r (3, C)"] = 3 * s.C * s.isz
+            out["bin_sr"] = ("sums of r (3, C)", (3, s.C), None)
         return out
 
     def __call__(self, sim):
@@ -229,7 +229,7 @@ class SortByCell(Operation):
     def what(self):
         return "reorder particles by cell for memory locality"
 
-    def buffers(self):
+    def held(self):
         return {"sorted keys and permutation (2, N) int64": 16 * self.s.N, "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
 
     def when(self):

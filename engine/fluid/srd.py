@@ -92,8 +92,9 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
 class CollideSRD(Operation):
     """SRD collision: rotate each particle's velocity relative to its cell mean by the fixed angle
     about a random axis per cell (Malevanets & Kapral 1999; thesis L2730), with the optional
-    cell thermostat (thesis L2751). Buffers: the cell means and axes (6, C), the gathered u, axis
-    and relative velocities (9, N+G), the thermostat's cell energies and draws (3, C)."""
+    cell thermostat (thesis L2751). Buffers: the cell means and axes (6, C); with the thermostat the
+    gathered u and axis, the relative velocities and their products (13, N+G), the cell energies
+    and draws (3, C)."""
     name = "collide_srd"
 
     def __init__(self, scene, sizes):
@@ -104,13 +105,20 @@ class CollideSRD(Operation):
         return "SRD rotation of relative velocities, eq. (3.2) thesis L2712" + (
             " + cell thermostat (thesis L2751)" if self.p.srd_thermostat else "")
 
-    def buffers(self):
-        s = self.s
-        out = {"cell mean velocity + axis (6, C)": 6 * s.C * s.isz}
+    def scratch(self):
+        C, M = self.s.C, self.s.M
+        out = {"srd_u": ("cell mean velocities (3, C)", (3, C), None),
+               "srd_axis": ("cell rotation axes (3, C)", (3, C), None)}
         if self.p.srd_thermostat:
-            out["gathered u, axis, relative velocities (9, N+G)"] = 9 * s.M * s.isz
-            out["cell energies and Gamma draws (3, C)"] = 3 * s.C * s.isz
+            out.update({"srd_uu": ("gathered cell means (3, N+G)", (3, M), None),
+                        "srd_nn": ("gathered axes (3, N+G)", (3, M), None),
+                        "srd_w": ("relative velocities (3, N+G)", (3, M), None),
+                        "srd_tmp": ("products n w and n x w (3, N+G)", (3, M), None),
+                        "srd_ndw": ("n . w (N+G)", (M,), None)})
         return out
+
+    def held(self):
+        return {"cell energies and Gamma draws (3, C)": 3 * self.s.C * self.s.isz} if self.p.srd_thermostat else {}
 
     def __call__(self, sim):
         f = self.scene.fluid

@@ -42,7 +42,7 @@ class Stream(Operation):
     def what(self):
         return "free flight x += v dt, eq. (1) paper I"
 
-    def buffers(self):
+    def held(self):
         return self.state_buffers()
 
     def __call__(self, sim):
@@ -57,7 +57,7 @@ class StreamPeriodic(Operation):
     def what(self):
         return "free flight x += v dt, eq. (1) paper I, folded into the periodic box"
 
-    def buffers(self):
+    def held(self):
         return self.state_buffers()
 
     def __call__(self, sim):
@@ -67,12 +67,15 @@ class StreamPeriodic(Operation):
 
 
 class WrapPeriodic(Operation):
-    """Fold positions into the periodic box: x and y in a slit, all three otherwise (kernel
-    wrap_xy). No buffers."""
+    """Fold positions into the periodic box: x and y in a slit (kernel wrap_xy), all three
+    otherwise. Buffer: without walls, a scratch copy of the positions (3, N)."""
     name = "wrap_periodic"
 
     def what(self):
         return "fold into the periodic box" + (" (x, y)" if self.scene.boundaries.walls.enabled else " (x, y, z)")
+
+    def scratch(self):
+        return {} if self.scene.boundaries.walls.enabled else {"wrap_tmp": ("wrap scratch (3, N)", (3, self.s.N), None)}
 
     def __call__(self, sim):
         x = sim.x_fluid

@@ -493,19 +493,32 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     return dP, dL, total, relocated
 
 
+def skin_pays(kT: float, mass: float, dt: float) -> bool:
+    """Whether the fluid keeps clearance bounds from the rods (a Verlet skin; otherwise every
+    particle in a covered cell is tested each step): where a particle's thermal path per step is
+    small against the occupancy margin (the extended rule's and AT+a's time steps)."""
+    return math.sqrt(3.0 * kT / mass) * dt < 0.1 * RodOccupancy.MARGIN
+
+
 # ---------------------------------------------------------------- plan operations
 class BounceBackRods(Operation):
     """Bounce-back with slip on the rods' union-of-spheres surface at the entry point (eq. (3.15),
     thesis L3225): each fluid particle that entered a rod this step leaves it with the rod's
     rigid velocity plus the squirmer slip, reversed relative to it; the momentum and angular
-    momentum go to the rods (sim.rod_coupling.dP, dL). Buffer: the rod cell list (CSR over the
-    box grid)."""
+    momentum go to the rods (sim.rod_coupling.dP, dL). Buffers: the rod cell list (CSR over the
+    box grid); with clearance bounds (RodCoupling.skin_on) the flags of the particles to test (N)."""
     name = "bounce_back_rods"
 
     def what(self):
         return "bounce-back with slip on the rods' union-of-spheres surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods"
 
-    def buffers(self):
+    def scratch(self):
+        f = self.scene.fluid
+        if not skin_pays(f.kT, f.mass, f.dt):
+            return {}
+        return {"rod_flag": ("particles whose clearance ran out (N) uint8", (self.s.N,), torch.uint8)}
+
+    def held(self):
         return {"rod cell list (CSR over the box grid)": 8 * (self.s.C_box + 2000 * self.s.R)}
 
     def __call__(self, sim):
@@ -560,7 +573,7 @@ class RodGhosts(Operation):
     def what(self):
         return "ghost particles at density n0 in the rod parts of cut cells, rigid velocity + slip + noise, eq. (3.16) thesis L3268"
 
-    def buffers(self):
+    def held(self):
         return {"rod ghost index and pre-collision velocities (4, G)": 4 * self.s.G * self.s.isz}
 
     def __call__(self, sim):

@@ -20,8 +20,6 @@ near a rod is tested, which changes no result (tests/core/test_resume_every_rule
 """
 from __future__ import annotations
 
-import math
-
 import torch
 
 
@@ -30,7 +28,7 @@ class RodCoupling:
 
     def __init__(self, rods, shape, box, periodic, kT: float, mass: float, dt: float, accel_bound: float = 0.0,
                  kernels=None):
-        from engine.rods.coupling import RodOccupancy
+        from engine.rods.coupling import skin_pays
         self.rods, self.shape, self.box, self.periodic = rods, shape, box, periodic
         self.kernels = kernels
         self.dt = float(dt)
@@ -42,9 +40,8 @@ class RodCoupling:
         self.occupancy_ref = None         # (positions, axes) when it was built
         self.reach = 0.0                  # farthest sphere motion since it was built, at the bounce-back
         self.bounce_ref = None            # (positions, axes) at this step's bounce-back
-        # clearance bounds (None: test every particle in a covered cell); the skin pays where a
-        # particle's path per step is small against the margin (extended and AT+a time steps)
-        self.skin_on = math.sqrt(3.0 * kT / mass) * dt < 0.1 * RodOccupancy.MARGIN
+        # clearance bounds (None: test every particle in a covered cell) where they pay
+        self.skin_on = skin_pays(kT, mass, dt)
         self.clearance = None
         self.pending = 0.0                # rod motion of the last MD step not yet in the bounds
         self.md_motion = 0.0              # sphere motion in the last MD step

@@ -344,7 +344,7 @@ class RodMD(Operation):
                 f"{' + walls' if sc.boundaries.walls.enabled else ''}{extra}, symplectic rigid-body integrator "
                 f"eqs. (3.20)-(3.23){conf}")
 
-    def buffers(self):
+    def held(self):
         return {"rod state (12, R) float64": 12 * 8 * self.s.R}
 
     def __call__(self, sim):
