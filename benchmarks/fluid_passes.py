@@ -1,7 +1,7 @@
 """Where a rule's fluid step goes, pass by pass, against the memory bound (issue 41, part 1).
 
     python benchmarks/fluid_passes.py [--rules srd,at,at_a,extended] [--cells 64] [--n0 10]
-                                      [--steps 10] [--out benchmarks/results/fluid_passes_<tag>.md]
+                                      [--steps 20] [--out benchmarks/results/fluid_passes_<tag>.md]
 
 For each rule, a periodic fluid (L^3 cells, n0 per cell, float32, compiled) runs in two fresh
 processes, one and two threads. In each, every fused kernel of the step (engine.core.kernels) is
@@ -82,7 +82,7 @@ def measure(rule, cells, n0, steps, threads):
     copy_before = _copy_gbs(torch)
     sim = Simulation(scene_for(rule, cells, n0, compile=True))
     sim.run(20)                                         # compiles, sorts
-    kernels, current = {}, {"op": None}
+    kernels, current, overhead = {}, {"op": None}, {}
     k = sim.ws.k
     for name in list(vars(k)):
         f = getattr(k, name)
@@ -92,10 +92,12 @@ def measure(rule, cells, n0, steps, threads):
         def timed(*args, _f=f, _n=name, **kw):
             t0 = time.perf_counter()
             r = _f(*args, **kw)
-            dt = time.perf_counter() - t0
+            t1 = time.perf_counter()
             row = kernels.setdefault((current["op"], _n), [0.0, 0])
-            row[0] += dt
+            row[0] += t1 - t0
             row[1] += _bytes(args, r)
+            # the counting itself is left out of the operation's and the step's time
+            overhead[current["op"]] = overhead.get(current["op"], 0.0) + time.perf_counter() - t1
             return r
         setattr(k, name, timed)
     class Tagged:                  # the plan's operation, naming itself to the kernel timers
@@ -110,7 +112,8 @@ def measure(rule, cells, n0, steps, threads):
     t0 = time.perf_counter()
     for _ in range(steps):
         sim.step_timed(ops)
-    wall = time.perf_counter() - t0
+    wall = time.perf_counter() - t0 - sum(overhead.values())
+    ops = {n: v - overhead.get(n, 0.0) for n, v in ops.items()}
     copy_after = _copy_gbs(torch)
     return {"rule": rule, "threads": threads, "n_fluid": sim.n_fluid, "ms_per_step": 1e3 * wall / steps,
             "copy_gbs": [copy_before, copy_after],
@@ -144,7 +147,7 @@ def main():
     ap.add_argument("--rules", default="srd,at,at_a,extended")
     ap.add_argument("--cells", type=int, default=64)
     ap.add_argument("--n0", type=float, default=10.0)
-    ap.add_argument("--steps", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=20)   # one sort at dt = 0.1 (every 20 steps)
     ap.add_argument("--out", default=None)
     ap.add_argument("--one", default=None, help=argparse.SUPPRESS)     # rule,threads: one measurement
     a = ap.parse_args()
@@ -168,7 +171,7 @@ def main():
         copy = sum(one["copy_gbs"]) / 2
         lines += [f"## {rule}", "",
                   f"{one['n_fluid']:.3g} particles; 1 thread {one['ms_per_step']:.1f} ms/step "
-                  f"({one['n_fluid'] / one['ms_per_step'] / 1e3:.3g} particle-steps/s), 2 threads "
+                  f"({one['n_fluid'] / one['ms_per_step'] * 1e3:.3g} particle-steps/s), 2 threads "
                   f"{two['ms_per_step']:.1f} ms/step (speed-up {one['ms_per_step'] / two['ms_per_step']:.2f}); copy "
                   f"bandwidth 1 thread {one['copy_gbs'][0]:.1f} / {one['copy_gbs'][1]:.1f} GB/s (before / after), "
                   f"2 threads {two['copy_gbs'][0]:.1f} / {two['copy_gbs'][1]:.1f}.", "",
@@ -183,7 +186,7 @@ def main():
         lines += ["", f"Kernels move {total_mb:.0f} MB per step ({total_mb * 1e6 / one['n_fluid']:.0f} bytes per "
                       f"particle); at the copy bandwidth that is {bound:.1f} ms, so the step runs at "
                       f"{bound / one['ms_per_step']:.0%} of the copy bound (the bound: "
-                      f"{one['n_fluid'] / bound / 1e3:.3g} particle-steps/s per thread).", ""]
+                      f"{one['n_fluid'] / bound * 1e3:.3g} particle-steps/s per thread).", ""]
         print("\n".join(lines[-(len(rows(one, two)) + 7):]), flush=True)
     if a.out:
         with open(a.out, "w") as fh:
