@@ -148,7 +148,12 @@ class RunDirectory:
         self.meta["status"] = "running"
         self.meta["updated"] = _now()
         # cost: one entry per process that ran the run (a segment), with its CPU time (process time,
-        # which a SIGSTOP pause does not count) and wall time; `cpu_s` is their sum
+        # which a SIGSTOP pause does not count), its wall time, and its wall time without the pauses
+        # (engine.core.pause_clock); `cpu_s` is their sum
+        from engine.core.pause_clock import PauseClock
+        if getattr(self, "_pauses", None) is not None:
+            self._pauses.stop()
+        self._pauses = PauseClock().start()
         self._cpu0, self._wall0 = time.process_time(), time.perf_counter()
         # the segments travel in the checkpoint too: a retry whose run.json was removed (Snakemake
         # removes a failed job's outputs) keeps the cost of the segments before it
@@ -257,6 +262,10 @@ class RunDirectory:
         if segs and hasattr(self, "_cpu0"):
             segs[-1]["cpu_s"] = time.process_time() - self._cpu0
             segs[-1]["wall_s"] = time.perf_counter() - self._wall0
+            paused = self._pauses.paused_s if getattr(self, "_pauses", None) is not None else None
+            if paused is not None:
+                segs[-1]["paused_s"] = paused
+                segs[-1]["wall_running_s"] = segs[-1]["wall_s"] - paused
             if sim is not None:
                 segs[-1]["to_step"] = sim.step_count
         self.meta["cpu_s"] = float(sum(s.get("cpu_s", 0.0) for s in segs))
@@ -316,6 +325,8 @@ class RunDirectory:
         if message:
             self.meta["message"] = message
         atomic_write_json(self.meta_path, self.meta)
+        if getattr(self, "_pauses", None) is not None:
+            self._pauses.stop()
 
 
 def _now():

@@ -231,3 +231,32 @@ def test_a_device_the_machine_lacks_is_one_line_before_anything_is_allocated(tmp
     from engine.core.errors import InputError
     with pytest.raises(InputError, match="run.device"):
         Simulation(Scene.from_dict({**SCENE, "run": {**SCENE["run"], "device": device}}))
+
+
+def test_a_paused_run_records_its_wall_time_without_the_pause(tmp_path):
+    """A run stopped with SIGSTOP for 2.5 s and continued: its segment in run.json has the pause
+    (`paused_s`, to within the pause clock's tick and the signals' delivery) and the wall time
+    without it (`wall_running_s` = wall_s - paused_s); the CPU time does not count the pause."""
+    import signal
+    p, out = _scene(tmp_path, steps=10 ** 7, checkpoint_every=0, compile=False), tmp_path / "r"
+    run = subprocess.Popen([sys.executable, "-m", "engine.cli", "run", str(p), "--out", str(out), "--quiet",
+                            "--threads", "1"],
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        for _ in range(600):
+            if (out / "run.json").exists():
+                break
+            time.sleep(0.05)
+        time.sleep(0.5)
+        run.send_signal(signal.SIGSTOP)
+        time.sleep(2.5)
+        run.send_signal(signal.SIGCONT)
+        time.sleep(1.0)
+    finally:
+        run.send_signal(signal.SIGCONT)
+        run.send_signal(signal.SIGTERM)
+    assert run.wait(timeout=300) == 128 + signal.SIGTERM
+    seg = _meta(out)["segments"][-1]
+    assert 2.2 <= seg["paused_s"] <= 3.2, seg
+    assert seg["wall_running_s"] == pytest.approx(seg["wall_s"] - seg["paused_s"])
+    assert seg["cpu_s"] <= seg["wall_running_s"] + 0.5, seg
