@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import torch
 
+from engine import native
 from engine.core.errors import SimulationError
 from engine.core.operation import Operation
 from engine.fluid import rules
@@ -218,8 +219,9 @@ class BinCells(Operation):
 
 class SortByCell(Operation):
     """Reorder the fluid particles by collision cell (every scene.sort_interval() steps) so that a
-    cell's particles are close in memory; rod clearances follow the permutation. Buffers: sort
-    keys and permutation (2, N), scratch (3, N)."""
+    cell's particles are close in memory, in the stable order of their cell indices (a counting
+    sort, engine.native.cell_order); rod clearances follow the permutation. Buffers: the
+    permutation and the counting sort's cell offsets (N + C, int64), scratch (3, N)."""
     name = "sort_by_cell"
 
     def __init__(self, scene, sizes):
@@ -230,7 +232,8 @@ class SortByCell(Operation):
         return "reorder particles by cell for memory locality"
 
     def held(self):
-        return {"sorted keys and permutation (2, N) int64": 16 * self.s.N, "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
+        return {"permutation and cell offsets (N + C) int64": 8 * (self.s.N + self.s.C + 1),
+                "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
 
     def when(self):
         return f"first step, then every {self.every} steps"
@@ -238,7 +241,9 @@ class SortByCell(Operation):
     def __call__(self, sim):
         if sim.step_count % self.every:
             return
-        perm = torch.sort(sim.bins.cell[:sim.n_fluid]).indices    # (unstable: 2.7x faster than argsort)
+        # the stable order of the cell indices: a counting sort (engine.native), or torch's stable
+        # sort where the native library is not there, with the same permutation
+        perm = native.cell_order(sim.bins.cell[:sim.n_fluid], sim.bins.grid.n_cells)
         for t in (sim.x_fluid, sim.v_fluid):
             for i in range(3):        # row by row: the fluid rows are views of a larger buffer
                 t[i].copy_(t[i].index_select(0, perm))
