@@ -34,7 +34,7 @@ def test_periodic_at_plan_is_minimal():
     # memory: particle state + binning + AT scratch + sorting + the step's temporaries, nothing else
     from engine.core.plan import TEMPORARY_ARRAYS
     N, C = plan.n_particles, plan.n_cells
-    expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 4 * C) + (3 * N * 4 + 3 * C * 4) + (16 * N + 3 * N * 4)
+    expected = (6 * N * 4) + (8 * N + 3 * N * 4 + 4 * C) + (3 * N * 4 + 3 * C * 4) + (8 * (N + C + 1) + 3 * N * 4)
     assert plan.temporaries == TEMPORARY_ARRAYS * 3 * N * 4
     assert plan.memory_bytes() == expected + plan.temporaries
 

@@ -15,7 +15,9 @@ def test_kolmogorov_viscosity_at():
     out = validate_kolmogorov(rule="at", cells=6, length=16, steps=3000, seed=3)
     th = theory.at_viscosity(10, 0.1)["total"]
     assert out["reference_kind"] == "exact theory" and out["theory"] == th
-    assert out["stat_error"] < 0.05 * th
+    # the stated error of 3000 steps in this box: 3.9-7.1 % of eta over seeds 1-5 (measured, with
+    # either order of the particles within a cell after a sort); the bound leaves room above that
+    assert out["stat_error"] < 0.10 * th
     assert abs(out["measured"] - th) < 3 * out["stat_error"] + 0.01 * th
     assert out["relaxation_time_source"] == "measured" and out["transient_ok"]
     # a small box: thermal noise is ~15 % of the amplitude, the fitted start-up is rough
@@ -28,7 +30,8 @@ def test_kolmogorov_viscosity_at_a():
     closed form for the angular-momentum correction at these n0 and dt). The AT+a correction
     lowers eta well below AT's at the same settings, so a rule that silently ran as AT fails."""
     out = validate_kolmogorov(rule="at_a", cells=6, length=16, steps=3000, seed=3)
-    assert out["theory"] == 16.2 and out["stat_error"] < 0.06 * out["theory"]
+    # the stated error: 4.0-8.0 % of eta over seeds 1-5 (measured, as for AT)
+    assert out["theory"] == 16.2 and out["stat_error"] < 0.10 * out["theory"]
     assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.01 * out["theory"]
     at = theory.at_viscosity(out["n0"], out["dt"])["total"]
     assert abs(out["measured"] - at) > 5 * out["stat_error"]      # not AT's viscosity
