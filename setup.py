@@ -3,5 +3,5 @@ headers; where it cannot be built the engine runs its torch implementations (eng
 Everything else is in pyproject.toml."""
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("engine.native._native", sources=["engine/native/cell_order.c", "engine/native/rod_bounce.c"],
-                             extra_compile_args=["-O3"], libraries=["m"], optional=True)])
+setup(ext_modules=[Extension("engine.native._native", sources=["engine/native/cell_order.c"],
+                             extra_compile_args=["-O3"], optional=True)])

@@ -340,17 +340,6 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     Returns (dP, dL, n, (near, clearance)): the rods' momentum and angular-momentum changes
     (R, 3), the number of bounced particles, and the tested particles with their distance from
     the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`."""
-    if occupancy.rods.numel():
-        # the same pass in C where the native library is there (engine.native.rod_bounce)
-        from engine import native
-        vel, omega = _rigid_velocities(rods.momentum, rods.angular_momentum, rods.axis, float(rods.mass),
-                                       float(rods.I_perp), float(rods.I_par))
-        got = native.rod_bounce(x, v, near, occupancy, rods.position, rods.axis, vel, omega,
-                                membership_constants(box, periodic, shape), shape.offsets_list, dt, mass,
-                                shape.B1, shape.beta, shape.chi, shape.length)
-        if got is not None:
-            tested, clear, n, dP, dL = got
-            return dP, dL, n, (tested, clear)
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
     idx, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
