@@ -4,4 +4,4 @@ Everything else is in pyproject.toml."""
 from setuptools import Extension, setup
 
 setup(ext_modules=[Extension("engine.native._native", sources=["engine/native/cell_order.c"],
-                             extra_compile_args=["-O3"], optional=True)])
+                             extra_compile_args=["-O3", "-fno-math-errno"], optional=True)])
