@@ -78,28 +78,22 @@ def measure(rule, cells, n0, steps, threads):
     import torch
     from engine.bench import scene_for
     from engine.core.simulation import Simulation
+    from kernel_timers import time_kernels          # benchmarks/kernel_timers.py
     torch.set_num_threads(threads)
     copy_before = _copy_gbs(torch)
     sim = Simulation(scene_for(rule, cells, n0, compile=True))
     sim.run(20)                                         # compiles, sorts
     kernels, current, overhead = {}, {"op": None}, {}
-    k = sim.ws.k
-    for name in list(vars(k)):
-        f = getattr(k, name)
-        if not callable(f):
-            continue
 
-        def timed(*args, _f=f, _n=name, **kw):
-            t0 = time.perf_counter()
-            r = _f(*args, **kw)
-            t1 = time.perf_counter()
-            row = kernels.setdefault((current["op"], _n), [0.0, 0])
-            row[0] += t1 - t0
-            row[1] += _bytes(args, r)
-            # the counting itself is left out of the operation's and the step's time
-            overhead[current["op"]] = overhead.get(current["op"], 0.0) + time.perf_counter() - t1
-            return r
-        setattr(k, name, timed)
+    def record(name, seconds, args, result):
+        t1 = time.perf_counter()
+        row = kernels.setdefault((current["op"], name), [0.0, 0])
+        row[0] += seconds
+        row[1] += _bytes(args, result)
+        # the counting itself is left out of the operation's and the step's time
+        overhead[current["op"]] = overhead.get(current["op"], 0.0) + time.perf_counter() - t1
+    time_kernels(sim, record)
+
     class Tagged:                  # the plan's operation, naming itself to the kernel timers
         def __init__(self, op):
             self.op, self.name = op, op.name

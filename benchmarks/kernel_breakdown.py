@@ -19,6 +19,7 @@ import torch  # noqa: E402
 
 from engine.bench import scene_for  # noqa: E402
 from engine.core.simulation import Simulation  # noqa: E402
+from kernel_timers import time_kernels  # noqa: E402  (benchmarks/kernel_timers.py)
 
 
 def main():
@@ -30,18 +31,10 @@ def main():
     sim = Simulation(scene_for(rule, L, n0, compile=True))
     sim.run(20)                                 # compiles, sorts
     kernels, ops = {}, {}
-    k = sim.ws.k
-    for name in list(vars(k)):
-        f = getattr(k, name)
-        if not callable(f):
-            continue
 
-        def timed(*args, _f=f, _n=name, **kw):
-            t0 = time.perf_counter()
-            r = _f(*args, **kw)
-            kernels[_n] = kernels.get(_n, 0.0) + time.perf_counter() - t0
-            return r
-        setattr(k, name, timed)
+    def record(name, seconds, args, result):
+        kernels[name] = kernels.get(name, 0.0) + seconds
+    time_kernels(sim, record)
     t0 = time.perf_counter()
     for _ in range(steps):
         sim.step_timed(ops)
