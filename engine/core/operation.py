@@ -10,6 +10,7 @@ the operations a scene needs; `engine.core.simulation.Simulation` holds the stat
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -68,10 +69,7 @@ class Operation:
             if self.workspace is not None:
                 out[label] = self.workspace.nbytes_of(key, dtype)
             else:
-                n = 1
-                for d in shape:
-                    n *= int(d)
-                out[label] = n * (self.s.isz if dtype is None else dtype.itemsize)
+                out[label] = math.prod(int(d) for d in shape) * (self.s.isz if dtype is None else dtype.itemsize)
         out.update(self.held())
         return out
 

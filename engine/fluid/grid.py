@@ -231,9 +231,12 @@ class SortByCell(Operation):
     def what(self):
         return "reorder particles by cell for memory locality"
 
+    def scratch(self):
+        return {"sort_perm": ("permutation (N) int64", (self.s.N,), torch.int64),
+                "sort_start": ("cell offsets of the counting sort (C + 1) int64", (self.s.C + 1,), torch.int64)}
+
     def held(self):
-        return {"permutation and cell offsets (N + C) int64": 8 * (self.s.N + self.s.C + 1),
-                "sort scratch (3, N)": 3 * self.s.N * self.s.isz}
+        return {"sort scratch (3, N)": 3 * self.s.N * self.s.isz}
 
     def when(self):
         return f"first step, then every {self.every} steps"
@@ -243,7 +246,9 @@ class SortByCell(Operation):
             return
         # the stable order of the cell indices: a counting sort (engine.native), or torch's stable
         # sort where the native library is not there, with the same permutation
-        perm = native.cell_order(sim.bins.cell[:sim.n_fluid], sim.bins.grid.n_cells)
+        n, C = sim.n_fluid, sim.bins.grid.n_cells
+        perm = native.cell_order(sim.bins.cell[:n], C, perm=sim.ws.get("sort_perm", (n,), torch.int64),
+                                 start=sim.ws.get("sort_start", (C + 1,), torch.int64))
         for t in (sim.x_fluid, sim.v_fluid):
             for i in range(3):        # row by row: the fluid rows are views of a larger buffer
                 t[i].copy_(t[i].index_select(0, perm))

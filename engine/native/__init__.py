@@ -50,15 +50,17 @@ def available() -> bool:
     return library() is not None
 
 
-def cell_order(key: torch.Tensor, n_keys: int) -> torch.Tensor:
+def cell_order(key: torch.Tensor, n_keys: int, perm: torch.Tensor | None = None,
+               start: torch.Tensor | None = None) -> torch.Tensor:
     """The permutation (int64) that sorts the 1-D int64 `key` (values in [0, n_keys)) stably:
-    equal to torch.sort(key, stable=True).indices."""
+    equal to torch.sort(key, stable=True).indices. `perm` (n) and `start` (n_keys + 1), int64,
+    contiguous: buffers for the native call to fill (the result is then a view of `perm`)."""
     lib = library() if key.device.type == "cpu" else None
     if lib is None or key.dtype != torch.int64 or key.dim() != 1 or not key.is_contiguous():
         return torch.sort(key, stable=True).indices
     n = key.numel()
-    perm = torch.empty(n, dtype=torch.int64)
-    start = torch.empty(int(n_keys) + 1, dtype=torch.int64)
+    perm = torch.empty(n, dtype=torch.int64) if perm is None else perm[:n]
+    start = torch.empty(int(n_keys) + 1, dtype=torch.int64) if start is None else start[:int(n_keys) + 1]
     if lib.mpcd_cell_order(key.data_ptr(), n, int(n_keys), perm.data_ptr(), start.data_ptr()) != 0:
         raise ValueError(f"cell_order: a key outside [0, {n_keys})")
     return perm
