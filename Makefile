@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 
 .PHONY: test test-long install clean demo slurm-test
 
-$(BIN)/.installed: pyproject.toml setup.py engine/native/cell_order.c
+$(BIN)/.installed: pyproject.toml setup.py $(wildcard engine/native/*.c)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q torch==2.13.0

@@ -6,6 +6,12 @@ said once.
 
 - `cell_order(key, n_keys)`: the stable order of cell indices (a counting sort), the permutation
   that puts particles in cell order (engine.fluid.grid.SortByCell); torch: torch.sort(stable=True).
+- `rod_bounce(...)`: the fluid's bounce-back on the rods in one pass (rod_bounce.c), for
+  engine.rods.coupling.bounce_back_rods; torch: the search kernels and rod_bounce_hits there. The
+  same arithmetic in the same type, summed in another order: equal to the rounding of the type.
+- `rods_containing(...)`: the particles inside a rod and their rod (rod_bounce.c, the bounce
+  pass's search), for engine.rods.coupling.repair_overlaps; torch: occupancy.near and
+  inside_rods. The same result.
 """
 from __future__ import annotations
 
@@ -35,6 +41,17 @@ def library():
                 lib.mpcd_cell_order.restype = ctypes.c_int64
                 lib.mpcd_cell_order.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
                                                 ctypes.c_void_p, ctypes.c_void_p]
+                for f in (lib.mpcd_rods_containing_f32, lib.mpcd_rods_containing_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = ([ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
+                                  + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 2
+                                  + [ctypes.c_double] * 10 + [ctypes.c_void_p] * 2)
+                for f in (lib.mpcd_rod_bounce_f32, lib.mpcd_rod_bounce_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = ([ctypes.c_void_p] * 6 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
+                                  + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 4
+                                  + [ctypes.c_double] * 10 + [ctypes.c_void_p, ctypes.c_int64]
+                                  + [ctypes.c_double] * 6 + [ctypes.c_void_p] * 5)
                 _LIB = lib
                 break
             except OSError:
@@ -64,3 +81,84 @@ def cell_order(key: torch.Tensor, n_keys: int, perm: torch.Tensor | None = None,
     if lib.mpcd_cell_order(key.data_ptr(), n, int(n_keys), perm.data_ptr(), start.data_ptr()) != 0:
         raise ValueError(f"cell_order: a key outside [0, {n_keys})")
     return perm
+
+
+def takes(x: torch.Tensor, v: torch.Tensor) -> bool:
+    """Whether the native rod passes take the fluid rows x, v (3, N): CPU, float32 or float64,
+    each row contiguous, and the library built."""
+    return (x.device.type == "cpu" and x.dtype in (torch.float32, torch.float64) and v.dtype == x.dtype
+            and x.stride(1) == 1 and v.stride(1) == 1 and library() is not None)
+
+
+_OFFSETS = {}
+
+
+def _offsets(offsets) -> torch.Tensor:
+    key = tuple(float(o) for o in offsets)
+    if key not in _OFFSETS:
+        _OFFSETS[key] = torch.tensor(key, dtype=torch.float64)
+    return _OFFSETS[key]
+
+
+def rod_bounce(x, v, subset, occupancy, pos, axis, vel, omega, constants, offsets, dt, mass, B1, beta, chi, length,
+               out=None):
+    """The bounce-back pass of rod_bounce.c on the fluid (x, v: (3, N) rows, in place; `takes`
+    must hold): `subset` the particles to test (None: every particle in a cell the occupancy
+    lists), pos, axis, vel, omega the rods' (R, 3) centres, axes and rigid velocities,
+    `constants` those of engine.rods.coupling.membership_constants, `offsets` the spheres' axial
+    offsets, `out` an int64 and an x.dtype buffer of at least the tested count (N or the
+    subset's) for the tested particles and their clearances. Returns (tested, clearance, bounced,
+    dP, dL) as bounce_back_rods does."""
+    lib = library()
+    f = lib.mpcd_rod_bounce_f32 if x.dtype == torch.float32 else lib.mpcd_rod_bounce_f64
+    n = x.shape[1]
+    rod = [t.to(x.dtype).contiguous() for t in (pos, axis, vel, omega)]
+    count, start, rods = occupancy.count.contiguous(), occupancy.start.contiguous(), occupancy.rods.contiguous()
+    sub = None if subset is None else subset.to(torch.int64).contiguous()
+    m_max = n if sub is None else sub.numel()
+    if out is None or out[0].numel() < m_max or out[1].numel() < m_max:
+        out = (torch.empty(m_max, dtype=torch.int64), torch.empty(m_max, dtype=x.dtype))
+    near, clear = out
+    dPL = torch.zeros(2, pos.shape[0], 3, dtype=torch.float64)
+    nb = ctypes.c_int64(0)
+    off = _offsets(offsets)
+    got = f(x[0].data_ptr(), x[1].data_ptr(), x[2].data_ptr(), v[0].data_ptr(), v[1].data_ptr(), v[2].data_ptr(), n,
+            0 if sub is None else sub.data_ptr(), 0 if sub is None else sub.numel(),
+            count.data_ptr(), start.data_ptr(), rods.data_ptr(), *occupancy.dims, *(t.data_ptr() for t in rod),
+            *(float(c) for c in constants), off.data_ptr(), off.numel(), float(dt), float(mass), float(B1),
+            float(beta), float(chi), float(length), near.data_ptr(), clear.data_ptr(), dPL[0].data_ptr(),
+            dPL[1].data_ptr(), ctypes.byref(nb))
+    if got == -2:
+        raise _not_finite()
+    if got < 0:
+        raise ValueError("rod_bounce: a subset index outside the fluid")
+    dPL = dPL.to(x.dtype)
+    return near[:got], clear[:got], int(nb.value), dPL[0], dPL[1]
+
+
+def _not_finite():
+    from engine.core.errors import SimulationError
+    return SimulationError("a fluid position is NaN/Inf near the rods (likely cause: rods or fluid blew up -- "
+                           "too few MD substeps for rods.epsilon, or dt too large)")
+
+
+def rods_containing(x, subset, occupancy, pos, axis, constants):
+    """The particles (columns of x (3, N), `takes` must hold; `subset` the ones to test, None:
+    all) inside a rod, and their rod (the first the occupancy lists for the particle's cell):
+    (idx, rod), int64, in the order tested."""
+    lib = library()
+    f = lib.mpcd_rods_containing_f32 if x.dtype == torch.float32 else lib.mpcd_rods_containing_f64
+    n = x.shape[1]
+    pos, axis = pos.to(x.dtype).contiguous(), axis.to(x.dtype).contiguous()
+    count, start, rods = occupancy.count.contiguous(), occupancy.start.contiguous(), occupancy.rods.contiguous()
+    sub = None if subset is None else subset.to(torch.int64).contiguous()
+    m_max = n if sub is None else sub.numel()
+    out = torch.empty(2, m_max, dtype=torch.int64)
+    got = f(x[0].data_ptr(), x[1].data_ptr(), x[2].data_ptr(), n, 0 if sub is None else sub.data_ptr(),
+            0 if sub is None else sub.numel(), count.data_ptr(), start.data_ptr(), rods.data_ptr(), *occupancy.dims,
+            pos.data_ptr(), axis.data_ptr(), *(float(c) for c in constants), out[0].data_ptr(), out[1].data_ptr())
+    if got == -2:
+        raise _not_finite()
+    if got < 0:
+        raise ValueError("rods_containing: a subset index outside the fluid")
+    return out[0, :got], out[1, :got]

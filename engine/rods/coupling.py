@@ -333,13 +333,23 @@ def _store(x, v, idx, xn, vn):
     v.index_copy_(1, idx, vn)
 
 
-def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None):
+def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occupancy, near=None, out=None):
     """Reflect fluid particles (x, v: (3, N), in place) that entered rods during the last
     streaming step at the exact entry point, eq. (3.15), and stream them for the rest of dt.
     `near`: indices of the particles to test (default: those in cells of the occupancy).
     Returns (dP, dL, n, (near, clearance)): the rods' momentum and angular-momentum changes
     (R, 3), the number of bounced particles, and the tested particles with their distance from
-    the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`."""
+    the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`.
+    `out`: buffers for the tested particles and clearances of the native pass (engine.native.rod_bounce)."""
+    from engine import native
+    if occupancy.rods.numel() and native.takes(x, v):
+        # the same pass in C on CPUs (engine.native.rod_bounce; rod_bounce.c)
+        vel, omega = _rigid_velocities(rods.momentum, rods.angular_momentum, rods.axis, float(rods.mass),
+                                       float(rods.I_perp), float(rods.I_par))
+        tested, clear, n, dP, dL = native.rod_bounce(x, v, near, occupancy, rods.position, rods.axis, vel, omega,
+                                                     membership_constants(box, periodic, shape), shape.offsets_list,
+                                                     dt, mass, shape.B1, shape.beta, shape.chi, shape.length, out=out)
+        return dP, dL, n, (tested, clear)
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
     idx, rod, (near, clear) = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near,
@@ -457,9 +467,16 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     the other; up to `passes` passes repeat the repair, and a particle still inside after them
     is moved, with its velocity, to a random point outside all rods (momentum unchanged).
     Returns (dP, dL, n repaired, n relocated)."""
+    from engine import native
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
-    idx, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
+    if occupancy.rods.numel() == 0:
+        return dP, dL, 0, 0
+    if native.takes(x, v):      # the bounce-back pass's search in C (engine.native.rods_containing)
+        idx, rod = native.rods_containing(x, near, occupancy, rods.position, rods.axis,
+                                          membership_constants(box, periodic, shape))
+    else:
+        idx, rod = _particles_in_rods(x, rods, shape, box, periodic, occupancy, near)
     if idx.numel() == 0:
         return dP, dL, 0, 0
     # the passes over the particles found inside, one compiled pass per call
@@ -512,11 +529,19 @@ class BounceBackRods(Operation):
     def what(self):
         return "bounce-back with slip on the rods' union-of-spheres surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods"
 
+    def _native(self) -> bool:
+        from engine import native
+        return self.scene.run.device == "cpu" and native.available()
+
     def scratch(self):
         f = self.scene.fluid
-        if not skin_pays(f.kT, f.mass, f.dt):
-            return {}
-        return {"rod_flag": ("particles whose clearance ran out (N) uint8", (self.s.N,), torch.uint8)}
+        out = {}
+        if self._native():       # the native pass's output (engine.native.rod_bounce)
+            out["rod_tested"] = ("tested particles (N) int64", (self.s.N,), torch.int64)
+            out["rod_tested_clearance"] = ("their clearances (N)", (self.s.N,), None)
+        if skin_pays(f.kT, f.mass, f.dt):
+            out["rod_flag"] = ("particles whose clearance ran out (N) uint8", (self.s.N,), torch.uint8)
+        return out
 
     def held(self):
         return {"rod cell list (CSR over the box grid)": 8 * (self.s.C_box + 2000 * self.s.R)}
@@ -548,8 +573,11 @@ class BounceBackRods(Operation):
             covered = c.occupancy.near(gather_columns(sim.x_fluid, low))
             cl.index_fill_(0, low, cap)                 # outside the occupancy: at least cap away
             near, c.skin = low.index_select(0, covered), min(D, cap)
+        out = None
+        if self._native():
+            out = (sim.ws.get("rod_tested", (N,), dtype=torch.int64), sim.ws.get("rod_tested_clearance", (N,)))
         dP, dL, n, c.near = bounce_back_rods(sim.x_fluid, sim.v_fluid, self.scene.fluid.mass, dt, sim.rods,
-                                             c.shape, c.box, c.periodic, c.occupancy, near=near)
+                                             c.shape, c.box, c.periodic, c.occupancy, near=near, out=out)
         tested, clear = c.near
         if not c.skin_on:
             c.clearance = None

@@ -55,10 +55,11 @@ def test_rod_swims_at_the_speed_of_eq15():
     (benchmarks/results/swim.md); the sphere and the wide box are in the long tier. This box is
     16 wide (2000 steps, a 3 % error), whose backflow and images lower the speed by ~9 %
     (measured 1.10 +- 0.04), so the bound is 3 errors + 12 %. A wrong v0 (2/3 B1), a slip of the
-    wrong sign or a rod that does not couple fall far outside it."""
+    wrong sign or a rod that does not couple fall far outside it. Seeds 1-5 (the native
+    bounce-back): measured 1.04-1.12, stated error 0.029-0.050, so the error bound is 0.06."""
     from engine.validate import validate_swim
     out = validate_swim(rule="at", aspect_ratio=1.75, cells=16, steps=2000, seed=3)
-    assert out["stat_error"] < 0.05
+    assert out["stat_error"] < 0.06
     assert abs(out["measured"] - out["theory"]) < 3 * out["stat_error"] + 0.12 * out["theory"], out
 
 

@@ -1,0 +1,82 @@
+"""Issue 40: the rods' bounce-back as the native pass (engine/native/rod_bounce.c, the engine's
+CPU path) against the torch pass it replaces, timed inside the real step.
+
+    python benchmarks/native_bounce_in_step.py [--scene small|chi] [--repeats 3] [--eager]
+
+Variants, each a fresh process, alternating: `torch` (engine.native.takes patched to False in
+the coupling, so the torch search kernels and rod_bounce_hits run), `native` (the engine as it
+is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
+`--warmup`, with the per-operation breakdown. Run it on an otherwise idle machine.
+"""
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+SCENES = {"small": "small_slit.yaml", "chi": "chi_alpha325_phi077.yaml"}
+ROD_OPS = ("bounce_back_rods", "rod_ghosts", "rod_ghost_momentum", "rod_md", "repair_overlaps")
+
+
+def _scene(name, rods, compiled):
+    import yaml
+    d = yaml.safe_load(open(os.path.join(ROOT, "benchmarks", "scenes", SCENES[name])))
+    d["run"].update(compile=compiled, check_every=0)
+    d["rods"]["enabled"] = rods
+    return d
+
+
+def time_variant(variant, scene, compiled, steps, warmup):
+    import torch
+    from engine import Scene, Simulation, native
+    from engine.bench import timed_steps
+    torch.set_num_threads(1)
+    if variant == "torch":
+        import engine.rods.coupling  # noqa: F401  (bounce_back_rods imports native.takes at call time)
+        native.takes = lambda x, v: False
+    sim = Simulation(Scene.from_dict(_scene(scene, variant != "norods", compiled)))
+    sim.run(warmup, progress=False)
+    wall, t, kept, left = timed_steps(sim, steps, breakdown=True)
+    return {"variant": variant, "ms": 1e3 * wall / kept, "left_out": left, "native": native.available(),
+            "breakdown": {k: 1e3 * v / kept for k, v in t.items()}}
+
+
+def main():
+    import argparse
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scene", choices=sorted(SCENES), default="small")
+    ap.add_argument("--variant")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--warmup", type=int, default=30)
+    ap.add_argument("--eager", action="store_true")
+    a = ap.parse_args()
+    if a.variant:
+        print(json.dumps(time_variant(a.variant, a.scene, not a.eager, a.steps, a.warmup)))
+        return
+    rows = []
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    for _ in range(a.repeats):
+        for v in ("torch", "native", "norods"):
+            cmd = [sys.executable, __file__, "--variant", v, "--scene", a.scene, "--steps", str(a.steps),
+                   "--warmup", str(a.warmup)] + (["--eager"] if a.eager else [])
+            out = subprocess.check_output(cmd, text=True, env=env, stderr=subprocess.DEVNULL)
+            rows.append(json.loads(out.strip().splitlines()[-1]))
+            print(json.dumps(rows[-1]), flush=True)
+    base = statistics.median(r["ms"] for r in rows if r["variant"] == "norods")
+    print(f"\nscene {a.scene}, {'eager' if a.eager else 'compiled'}, one thread, medians of {a.repeats}")
+    print("| variant | ms/step | against no rods | " + " | ".join(ROD_OPS) + " | the rounds |")
+    print("|---" * (4 + len(ROD_OPS)) + "|")
+    for v in ("torch", "native", "norods"):
+        rs = [r for r in rows if r["variant"] == v]
+        ms = statistics.median(r["ms"] for r in rs)
+        ops = " | ".join(f"{statistics.median(r['breakdown'].get(k, 0.0) for r in rs):.2f}" for k in ROD_OPS)
+        runs = ", ".join(f"{r['ms']:.2f}" for r in rs)
+        print(f"| {v} | {ms:.2f} | {ms / base:.2f} | {ops} | {runs} |")
+
+
+if __name__ == "__main__":
+    main()
