@@ -2,11 +2,17 @@
 CPU path) against the torch pass it replaces, timed inside the real step.
 
     python benchmarks/native_bounce_in_step.py [--scene small|chi] [--repeats 3] [--eager]
+    python benchmarks/native_bounce_in_step.py --interleaved [--scene small|chi] [--steps 150]
 
 Variants, each a fresh process, alternating: `torch` (engine.native.takes patched to False in
 the coupling, so the torch search kernels and rod_bounce_hits run), `native` (the engine as it
 is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
 `--warmup`, with the per-operation breakdown. Run it on an otherwise idle machine.
+
+`--interleaved`: one process holds the scene with rods and the scene without, and the steps
+take turns: a torch step, a native step (the same simulation, the path switched), a step without
+rods. Medians over the steps. On a VM whose speed drifts by tens of per cent within minutes this
+is the comparison that holds: every variant sees the same machine state.
 """
 import json
 import os
@@ -44,6 +50,43 @@ def time_variant(variant, scene, compiled, steps, warmup):
             "breakdown": {k: 1e3 * v / kept for k, v in t.items()}}
 
 
+def interleaved(scene, compiled, steps, warmup):
+    import torch
+    from engine import Scene, Simulation, native
+    from engine.bench import compiled_graphs
+    torch.set_num_threads(1)
+    real_takes = native.takes
+    rods = Simulation(Scene.from_dict(_scene(scene, True, compiled)))
+    bare = Simulation(Scene.from_dict(_scene(scene, False, compiled)))
+    for path in ("torch", "native"):
+        native.takes = real_takes if path == "native" else (lambda x, v: False)
+        rods.run(warmup, progress=False)
+    bare.run(warmup, progress=False)
+    rows = {"torch": [], "native": [], "norods": []}
+    import time
+    for _ in range(steps):
+        for v in ("torch", "native", "norods"):
+            native.takes = real_takes if v == "native" else (lambda x, v: False)
+            sim = bare if v == "norods" else rods
+            g, t = compiled_graphs(), {}
+            t0 = time.perf_counter()
+            sim.step_timed(t)
+            wall = time.perf_counter() - t0
+            if compiled_graphs() == g:
+                rows[v].append((wall, t))
+    native.takes = real_takes
+    import statistics as st
+    med = {v: 1e3 * st.median(w for w, _ in r) for v, r in rows.items()}
+    print(f"scene {scene}, {'compiled' if compiled else 'eager'}, one thread, interleaved steps, medians of "
+          f"{min(len(r) for r in rows.values())}")
+    print("| variant | ms/step | against no rods | " + " | ".join(ROD_OPS) + " | quartiles of the step |")
+    print("|---" * (4 + len(ROD_OPS)) + "|")
+    for v, r in rows.items():
+        ops = " | ".join(f"{1e3 * st.median(t.get(k, 0.0) for _, t in r):.2f}" for k in ROD_OPS)
+        q = st.quantiles([1e3 * w for w, _ in r], n=4)
+        print(f"| {v} | {med[v]:.2f} | {med[v] / med['norods']:.2f} | {ops} | {q[0]:.2f}-{q[2]:.2f} |")
+
+
 def main():
     import argparse
     ap = argparse.ArgumentParser()
@@ -53,7 +96,10 @@ def main():
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--warmup", type=int, default=30)
     ap.add_argument("--eager", action="store_true")
+    ap.add_argument("--interleaved", action="store_true")
     a = ap.parse_args()
+    if a.interleaved:
+        return interleaved(a.scene, not a.eager, a.steps, a.warmup)
     if a.variant:
         print(json.dumps(time_variant(a.variant, a.scene, not a.eager, a.steps, a.warmup)))
         return

@@ -37,28 +37,33 @@ MPCD_INLINE T fold_##SUFFIX(T x, T L, int periodic) {      /* torch.remainder, o
 }                                                                                                          \
 /* The first of the k rods `listed` that contains the point a (or -1), and the point's least     \
  * clearance from them (|a - c| - R, c the sphere centre nearest along the axis; minimum image     \
- * where mL != 0): kernels.rod_clearance and rod_inside_csr in one loop. */                       \
+ * where mL != 0): kernels.rod_clearance and rod_inside_csr in one loop. sqrt and the subtraction \
+ * of R are monotonic in IEEE arithmetic, so the least clearance is that of the least squared     \
+ * distance, and only a candidate whose squared distance is within a part in 10^4 of R^2 needs its  \
+ * clearance for the inside test (the same comparisons as torch's, one root per point). */         \
 MPCD_INLINE int64_t first_rod_##SUFFIX(const T a[3], const int64_t *listed, int64_t k, const T *pos,     \
         const T *ax, const T mL[3], const T inv_L[3], T inv_s, T hn, T nm, T sp, T R, T *best_out) {       \
-    T best = (T)INFINITY;                                                                                  \
+    T best2 = (T)INFINITY;                                                                                 \
+    const T near2 = R * R * (T)1.0001;                                                                     \
+    const int p0 = mL[0] != 0, p1 = mL[1] != 0, p2 = mL[2] != 0;                                           \
     int64_t in = -1;                                                                                       \
     for (int64_t j = 0; j < k; ++j) {                                                                      \
         const int64_t r = listed[j];                                                                       \
         const T *P = pos + 3 * r, *e = ax + 3 * r;                                                         \
         T d0 = a[0] - P[0], d1 = a[1] - P[1], d2 = a[2] - P[2];                                            \
-        d0 = d0 - mL[0] * ROUND(d0 * inv_L[0]);                                                            \
-        d1 = d1 - mL[1] * ROUND(d1 * inv_L[1]);                                                            \
-        d2 = d2 - mL[2] * ROUND(d2 * inv_L[2]);                                                            \
+        if (p0) d0 = d0 - mL[0] * ROUND(d0 * inv_L[0]);                                                    \
+        if (p1) d1 = d1 - mL[1] * ROUND(d1 * inv_L[1]);                                                    \
+        if (p2) d2 = d2 - mL[2] * ROUND(d2 * inv_L[2]);                                                    \
         const T e0 = e[0], e1 = e[1], e2 = e[2];                                                           \
         const T s = d0 * e0 + d1 * e1 + d2 * e2;                                                           \
         T kk = ROUND(s * inv_s + hn); kk = kk < 0 ? 0 : (kk > nm ? nm : kk);                               \
         const T sk = (kk - hn) * sp;                                                                       \
         const T r0 = d0 - sk * e0, r1 = d1 - sk * e1, r2 = d2 - sk * e2;                                   \
-        const T cc = SQRT(r0 * r0 + r1 * r1 + r2 * r2) - R;                                                \
-        if (in < 0 && cc < 0) in = r;                                                                      \
-        best = cc < best ? cc : best;                                                                      \
+        const T q = r0 * r0 + r1 * r1 + r2 * r2;                                                           \
+        if (in < 0 && q < near2 && SQRT(q) - R < 0) in = r;                                                \
+        best2 = q < best2 ? q : best2;                                                                     \
     }                                                                                                      \
-    *best_out = best;                                                                                      \
+    *best_out = SQRT(best2) - R;                                                                           \
     return in;                                                                                             \
 }                                                                                                          \
 /* The unit cell of point a (clamped into the grid; 0 for a non-finite point, *ok = 0 then: a NaN  \
