@@ -5,6 +5,7 @@ does on every CPU. Everything else is in pyproject.toml."""
 from setuptools import Extension, setup
 
 setup(ext_modules=[Extension("engine.native._native",
-                             sources=["engine/native/cell_order.c", "engine/native/rod_bounce.c"],
+                             sources=["engine/native/cell_order.c", "engine/native/rod_bounce.c",
+                                      "engine/native/cell_sums.c"],
                              extra_compile_args=["-O3", "-fno-math-errno", "-ffp-contract=off"],
                              libraries=["m"], optional=True)])

@@ -4,14 +4,14 @@ CPU path) against the torch pass it replaces, timed inside the real step.
     python benchmarks/native_bounce_in_step.py [--scene small|chi] [--repeats 3] [--eager]
     python benchmarks/native_bounce_in_step.py --interleaved [--scene small|chi] [--steps 150]
 
-Variants, each a fresh process, alternating: `torch` (engine.native.takes patched to False in
-the coupling, so the torch search kernels and rod_bounce_hits run), `native` (the engine as it
-is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
+Variants, each a fresh process, alternating: `torch` (engine.native.takes and rows_take patched
+to False, so the torch passes run: the rods' search kernels and rod_bounce_hits, MPCD-AT+a's
+at_a_sums and at_a_finish), `native` (the engine as it is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
 `--warmup`, with the per-operation breakdown. Run it on an otherwise idle machine.
 
 `--interleaved`: one process holds the scene with rods and the scene without, and the steps
 take turns: a torch step, a native step (the same simulation, the path switched), a step without
-rods. Medians over the steps. On a VM whose speed drifts by tens of per cent within minutes this
+rods on each path (each ratio is against the no-rods step of its own path). Medians over the steps. On a VM whose speed drifts by tens of per cent within minutes this
 is the comparison that holds: every variant sees the same machine state.
 """
 import json
@@ -25,6 +25,14 @@ sys.path.insert(0, ROOT)
 
 SCENES = {"small": "small_slit.yaml", "chi": "chi_alpha325_phi077.yaml"}
 ROD_OPS = ("bounce_back_rods", "rod_ghosts", "rod_ghost_momentum", "rod_md", "repair_overlaps")
+OPS = ROD_OPS + ("collide_at", "collide_at_a")
+
+
+def _paths(native, use):
+    """Switch the engine's native passes on (use) or off (the torch passes)."""
+    if not hasattr(native, "_real"):
+        native._real = (native.takes, native.rows_take)
+    native.takes, native.rows_take = native._real if use else ((lambda *a: False),) * 2
 
 
 def _scene(name, rods, compiled):
@@ -41,8 +49,7 @@ def time_variant(variant, scene, compiled, steps, warmup):
     from engine.bench import timed_steps
     torch.set_num_threads(1)
     if variant == "torch":
-        import engine.rods.coupling  # noqa: F401  (bounce_back_rods imports native.takes at call time)
-        native.takes = lambda x, v: False
+        _paths(native, False)
     sim = Simulation(Scene.from_dict(_scene(scene, variant != "norods", compiled)))
     sim.run(warmup, progress=False)
     wall, t, kept, left = timed_steps(sim, steps, breakdown=True)
@@ -55,36 +62,37 @@ def interleaved(scene, compiled, steps, warmup):
     from engine import Scene, Simulation, native
     from engine.bench import compiled_graphs
     torch.set_num_threads(1)
-    real_takes = native.takes
     rods = Simulation(Scene.from_dict(_scene(scene, True, compiled)))
     bare = Simulation(Scene.from_dict(_scene(scene, False, compiled)))
     for path in ("torch", "native"):
-        native.takes = real_takes if path == "native" else (lambda x, v: False)
+        _paths(native, path == "native")
         rods.run(warmup, progress=False)
     bare.run(warmup, progress=False)
-    rows = {"torch": [], "native": [], "norods": []}
+    rows = {"torch": [], "native": [], "norods (torch)": [], "norods": []}
     import time
     for _ in range(steps):
-        for v in ("torch", "native", "norods"):
-            native.takes = real_takes if v == "native" else (lambda x, v: False)
-            sim = bare if v == "norods" else rods
+        for v in rows:
+            _paths(native, "torch" not in v)
+            sim = bare if v.startswith("norods") else rods
             g, t = compiled_graphs(), {}
             t0 = time.perf_counter()
             sim.step_timed(t)
             wall = time.perf_counter() - t0
             if compiled_graphs() == g:
                 rows[v].append((wall, t))
-    native.takes = real_takes
+    _paths(native, True)
     import statistics as st
     med = {v: 1e3 * st.median(w for w, _ in r) for v, r in rows.items()}
     print(f"scene {scene}, {'compiled' if compiled else 'eager'}, one thread, interleaved steps, medians of "
           f"{min(len(r) for r in rows.values())}")
-    print("| variant | ms/step | against no rods | " + " | ".join(ROD_OPS) + " | quartiles of the step |")
-    print("|---" * (4 + len(ROD_OPS)) + "|")
+    ops_run = [k for k in OPS if any(k in t for _, t in rows["torch"])]
+    print("| variant | ms/step | against no rods | " + " | ".join(ops_run) + " | quartiles of the step |")
+    print("|---" * (4 + len(ops_run)) + "|")
     for v, r in rows.items():
-        ops = " | ".join(f"{1e3 * st.median(t.get(k, 0.0) for _, t in r):.2f}" for k in ROD_OPS)
+        ops = " | ".join(f"{1e3 * st.median(t.get(k, 0.0) for _, t in r):.2f}" for k in ops_run)
         q = st.quantiles([1e3 * w for w, _ in r], n=4)
-        print(f"| {v} | {med[v]:.2f} | {med[v] / med['norods']:.2f} | {ops} | {q[0]:.2f}-{q[2]:.2f} |")
+        base = med["norods (torch)"] if "torch" in v else med["norods"]
+        print(f"| {v} | {med[v]:.2f} | {med[v] / base:.2f} | {ops} | {q[0]:.2f}-{q[2]:.2f} |")
 
 
 def main():

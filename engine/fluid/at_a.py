@@ -12,6 +12,7 @@ from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cell_angular_velocity, thermal_draws)
 from engine.core.kernel_registry import kernel
+from engine import native
 
 
 @kernel(split=((0,), tuple(range(1, 11))))
@@ -45,13 +46,22 @@ def collide_at_a(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float
     dv = thermal_draws(ws, gen, M, kT, mass, n_fluid)
     r = b.r
     s = ws.zeros("ata_sums", (15, C))
-    ws.k.at_a_sums(list(s.unbind(0)), b.cell, r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    rows = (r[0], r[1], r[2], v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    on_cpu = native.rows_take(*rows)      # the two passes in C on CPUs (engine.native, cell_sums.c)
+    if on_cpu:
+        native.at_a_sums(s, b.cell, rows[0:3], rows[3:6], rows[6:9])
+    else:
+        ws.k.at_a_sums(list(s.unbind(0)), b.cell, *rows)
     b.grid.fold(s)
     cnt = b.counts.to(v.dtype)
     # L about the centre of mass: sum (r - xc) x (v - dv) = sum r x w - xc x sum w
     omega, xc = cell_angular_velocity(ws, cnt, s[0:3], s[3:9], s[12:15], s[9:12])
     W = s[9:12].mul_(_inv_counts(b, v.dtype))
-    ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, list(W.unbind(0)) + omega + xc)
+    g = list(W.unbind(0)) + omega + xc
+    if on_cpu and all(t.is_contiguous() and t.dtype == v.dtype for t in g):
+        native.at_a_finish(rows[3:6], rows[6:9], rows[0:3], b.cell, [t.contiguous() for t in g])
+    else:
+        ws.k.at_a_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], r[0], r[1], r[2], b.cell, g)
     return None
 
 

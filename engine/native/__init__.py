@@ -12,6 +12,9 @@ said once.
 - `rods_containing(...)`: the particles inside a rod and their rod (rod_bounce.c, the bounce
   pass's search), for engine.rods.coupling.repair_overlaps; torch: occupancy.near and
   inside_rods. The same result.
+- `at_a_sums(...)`, `at_a_finish(...)`: MPCD-AT+a's two passes over the particles (cell_sums.c),
+  for engine.fluid.at_a.collide_at_a; torch: the fused kernels at_a_sums and at_a_finish there.
+  The same arithmetic, the sums in particle order: equal to the rounding of the type.
 """
 from __future__ import annotations
 
@@ -41,6 +44,12 @@ def library():
                 lib.mpcd_cell_order.restype = ctypes.c_int64
                 lib.mpcd_cell_order.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
                                                 ctypes.c_void_p, ctypes.c_void_p]
+                for f in (lib.mpcd_at_a_sums_f32, lib.mpcd_at_a_sums_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 11 + [ctypes.c_int64]
+                for f in (lib.mpcd_at_a_finish_f32, lib.mpcd_at_a_finish_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 19 + [ctypes.c_int64]
                 for f in (lib.mpcd_rods_containing_f32, lib.mpcd_rods_containing_f64):
                     f.restype = ctypes.c_int64
                     f.argtypes = ([ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
@@ -162,3 +171,33 @@ def rods_containing(x, subset, occupancy, pos, axis, constants):
     if got < 0:
         raise ValueError("rods_containing: a subset index outside the fluid")
     return out[0, :got], out[1, :got]
+
+
+def rows_take(*rows) -> bool:
+    """Whether the native cell passes take these 1-D tensors: CPU, one float type (float32 or
+    float64), contiguous, and the library built."""
+    t = rows[0]
+    return (t.device.type == "cpu" and t.dtype in (torch.float32, torch.float64)
+            and all(r.dtype == t.dtype and r.is_contiguous() for r in rows) and library() is not None)
+
+
+def at_a_sums(out, cell, r, v, dv):
+    """MPCD-AT+a's cell sums (engine.fluid.at_a.at_a_sums): out (15, C) contiguous, added to;
+    cell (M,) int64; r, v, dv: 3 rows each of M values."""
+    lib = library()
+    f = lib.mpcd_at_a_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_a_sums_f64
+    M, C = cell.shape[0], out.shape[1]
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*r, *v, *dv)), out.data_ptr(), C) != 0:
+        raise ValueError(f"at_a_sums: a cell index outside [0, {C})")
+
+
+def at_a_finish(v, dv, r, cell, g):
+    """MPCD-AT+a's new velocities (engine.fluid.at_a.at_a_finish): v (3 rows of M) <- dv + W +
+    omega x (r - x_xi), g the 9 per-cell rows [W, omega, x_xi] of C values."""
+    lib = library()
+    f = lib.mpcd_at_a_finish_f32 if v[0].dtype == torch.float32 else lib.mpcd_at_a_finish_f64
+    M, C = cell.shape[0], g[0].shape[0]
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv, *r, *g)), C) != 0:
+        raise ValueError(f"at_a_finish: a cell index outside [0, {C})")
