@@ -10,6 +10,7 @@ from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, thermal_draws)
 from engine.core.kernel_registry import kernel
+from engine import native
 
 
 @kernel(split=((0,), (1, 2, 3, 4, 5, 6, 7)))
@@ -35,10 +36,18 @@ def collide_at(v, b: Binning, gen, ws: Workspace, kT: float = 1.0, mass: float =
     dv = thermal_draws(ws, gen, M, kT, mass, n_fluid)
     mean = ws.zeros("at_mean", (3, C))
     rows = list(mean.unbind(0))
-    ws.k.at_sums(rows, b.cell, v[0], v[1], v[2], dv[0], dv[1], dv[2])
+    vr, dr = (v[0], v[1], v[2]), (dv[0], dv[1], dv[2])
+    on_cpu = native.rows_take(*vr, *dr)      # the two passes in C on CPUs (engine.native, cell_sums.c)
+    if on_cpu:
+        native.at_sums(mean, b.cell, vr, dr)
+    else:
+        ws.k.at_sums(rows, b.cell, *vr, *dr)
     b.grid.fold(mean)
     mean.mul_(_inv_counts(b, v.dtype))
-    ws.k.at_finish(v[0], v[1], v[2], dv[0], dv[1], dv[2], b.cell, rows)
+    if on_cpu:
+        native.at_finish(vr, dr, b.cell, mean)
+    else:
+        ws.k.at_finish(*vr, *dr, b.cell, rows)
     return None
 
 

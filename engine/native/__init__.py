@@ -12,8 +12,9 @@ said once.
 - `rods_containing(...)`: the particles inside a rod and their rod (rod_bounce.c, the bounce
   pass's search), for engine.rods.coupling.repair_overlaps; torch: occupancy.near and
   inside_rods. The same result.
-- `at_a_sums(...)`, `at_a_finish(...)`: MPCD-AT+a's two passes over the particles (cell_sums.c),
-  for engine.fluid.at_a.collide_at_a; torch: the fused kernels at_a_sums and at_a_finish there.
+- `at_sums`, `at_finish`, `at_a_sums`, `at_a_finish`: MPCD-AT's and MPCD-AT+a's two passes over
+  the particles (cell_sums.c), for engine.fluid.at.collide_at and at_a.collide_at_a; torch: the
+  fused kernels of the same names there.
   The same arithmetic, the sums in particle order: equal to the rounding of the type.
 """
 from __future__ import annotations
@@ -44,6 +45,10 @@ def library():
                 lib.mpcd_cell_order.restype = ctypes.c_int64
                 lib.mpcd_cell_order.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
                                                 ctypes.c_void_p, ctypes.c_void_p]
+                for f in (lib.mpcd_at_sums_f32, lib.mpcd_at_sums_f64, lib.mpcd_at_finish_f32,
+                          lib.mpcd_at_finish_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 8 + [ctypes.c_int64]
                 for f in (lib.mpcd_at_a_sums_f32, lib.mpcd_at_a_sums_f64):
                     f.restype = ctypes.c_int64
                     f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 11 + [ctypes.c_int64]
@@ -201,3 +206,25 @@ def at_a_finish(v, dv, r, cell, g):
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv, *r, *g)), C) != 0:
         raise ValueError(f"at_a_finish: a cell index outside [0, {C})")
+
+
+def at_sums(out, cell, v, dv):
+    """MPCD-AT's cell sums (engine.fluid.at.at_sums): out (3, C) contiguous, added to; cell (M,)
+    int64; v, dv: 3 rows each of M values."""
+    lib = library()
+    f = lib.mpcd_at_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_sums_f64
+    M, C = cell.shape[0], out.shape[1]
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), out.data_ptr(), C) != 0:
+        raise ValueError(f"at_sums: a cell index outside [0, {C})")
+
+
+def at_finish(v, dv, cell, mean):
+    """MPCD-AT's new velocities (engine.fluid.at.at_finish): v (3 rows of M) <- dv + mean[cell],
+    mean (3, C) contiguous."""
+    lib = library()
+    f = lib.mpcd_at_finish_f32 if mean.dtype == torch.float32 else lib.mpcd_at_finish_f64
+    M, C = cell.shape[0], mean.shape[1]
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), mean.data_ptr(), C) != 0:
+        raise ValueError(f"at_finish: a cell index outside [0, {C})")

@@ -1,6 +1,7 @@
-/* MPCD-AT+a's two passes over the particles (engine.fluid.at_a, thesis L2797) in C: the per-cell
- * sums of positions, their products, the velocities less their thermal draws and the angular
- * momenta (at_a_sums), and the new velocities from the per-cell table (at_a_finish). The same
+/* MPCD-AT's and MPCD-AT+a's two passes over the particles (engine.fluid.at, eq. (3.3), thesis
+ * L2790; engine.fluid.at_a, thesis L2797) in C: the per-cell sums (AT: the velocities less their
+ * thermal draws; AT+a also the positions, their products and the angular momenta), and the new
+ * velocities from the per-cell table. The same
  * arithmetic in the same type as the fused torch kernels, the sums in particle order: torch's
  * compiled index_add is an atomic add per particle and value (a compare-and-swap loop in float),
  * which here is a plain add (benchmarks/results/native_at_a_epyc_s25.md). */
@@ -52,5 +53,31 @@ MPCD_CLONES int64_t mpcd_at_a_finish_##SUFFIX(int64_t M, const int64_t *cell, T 
     return bad ? -1 : 0;                                                                                   \
 }
 
+#define DEFINE_AT(T, SUFFIX)                                                                               \
+/* out: 3 rows of C (added to): w = v - dv. Returns 0, or -1 for a cell index outside [0, C). */    \
+MPCD_CLONES int64_t mpcd_at_sums_##SUFFIX(int64_t M, const int64_t *cell, const T *v0, const T *v1,      \
+        const T *v2, const T *d0, const T *d1, const T *d2, T *out, int64_t C) {                           \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        out[c] += v0[i] - d0[i]; out[C + c] += v1[i] - d1[i]; out[2 * C + c] += v2[i] - d2[i];             \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}                                                                                                          \
+/* v <- dv + mean[cell] (3 rows of C). Returns 0, or -1 for a cell index outside [0, C). */          \
+MPCD_CLONES int64_t mpcd_at_finish_##SUFFIX(int64_t M, const int64_t *cell, T *v0, T *v1, T *v2,         \
+        const T *d0, const T *d1, const T *d2, const T *mean, int64_t C) {                                 \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        v0[i] = d0[i] + mean[c]; v1[i] = d1[i] + mean[C + c]; v2[i] = d2[i] + mean[2 * C + c];             \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}
+
+DEFINE_AT(float, f32)
+DEFINE_AT(double, f64)
 DEFINE_AT_A(float, f32)
 DEFINE_AT_A(double, f64)
