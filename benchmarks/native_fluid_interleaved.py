@@ -1,7 +1,7 @@
 """Issue 41: the fluid step with the native cell passes (engine/native/cell_sums.c) against the
 torch passes, steps interleaved in one process (the VM's speed drifts within minutes).
 
-    python benchmarks/native_fluid_interleaved.py [--rules at,at_a] [--cells 64] [--n0 10] [--steps 20]
+    python benchmarks/native_fluid_interleaved.py [--rules at,at_a] [--cells 64] [--n0 10] [--steps 20] [--threads 1]
 
 A periodic fluid per rule (L^3 cells, n0, dt = 0.1, float32, compiled, one thread); the steps
 take turns over the rules and, within a rule, between the torch path (engine.native.rows_take
@@ -24,11 +24,12 @@ def main():
     ap.add_argument("--n0", type=float, default=10.0)
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--warmup", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args()
     import torch
     from engine import Scene, Simulation, native
     from engine.bench import compiled_graphs
-    torch.set_num_threads(1)
+    torch.set_num_threads(a.threads)
     real = native.rows_take
     sims = {}
     for rule in a.rules.split(","):
@@ -51,7 +52,7 @@ def main():
                 out.append((w, t))
     native.rows_take = real
     n = {r: s.n_fluid for r, s in sims.items()}
-    print(f"periodic L = {a.cells}, n0 = {a.n0:g}, dt = 0.1, float32, compiled, one thread; interleaved steps, "
+    print(f"periodic L = {a.cells}, n0 = {a.n0:g}, dt = 0.1, float32, compiled, {a.threads} thread(s); interleaved steps, "
           f"medians of {min(len(v) for v in rows.values())}")
     print("| rule | path | ms/step | particle-steps/s | collision ms | quartiles of the step |")
     print("|---|---|---|---|---|---|")
