@@ -31,7 +31,8 @@ class Sizes:
 
 class Operation:
     """One operation of the step plan. Subclasses set `name` and implement `__call__(sim)`;
-    `what()` is the one-line physics with its equation, `when()` how often it acts. Memory:
+    `what()` is the one-line physics with its equation, `when()` how often it acts, `how()` which
+    implementation runs where it is not the torch kernels. Memory:
     `scratch()` declares the workspace buffers the step fetches by name (reserved by `attach`),
     `held()` estimates the rest (the particle state, the operation's own tables, short-lived
     tensors of the call), and `buffers()` lists both in bytes."""
@@ -44,6 +45,11 @@ class Operation:
 
     def what(self) -> str:
         return (type(self).__doc__ or self.name).strip().split("\n")[0]
+
+    def how(self) -> str:
+        """Which implementation runs where it is not the torch kernels (e.g. a C pass of
+        engine.native on CPUs); '' for the torch kernels."""
+        return ""
 
     def scratch(self) -> dict:
         """{workspace name: (label, shape, dtype or None for the run's float)} at the scene's

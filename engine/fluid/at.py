@@ -56,6 +56,10 @@ class CollideAT(Operation):
     L2790), as one cell sum and one gather. Buffers: the draws (3, N+G), the cell means (3, C)."""
     name = "collide_at"
 
+    def how(self):
+        from engine import native
+        return 'the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), the draws as a torch kernel' if (self.scene.run.device == "cpu" and native.available()) else ""
+
     def what(self):
         return "MPCD-AT, eq. (3.3) thesis L2790"
 

@@ -72,6 +72,10 @@ class CollideATa(Operation):
     centre (9, C)."""
     name = "collide_at_a"
 
+    def how(self):
+        from engine import native
+        return "the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), the draws and the cells' rotation as torch kernels" if (self.scene.run.device == "cpu" and native.available()) else ""
+
     def what(self):
         return "MPCD-AT+a with angular-momentum conservation, thesis L2797"
 

@@ -228,6 +228,11 @@ class SortByCell(Operation):
         super().__init__(scene, sizes)
         self.every = scene.sort_interval()
 
+    def how(self):
+        from engine import native
+        return ("a counting sort in C on the CPU (engine/native/cell_order.c), torch's stable sort on a GPU"
+                if self.scene.run.device == "cpu" and native.available() else "")
+
     def what(self):
         return "reorder particles by cell for memory locality"
 

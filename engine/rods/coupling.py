@@ -526,6 +526,10 @@ class BounceBackRods(Operation):
     box grid); with clearance bounds (RodCoupling.skin_on) the flags of the particles to test (N)."""
     name = "bounce_back_rods"
 
+    def how(self):
+        from engine import native
+        return 'one C pass on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU' if (self.scene.run.device == "cpu" and native.available()) else ""
+
     def what(self):
         return "bounce-back with slip on the rods' union-of-spheres surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods"
 
@@ -637,6 +641,10 @@ class RepairOverlaps(Operation):
     """Put fluid particles that the rods' MD step covered back on the rods' surface, bounced as
     in BounceBackRods (thesis L3460); the momentum goes to the rods. No buffers of its own."""
     name = "repair_overlaps"
+
+    def how(self):
+        from engine import native
+        return 'the search in C on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU' if (self.scene.run.device == "cpu" and native.available()) else ""
 
     def what(self):
         return "fluid particles covered by the moved rods put back on their surface and bounced (thesis L3460)"

@@ -55,3 +55,23 @@ def test_without_the_library_the_torch_path_gives_the_same_run(tmp_path):
         out[flag] = torch.load(p, weights_only=True)
     assert not out["0"]["native"]
     assert torch.equal(out["1"]["x"], out["0"]["x"]) and torch.equal(out["1"]["v"], out["0"]["v"])
+
+
+def test_the_plan_says_which_operations_run_in_c():
+    """`mpcd plan` names the C passes on a CPU (Operation.how), and none on a scene for a GPU."""
+    from engine import Scene
+    from engine.core.plan import compile_plan
+    d = {"box": {"cells": [12, 12, 6]}, "boundaries": {"walls": {"enabled": True}},
+         "fluid": {"rule": "at_a", "n0": 4}, "rods": {"enabled": True, "count": 2, "radius": 1.0, "aspect_ratio": 2.0},
+         "run": {"compile": False}}
+    plan = compile_plan(Scene.from_dict(d))
+    how = {op.name: op.how() for op in plan.ops}
+    if native.available():
+        assert "rod_bounce.c" in how["bounce_back_rods"] and "rod_bounce.c" in how["repair_overlaps"]
+        assert "cell_sums.c" in how["collide_at_a"] and "cell_order.c" in how["sort_by_cell"]
+        assert "runs as: one C pass" in plan.describe()
+    else:
+        assert not any(how.values())
+    d["run"]["device"] = "cuda"
+    gpu = Scene.from_dict(d)
+    assert not any(op.how() for op in compile_plan(gpu).ops)
