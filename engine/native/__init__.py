@@ -178,6 +178,14 @@ def rods_containing(x, subset, occupancy, pos, axis, constants):
     return out[0, :got], out[1, :got]
 
 
+def _same_length(n: int, *rows):
+    """The C passes read n values of every row: refuse a shorter or longer one (the torch kernels
+    would fail on it too)."""
+    for t in rows:
+        if t.dim() != 1 or t.shape[0] != n:
+            raise ValueError(f"engine.native: a row of {tuple(t.shape)} where {n} values were expected")
+
+
 def rows_take(*rows) -> bool:
     """Whether the native cell passes take these 1-D tensors: CPU, one float type (float32 or
     float64), contiguous, and the library built."""
@@ -192,6 +200,7 @@ def at_a_sums(out, cell, r, v, dv):
     lib = library()
     f = lib.mpcd_at_a_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_a_sums_f64
     M, C = cell.shape[0], out.shape[1]
+    _same_length(M, *r, *v, *dv)
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*r, *v, *dv)), out.data_ptr(), C) != 0:
         raise ValueError(f"at_a_sums: a cell index outside [0, {C})")
@@ -203,6 +212,8 @@ def at_a_finish(v, dv, r, cell, g):
     lib = library()
     f = lib.mpcd_at_a_finish_f32 if v[0].dtype == torch.float32 else lib.mpcd_at_a_finish_f64
     M, C = cell.shape[0], g[0].shape[0]
+    _same_length(M, *v, *dv, *r)
+    _same_length(C, *g)
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv, *r, *g)), C) != 0:
         raise ValueError(f"at_a_finish: a cell index outside [0, {C})")
@@ -214,6 +225,7 @@ def at_sums(out, cell, v, dv):
     lib = library()
     f = lib.mpcd_at_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_sums_f64
     M, C = cell.shape[0], out.shape[1]
+    _same_length(M, *v, *dv)
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), out.data_ptr(), C) != 0:
         raise ValueError(f"at_sums: a cell index outside [0, {C})")
@@ -225,6 +237,7 @@ def at_finish(v, dv, cell, mean):
     lib = library()
     f = lib.mpcd_at_finish_f32 if mean.dtype == torch.float32 else lib.mpcd_at_finish_f64
     M, C = cell.shape[0], mean.shape[1]
+    _same_length(M, *v, *dv)
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), mean.data_ptr(), C) != 0:
         raise ValueError(f"at_finish: a cell index outside [0, {C})")

@@ -80,3 +80,15 @@ def test_native_at_sums_and_finish_equal_the_torch_kernels(dtype):
     ws.k.at_finish(*vt, *dv, b.cell, list(mean.unbind(0)))
     for k in range(3):
         assert torch.equal(va[k], vt[k])                 # one addition: the same rounding
+
+
+def test_native_at_passes_refuse_rows_of_another_length():
+    sim = _sim("float32")
+    b = sim.bins
+    M, C = sim.v_all.shape[1], b.n_cells
+    rows = [torch.zeros(M) for _ in range(3)]
+    short = [torch.zeros(M - 1) for _ in range(3)]
+    with pytest.raises(ValueError, match="values were expected"):
+        native.at_sums(torch.zeros(3, C), b.cell, rows, short)
+    with pytest.raises(ValueError, match="values were expected"):
+        native.at_a_finish(rows, rows, short, b.cell, [torch.zeros(C) for _ in range(9)])
