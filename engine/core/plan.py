@@ -49,8 +49,9 @@ class Plan:
             buffers = op.buffers()
             mem = sum(buffers.values())
             mtxt = f"  [{mem / 2**20:.1f} MiB]" if mem else ""
-            how = op.how()
-            lines.append(f"{i:2d}. {op.name:<28s} {op.what()} ({op.when()}){mtxt}" + (f"\n      - runs as: {how}" if how else ""))
+            lines.append(f"{i:2d}. {op.name:<28s} {op.what()} ({op.when()}){mtxt}")
+            if op.how():
+                lines.append(f"      - runs as: {op.how()}")
             real = {label for label, _shape, _dtype in op.scratch().values()} if op.workspace is not None else set()
             for b, nbytes in buffers.items():
                 lines.append(f"      - {b}: {nbytes / 2**20:.1f} MiB" + (" (allocated)" if b in real else ""))
@@ -68,7 +69,8 @@ class Plan:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        return {"operations": [{"name": o.name, "what": o.what(), "when": o.when(), "how": o.how(), "buffers": o.buffers()}
+        return {"operations": [{"name": o.name, "what": o.what(), "when": o.when(), "how": o.how(),
+                                "buffers": o.buffers()}
                                for o in self.ops],
                 "n_particles": self.n_particles, "n_ghost_max": self.n_ghost_max,
                 "n_cells": self.n_cells, "dtype": self.dtype, "memory_bytes": self.memory_bytes(),

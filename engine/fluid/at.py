@@ -57,8 +57,9 @@ class CollideAT(Operation):
     name = "collide_at"
 
     def how(self):
-        from engine import native
-        return 'the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), the draws as a torch kernel' if (self.scene.run.device == "cpu" and native.available()) else ""
+        return ("the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), "
+                "the draws as a torch kernel"
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "MPCD-AT, eq. (3.3) thesis L2790"

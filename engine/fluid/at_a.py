@@ -73,8 +73,9 @@ class CollideATa(Operation):
     name = "collide_at_a"
 
     def how(self):
-        from engine import native
-        return "the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), the draws and the cells' rotation as torch kernels" if (self.scene.run.device == "cpu" and native.available()) else ""
+        return ("the cell sums and the new velocities in C on the CPU (engine/native/cell_sums.c), "
+                "the draws and the cells' rotation as torch kernels"
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "MPCD-AT+a with angular-momentum conservation, thesis L2797"

@@ -231,7 +231,7 @@ class SortByCell(Operation):
     def how(self):
         from engine import native
         return ("a counting sort in C on the CPU (engine/native/cell_order.c), torch's stable sort on a GPU"
-                if self.scene.run.device == "cpu" and native.available() else "")
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "reorder particles by cell for memory locality"

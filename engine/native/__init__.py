@@ -81,6 +81,11 @@ def available() -> bool:
     return library() is not None
 
 
+def runs_for(scene) -> bool:
+    """Whether a scene's operations run their C passes: a CPU run, and the library built."""
+    return str(scene.run.device) == "cpu" and available()
+
+
 def cell_order(key: torch.Tensor, n_keys: int, perm: torch.Tensor | None = None,
                start: torch.Tensor | None = None) -> torch.Tensor:
     """The permutation (int64) that sorts the 1-D int64 `key` (values in [0, n_keys)) stably:

@@ -25,6 +25,7 @@ import math
 import torch
 
 from engine.core.errors import SimulationError
+from engine import native
 from engine.core.random_numbers import fill_normal_rows, poisson_cell_points
 from engine.core.workspace import flat_rows
 from engine.rods.geometry import RodShape, dot3, min_image, min_image_row, min_image_rows, nearest_sphere_index, norm3
@@ -341,7 +342,6 @@ def bounce_back_rods(x, v, mass, dt, rods, shape: RodShape, box, periodic, occup
     (R, 3), the number of bounced particles, and the tested particles with their distance from
     the nearest rod surface after the bounce (0 for the bounced ones), for `repair_overlaps`.
     `out`: buffers for the tested particles and clearances of the native pass (engine.native.rod_bounce)."""
-    from engine import native
     if occupancy.rods.numel() and native.takes(x, v):
         # the same pass in C on CPUs (engine.native.rod_bounce; rod_bounce.c)
         vel, omega = _rigid_velocities(rods.momentum, rods.angular_momentum, rods.axis, float(rods.mass),
@@ -467,7 +467,6 @@ def repair_overlaps(x, v, mass, rods, shape: RodShape, box, periodic, occupancy,
     the other; up to `passes` passes repeat the repair, and a particle still inside after them
     is moved, with its velocity, to a random point outside all rods (momentum unchanged).
     Returns (dP, dL, n repaired, n relocated)."""
-    from engine import native
     dP = torch.zeros(rods.position.shape[0], 3, dtype=x.dtype, device=x.device)
     dL = torch.zeros_like(dP)
     if occupancy.rods.numel() == 0:
@@ -527,15 +526,14 @@ class BounceBackRods(Operation):
     name = "bounce_back_rods"
 
     def how(self):
-        from engine import native
-        return 'one C pass on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU' if (self.scene.run.device == "cpu" and native.available()) else ""
+        return ("one C pass on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU"
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "bounce-back with slip on the rods' union-of-spheres surface at the entry point, eq. (3.15) thesis L3225; momentum to the rods"
 
     def _native(self) -> bool:
-        from engine import native
-        return self.scene.run.device == "cpu" and native.available()
+        return native.runs_for(self.scene)
 
     def scratch(self):
         f = self.scene.fluid
@@ -643,8 +641,8 @@ class RepairOverlaps(Operation):
     name = "repair_overlaps"
 
     def how(self):
-        from engine import native
-        return 'the search in C on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU' if (self.scene.run.device == "cpu" and native.available()) else ""
+        return ("the search in C on the CPU (engine/native/rod_bounce.c), the torch kernels on a GPU"
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "fluid particles covered by the moved rods put back on their surface and bounced (thesis L3460)"
