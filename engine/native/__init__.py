@@ -199,50 +199,42 @@ def rows_take(*rows) -> bool:
             and all(r.dtype == t.dtype and r.is_contiguous() for r in rows) and library() is not None)
 
 
+def _cell_pass(name, cell, rows, table, C):
+    """Call cell_sums.c's mpcd_<name>_<f32|f64>(M, cell, *rows, *table, C): `rows` the 1-D
+    particle rows (M values each, the cell index's length), `table` the per-cell tensors with
+    the number of C-long rows each must hold (contiguous), the type that of the first row."""
+    lib = library()
+    f = getattr(lib, f"mpcd_{name}_{'f32' if rows[0].dtype == torch.float32 else 'f64'}")
+    M = cell.shape[0]
+    _same_length(M, *rows)
+    for t, k in table:
+        if not t.is_contiguous() or t.dtype != rows[0].dtype or t.shape[-1] != C or t.numel() != k * C:
+            raise ValueError(f"engine.native: a cell table of {tuple(t.shape)} {t.dtype} where {k} "
+                             f"contiguous rows of {C} cells in {rows[0].dtype} were expected")
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in rows), *(t.data_ptr() for t, _ in table), C) != 0:
+        raise ValueError(f"{name}: a cell index outside [0, {C})")
+
+
 def at_a_sums(out, cell, r, v, dv):
     """MPCD-AT+a's cell sums (engine.fluid.at_a.at_a_sums): out (15, C) contiguous, added to;
     cell (M,) int64; r, v, dv: 3 rows each of M values."""
-    lib = library()
-    f = lib.mpcd_at_a_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_a_sums_f64
-    M, C = cell.shape[0], out.shape[1]
-    _same_length(M, *r, *v, *dv)
-    cell = cell.contiguous()
-    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*r, *v, *dv)), out.data_ptr(), C) != 0:
-        raise ValueError(f"at_a_sums: a cell index outside [0, {C})")
+    _cell_pass("at_a_sums", cell, [*r, *v, *dv], [(out, 15)], out.shape[1])
 
 
 def at_a_finish(v, dv, r, cell, g):
     """MPCD-AT+a's new velocities (engine.fluid.at_a.at_a_finish): v (3 rows of M) <- dv + W +
     omega x (r - x_xi), g the 9 per-cell rows [W, omega, x_xi] of C values."""
-    lib = library()
-    f = lib.mpcd_at_a_finish_f32 if v[0].dtype == torch.float32 else lib.mpcd_at_a_finish_f64
-    M, C = cell.shape[0], g[0].shape[0]
-    _same_length(M, *v, *dv, *r)
-    _same_length(C, *g)
-    cell = cell.contiguous()
-    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv, *r, *g)), C) != 0:
-        raise ValueError(f"at_a_finish: a cell index outside [0, {C})")
+    _cell_pass("at_a_finish", cell, [*v, *dv, *r], [(t, 1) for t in g], g[0].shape[0])
 
 
 def at_sums(out, cell, v, dv):
     """MPCD-AT's cell sums (engine.fluid.at.at_sums): out (3, C) contiguous, added to; cell (M,)
     int64; v, dv: 3 rows each of M values."""
-    lib = library()
-    f = lib.mpcd_at_sums_f32 if out.dtype == torch.float32 else lib.mpcd_at_sums_f64
-    M, C = cell.shape[0], out.shape[1]
-    _same_length(M, *v, *dv)
-    cell = cell.contiguous()
-    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), out.data_ptr(), C) != 0:
-        raise ValueError(f"at_sums: a cell index outside [0, {C})")
+    _cell_pass("at_sums", cell, [*v, *dv], [(out, 3)], out.shape[1])
 
 
 def at_finish(v, dv, cell, mean):
     """MPCD-AT's new velocities (engine.fluid.at.at_finish): v (3 rows of M) <- dv + mean[cell],
     mean (3, C) contiguous."""
-    lib = library()
-    f = lib.mpcd_at_finish_f32 if mean.dtype == torch.float32 else lib.mpcd_at_finish_f64
-    M, C = cell.shape[0], mean.shape[1]
-    _same_length(M, *v, *dv)
-    cell = cell.contiguous()
-    if f(M, cell.data_ptr(), *(t.data_ptr() for t in (*v, *dv)), mean.data_ptr(), C) != 0:
-        raise ValueError(f"at_finish: a cell index outside [0, {C})")
+    _cell_pass("at_finish", cell, [*v, *dv], [(mean, 3)], mean.shape[1])

@@ -27,6 +27,21 @@
 #define MPCD_INLINE static inline
 #endif
 
+/* The bounce pass's parameters, once for its body and its exported entry (the wrapper's argtypes:
+ * engine/native/__init__.py) */
+#define ROD_BOUNCE_PARAMS(T)                                                                                \
+        T *x0, T *x1, T *x2, T *v0, T *v1, T *v2, int64_t n, const int64_t *subset, int64_t n_subset,       \
+        const int64_t *count, const int64_t *start, const int64_t *rods, int64_t C0, int64_t C1, int64_t C2, \
+        const T *pos, const T *ax, const T *vel, const T *omg,                                              \
+        double L0, double L1, double L2, double m0, double m1, double m2, double spacing, double half_n,     \
+        double n_max, double radius, const double *offsets, int64_t n_offsets,                              \
+        double dt, double mass, double B1, double beta, double chi, double length,                          \
+        int64_t *near_out, T *clear_out, double *dP, double *dL, int64_t *n_bounced
+#define ROD_BOUNCE_ARGS                                                                                     \
+        x0, x1, x2, v0, v1, v2, n, subset, n_subset, count, start, rods, C0, C1, C2, pos, ax, vel, omg,     \
+        L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius, offsets, n_offsets, dt, mass, B1, beta, chi, \
+        length, near_out, clear_out, dP, dL, n_bounced
+
 #define DEFINE_ROD_BOUNCE(T, SUFFIX, SQRT, FLOOR, ROUND, FMOD, TANH, TINY)                                   \
 MPCD_INLINE T min_image_##SUFFIX(T d, T L, T inv_L, int periodic) {                                      \
     return periodic ? d - L * ROUND(d * inv_L) : d;                                                        \
@@ -78,14 +93,7 @@ MPCD_INLINE int64_t unit_cell_##SUFFIX(const T a[3], int64_t C0, int64_t C1, int
     f2 = f2 < 0 ? 0 : (f2 > C2 - 1 ? C2 - 1 : f2);                                                         \
     return f0 + C0 * (f1 + C1 * f2);                                                                       \
 }                                                                                                          \
-MPCD_INLINE int64_t rod_bounce_body_##SUFFIX(const int use_subset,                                       \
-        T *x0, T *x1, T *x2, T *v0, T *v1, T *v2, int64_t n, const int64_t *subset, int64_t n_subset,       \
-        const int64_t *count, const int64_t *start, const int64_t *rods, int64_t C0, int64_t C1, int64_t C2, \
-        const T *pos, const T *ax, const T *vel, const T *omg,                                              \
-        double L0, double L1, double L2, double m0, double m1, double m2, double spacing, double half_n,     \
-        double n_max, double radius, const double *offsets, int64_t n_offsets,                              \
-        double dt, double mass, double B1, double beta, double chi, double length,                          \
-        int64_t *near_out, T *clear_out, double *dP, double *dL, int64_t *n_bounced) {                      \
+MPCD_INLINE int64_t rod_bounce_body_##SUFFIX(const int use_subset, ROD_BOUNCE_PARAMS(T)) {                \
     const T L[3] = {(T)L0, (T)L1, (T)L2};                                                                  \
     const T inv_L[3] = {(T)(1.0 / L0), (T)(1.0 / L1), (T)(1.0 / L2)};                                      \
     const int per[3] = {m0 != 0.0, m1 != 0.0, m2 != 0.0};                                                  \
@@ -178,23 +186,12 @@ MPCD_INLINE int64_t rod_bounce_body_##SUFFIX(const int use_subset,              
 /* Returns the number of particles tested (written to near_out, clear_out), -1 for a subset index   \
  * outside [0, n), -2 for a non-finite position (the particles then unchanged only where no rod    \
  * was entered). */                                                                                \
-MPCD_CLONES int64_t mpcd_rod_bounce_##SUFFIX(                                                              \
-        T *x0, T *x1, T *x2, T *v0, T *v1, T *v2, int64_t n, const int64_t *subset, int64_t n_subset,       \
-        const int64_t *count, const int64_t *start, const int64_t *rods, int64_t C0, int64_t C1, int64_t C2, \
-        const T *pos, const T *ax, const T *vel, const T *omg,                                              \
-        double L0, double L1, double L2, double m0, double m1, double m2, double spacing, double half_n,     \
-        double n_max, double radius, const double *offsets, int64_t n_offsets,                              \
-        double dt, double mass, double B1, double beta, double chi, double length,                          \
-        int64_t *near_out, T *clear_out, double *dP, double *dL, int64_t *n_bounced) {                      \
+MPCD_CLONES int64_t mpcd_rod_bounce_##SUFFIX(ROD_BOUNCE_PARAMS(T)) {                                      \
     if (subset) {                                                                                          \
         for (int64_t q = 0; q < n_subset; ++q) if (subset[q] < 0 || subset[q] >= n) return -1;             \
-        return rod_bounce_body_##SUFFIX(1, x0, x1, x2, v0, v1, v2, n, subset, n_subset, count, start, rods, \
-            C0, C1, C2, pos, ax, vel, omg, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius, offsets,  \
-            n_offsets, dt, mass, B1, beta, chi, length, near_out, clear_out, dP, dL, n_bounced);            \
+        return rod_bounce_body_##SUFFIX(1, ROD_BOUNCE_ARGS);                                               \
     }                                                                                                      \
-    return rod_bounce_body_##SUFFIX(0, x0, x1, x2, v0, v1, v2, n, subset, n_subset, count, start, rods,     \
-        C0, C1, C2, pos, ax, vel, omg, L0, L1, L2, m0, m1, m2, spacing, half_n, n_max, radius, offsets,      \
-        n_offsets, dt, mass, B1, beta, chi, length, near_out, clear_out, dP, dL, n_bounced);                \
+    return rod_bounce_body_##SUFFIX(0, ROD_BOUNCE_ARGS);                                                   \
 }                                                                                                          \
 /* The particles (all, or those of a subset) inside a rod, and their rod (the first listed),      \
  * for repair_overlaps: returns their number, -1 for a subset index outside [0, n), -2 for a       \
