@@ -6,6 +6,6 @@ from setuptools import Extension, setup
 
 setup(ext_modules=[Extension("engine.native._native",
                              sources=["engine/native/cell_order.c", "engine/native/rod_bounce.c",
-                                      "engine/native/cell_sums.c"],
+                                      "engine/native/cell_sums.c", "engine/native/rod_md.c"],
                              extra_compile_args=["-O3", "-fno-math-errno", "-ffp-contract=off"],
                              libraries=["m"], optional=True)])

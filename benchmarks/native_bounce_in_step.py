@@ -4,9 +4,9 @@ CPU path) against the torch pass it replaces, timed inside the real step.
     python benchmarks/native_bounce_in_step.py [--scene small|chi] [--repeats 3] [--eager]
     python benchmarks/native_bounce_in_step.py --interleaved [--scene small|chi] [--steps 150]
 
-Variants, each a fresh process, alternating: `torch` (engine.native.takes and rows_take patched
-to False, so the torch passes run: the rods' search kernels and rod_bounce_hits, MPCD-AT+a's
-at_a_sums and at_a_finish), `native` (the engine as it is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
+Variants, each a fresh process, alternating: `torch` (engine.native.takes, rows_take and
+md_takes patched to False, so the torch passes run: the rods' search kernels and
+rod_bounce_hits, MPCD-AT+a's at_a_sums and at_a_finish, the MD substeps), `native` (the engine as it is), `norods` (the same scene without rods). One thread; `--steps` timed steps after
 `--warmup`, with the per-operation breakdown. Run it on an otherwise idle machine.
 
 `--interleaved`: one process holds the scene with rods and the scene without, and the steps
@@ -31,8 +31,8 @@ OPS = ROD_OPS + ("collide_at", "collide_at_a")
 def _paths(native, use):
     """Switch the engine's native passes on (use) or off (the torch passes)."""
     if not hasattr(native, "_real"):
-        native._real = (native.takes, native.rows_take)
-    native.takes, native.rows_take = native._real if use else ((lambda *a: False),) * 2
+        native._real = (native.takes, native.rows_take, native.md_takes)
+    native.takes, native.rows_take, native.md_takes = native._real if use else ((lambda *a: False),) * 3
 
 
 def _scene(name, rods, compiled):

@@ -16,6 +16,9 @@ said once.
   the particles (cell_sums.c), for engine.fluid.at.collide_at and at_a.collide_at_a; torch: the
   fused kernels of the same names there.
   The same arithmetic, the sums in particle order: equal to the rounding of the type.
+- `rod_md(...)`: the rods' K MD substeps of one step (rod_md.c), for engine.rods.md.FusedRodMD
+  without one-body forces; torch: md_substep there. The same formulas, the force sums in pair
+  order: equal to the rounding of the sums.
 """
 from __future__ import annotations
 
@@ -66,6 +69,11 @@ def library():
                                   + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 4
                                   + [ctypes.c_double] * 10 + [ctypes.c_void_p, ctypes.c_int64]
                                   + [ctypes.c_double] * 6 + [ctypes.c_void_p] * 5)
+                for f in (lib.mpcd_rod_md_f32, lib.mpcd_rod_md_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = ([ctypes.c_int64] * 2 + [ctypes.c_void_p] * 9 + [ctypes.c_int64, ctypes.c_void_p,
+                                  ctypes.c_int64] + [ctypes.c_double] * 8 + [ctypes.c_int64] * 5
+                                  + [ctypes.c_void_p] * 2)
                 _LIB = lib
                 break
             except OSError:
@@ -238,3 +246,48 @@ def at_finish(v, dv, cell, mean):
     """MPCD-AT's new velocities (engine.fluid.at.at_finish): v (3 rows of M) <- dv + mean[cell],
     mean (3, C) contiguous."""
     _cell_pass("at_finish", cell, [*v, *dv], [(mean, 3)], mean.shape[1])
+
+
+def md_takes(state) -> bool:
+    """Whether the native MD substeps take a rod state: CPU, float32 or float64, and the library
+    built."""
+    p = state.position
+    return p.device.type == "cpu" and p.dtype in (torch.float32, torch.float64) and library() is not None
+
+
+def rod_md(state, offsets, i, j, x_ref, K, h, epsilon, radius, box, periodic, walls, constraint, work=None):
+    """K MD substeps of length h (rod_md.c) on `state` (engine.rods.rigid_body.RodState, its
+    force and torque those at the first substep's start; `md_takes` must hold): WCA over the
+    sphere pairs (i, j) (int64, the valid ones only), slit walls, the midplane constraint.
+    offsets: the spheres' axial offsets (float64); x_ref (S, 3) float64 the Verlet list's
+    reference centres; work: a float64 buffer of >= 6 S values. Updates the state's position, axis,
+    momenta, force and torque and returns (energy, least squared pair distance, largest squared
+    sphere displacement from x_ref), floats."""
+    lib = library()
+    st = state
+    dt = st.position.dtype
+    f = lib.mpcd_rod_md_f32 if dt == torch.float32 else lib.mpcd_rod_md_f64
+    R, n = st.position.shape[0], offsets.shape[0]
+    S = R * n
+    rows = []
+    for name in ("position", "axis", "momentum", "angular_momentum", "force", "torque"):
+        t = getattr(st, name)
+        if t.dtype != dt or not t.is_contiguous() or t.shape != (R, 3):
+            t = t.to(dt).reshape(R, 3).contiguous()
+            setattr(st, name, t)
+        rows.append(t)
+    off = offsets.to(torch.float64).contiguous()
+    xr = x_ref.to(torch.float64).contiguous()
+    if xr.shape != (S, 3):
+        raise ValueError(f"rod_md: x_ref of {tuple(xr.shape)} where ({S}, 3) was expected")
+    i, j = i.to(torch.int64).contiguous(), j.to(torch.int64).contiguous()
+    if work is None or work.numel() < 6 * S or work.dtype != torch.float64:
+        work = torch.empty(6 * S, dtype=torch.float64)
+    out = torch.empty(3, dtype=torch.float64)
+    got = f(R, n, *(t.data_ptr() for t in rows), off.data_ptr(), i.data_ptr(), j.data_ptr(), i.numel(),
+            xr.data_ptr(), int(K), float(h), float(st.mass), float(st.I_perp), float(epsilon), float(radius),
+            *(float(b) for b in box), *(int(bool(p)) for p in periodic), int(bool(walls)), int(bool(constraint)),
+            work.data_ptr(), out.data_ptr())
+    if got < 0:
+        raise ValueError(f"rod_md: a pair index outside the {S} spheres")
+    return float(out[0]), float(out[1]), float(out[2])

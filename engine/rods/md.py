@@ -190,6 +190,17 @@ def md_substeps_loop(pos, axis, P, L, F, T, spheres, i, j, valid, x_ref, K: int,
     return tuple(out[1:])
 
 
+def native_for(scene) -> bool:
+    """Whether a scene's MD substeps run in C (engine/native/rod_md.c): a CPU run with the native
+    library (engine.native.runs_for), rods that interact (FusedRodMD: more than one rod, or slit
+    walls) and no one-body force (engine.rods.forces: torch callables of every substep, the
+    harmonic confinement among them)."""
+    from engine import native
+    from engine.rods import forces as rod_forces
+    interacting = scene.rods.count != 1 or scene.boundaries.walls.enabled
+    return native.runs_for(scene) and interacting and not rod_forces.for_scene(scene)
+
+
 class FusedRodMD:
     """One MPCD step of rigid-rod MD (K substeps) with WCA steric forces, slit walls and the
     midplane constraint and the one-body `forces` (engine.rods.forces: the harmonic confinement,
@@ -199,7 +210,7 @@ class FusedRodMD:
     SKIN = 0.5          # Verlet skin in units of R (as steric.RodWCA)
 
     def __init__(self, shape, epsilon, box, dt, substeps, walls=False, constraint=None, forces=(),
-                 compiled=False):
+                 compiled=False, native_ok=None):
         _check_box(box, shape, walls)
         self.shape, self.epsilon, self.box = shape, float(epsilon), tuple(float(b) for b in box)
         self.walls, self.dt, self.substeps = bool(walls), float(dt), int(substeps)
@@ -221,9 +232,14 @@ class FusedRodMD:
         # compiled: static shapes except the padded pair list (marked dynamic in _build); with
         # dynamic=True inductor 2.13 fails on the while_loop (DataDependentOutputException). The
         # C++ wrapper runs the loop without Python: 3.1 against 3.7 ms per step (benchmarks/bench_md_loop.py)
-        self._fn = torch.compile(md_substeps_loop, dynamic=False, options={"cpp_wrapper": True}) \
-            if compiled else md_substeps
         self._compiled = bool(compiled)
+        self._fn = None          # the torch substeps, made at their first use (a C run never compiles them)
+        # the substeps in C on CPUs (engine/native/rod_md.c) where no one-body force is given (a
+        # force is a torch callable of every substep); None: wherever the state allows
+        # (engine.native.md_takes), False: the torch substeps always
+        self.native_ok = (not self.forces) if native_ok is None else bool(native_ok) and not self.forces
+        self._work = None
+        self._n_pairs = 0
         from engine.core.compiled_kernel import CompiledKernel
         self._disp = CompiledKernel(sphere_displacement2) if compiled else sphere_displacement2
 
@@ -248,6 +264,7 @@ class FusedRodMD:
         z = torch.zeros(pad, dtype=i.dtype, device=i.device)
         # padding pairs point at two spheres of the same rod (masked out; never interacting)
         self._pairs = (torch.cat((i, z)), torch.cat((j, z + min(1, S - 1))), valid)
+        self._n_pairs = n
         if self._compiled:
             for t in self._pairs:
                 torch._dynamo.mark_dynamic(t, 0)
@@ -321,13 +338,41 @@ class FusedRodMD:
             F, T = self.constraint.project_forces(F, T)
         state.force, state.torque, state.potential = F, T, e.to(state.position.dtype)
 
+    def runs_native(self, state) -> bool:
+        from engine import native
+        return self.native_ok and native.md_takes(state)
+
     def _run(self, state):
         if state.force is None:
             self._initial_forces(state)
+        if self.runs_native(state):
+            return self._run_native(state)
+        if self._fn is None:
+            self._fn = torch.compile(md_substeps_loop, dynamic=False, options={"cpp_wrapper": True}) \
+                if self._compiled else md_substeps
         return self._fn(state.position, state.axis, state.momentum, state.angular_momentum, state.force,
                         state.torque, self._spheres_on(state.position), *self._pairs, self._x_ref, self.substeps, self.md_dt,
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
                         self.periodic, self.walls, self.constraint is not None, self.forces)
+
+
+    def _run_native(self, state):
+        """The K substeps in C (engine.native.rod_md) on a copy of the state (a step may be redone
+        from its start), returned as the torch substeps return them."""
+        from engine import native
+        from engine.rods.rigid_body import RodState
+        work = RodState(*(getattr(state, k).clone() for k in ("position", "axis", "momentum", "angular_momentum")),
+                        state.mass, state.I_perp, state.I_par, state.force.clone(), state.torque.clone())
+        n = self._n_pairs
+        S = self._spheres_on(state.position)[1].shape[0]            # R n spheres (sets self._offsets)
+        if self._work is None or self._work.numel() < 6 * S:
+            self._work = torch.empty(6 * S, dtype=_ACC)
+        e, r2, d2 = native.rod_md(work, self._offsets, self._pairs[0][:n], self._pairs[1][:n], self._x_ref,
+                                  self.substeps, self.md_dt, self.epsilon, self.shape.radius, self.box,
+                                  self.periodic, self.walls, self.constraint is not None, self._work)
+        acc = {"dtype": _ACC, "device": state.position.device}
+        return (work.position, work.axis, work.momentum, work.angular_momentum, work.force, work.torque,
+                torch.tensor(e, **acc), torch.tensor(r2, **acc), torch.tensor(d2, **acc))
 
 
 # ---------------------------------------------------------------- plan operations
@@ -343,6 +388,10 @@ class RodMD(Operation):
         return (f"{sc.rods.md_substeps(sc.fluid)} MD substeps: WCA eps = {sc.rods.epsilon:g} kBT"
                 f"{' + walls' if sc.boundaries.walls.enabled else ''}{extra}, symplectic rigid-body integrator "
                 f"eqs. (3.20)-(3.23){conf}")
+
+    def how(self):
+        return ("the substeps in C on the CPU (engine/native/rod_md.c), the torch substeps on a GPU"
+                if native_for(self.scene) else "")
 
     def held(self):
         return {"rod state (12, R) float64": 12 * 8 * self.s.R}

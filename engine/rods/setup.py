@@ -60,9 +60,10 @@ def attach_rods(sim) -> None:
     if interacting:
         # all K substeps as one fixed-shape function (engine.rods.md), compiled with the run,
         # or alone in shorter runs (run.compile auto: scene.COMPILE_MD_AUTO_STEPS)
-        from engine.rods.md import FusedRodMD
+        from engine.rods.md import FusedRodMD, native_for
         sim.rod_integrator = FusedRodMD(shape, rs.epsilon, box, f.dt, substeps, walls=sim.walls,
-                                        constraint=constraint, forces=one_body, compiled=sim.md_compiled)
+                                        constraint=constraint, forces=one_body, compiled=sim.md_compiled,
+                                        native_ok=native_for(sim.scene))
     else:                       # one free rod: no steric forces
         sim.rod_integrator = RigidRodIntegrator(f.dt, substeps, forces=one_body, constraint=constraint)
     bf = sim.scene.boundaries.body_force

@@ -70,6 +70,9 @@ def test_the_plan_says_which_operations_run_in_c():
         assert "rod_bounce.c" in how["bounce_back_rods"] and "rod_bounce.c" in how["repair_overlaps"]
         assert "cell_sums.c" in how["collide_at_a"] and "cell_order.c" in how["sort_by_cell"]
         assert "runs as: one C pass" in plan.describe()
+        assert "rod_md.c" in how["rod_md"]
+        d2 = {**d, "rods": {**d["rods"], "confinement": "harmonic"}}     # a one-body force: the torch substeps
+        assert not {op.name: op.how() for op in compile_plan(Scene.from_dict(d2)).ops}["rod_md"]
     else:
         assert not any(how.values())
     d["run"]["device"] = "cuda"

@@ -8,6 +8,7 @@ from engine.rods.rigid_body import MidplaneConstraint, MidplaneHarmonic, RigidRo
 from engine.rods.geometry import RodShape
 from engine.rods.md import FusedRodMD
 from engine.rods.steric import RodWCA
+from engine import native
 
 F64 = torch.float64
 
@@ -32,14 +33,26 @@ def _state(n, box, shape, seed, planar):
     return st
 
 
-@pytest.mark.parametrize("n, box, walls, conf, compiled", [
-    (12, (40.0, 40.0, 6.0), True, "constraint", False),    # all pairs (<= 384 spheres)
-    (60, (80.0, 80.0, 6.0), True, "constraint", False),    # Verlet list
-    (60, (80.0, 80.0, 6.0), True, "constraint", True),     # compiled
-    (20, (50.0, 50.0, 12.0), True, "harmonic", False),
-    (49, (70.0, 70.0, 70.0), False, "none", False),        # bulk, periodic
+NO_C = pytest.mark.skipif(not native.available(), reason="no native library here")
+NATIVE = pytest.param(True, marks=NO_C)
+
+
+def c_row(*values):
+    """A parameter row whose last value, the substeps in C (rod_md.c), needs the native library."""
+    return pytest.param(*values, True, marks=NO_C)
+
+
+@pytest.mark.parametrize("n, box, walls, conf, compiled, use_c", [
+    (12, (40.0, 40.0, 6.0), True, "constraint", False, False),    # all pairs (<= 384 spheres)
+    c_row(12, (40.0, 40.0, 6.0), True, "constraint", False),      # the substeps in C (rod_md.c)
+    (60, (80.0, 80.0, 6.0), True, "constraint", False, False),    # Verlet list
+    c_row(60, (80.0, 80.0, 6.0), True, "constraint", False),
+    (60, (80.0, 80.0, 6.0), True, "constraint", True, False),     # compiled
+    (20, (50.0, 50.0, 12.0), True, "harmonic", False, False),
+    (49, (70.0, 70.0, 70.0), False, "none", False, False),        # bulk, periodic
+    c_row(49, (70.0, 70.0, 70.0), False, "none", False),
 ])
-def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled):
+def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled, use_c):
     shape = RodShape(radius=1.5, aspect_ratio=3.25)
     planar = conf != "none"
     ref = _state(n, box, shape, 3, planar)
@@ -49,7 +62,8 @@ def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled):
     forces = [RodWCA(shape, 1e4, box, walls=walls)] + ([harmonic] if harmonic else [])
     a = RigidRodIntegrator(0.1, 10, forces=forces, constraint=constraint)
     b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=walls, constraint=constraint, forces=forces[1:],
-                   compiled=compiled)
+                   compiled=compiled, native_ok=use_c)
+    assert b.runs_native(fus) == use_c
     contacts = 0
     for _ in range(60):
         a.step(ref)
@@ -66,13 +80,14 @@ def test_fused_md_equals_reference_integrator(n, box, walls, conf, compiled):
         assert b.builds >= 1
 
 
-def test_stale_list_inside_a_step_is_redone():
+@pytest.mark.parametrize("use_c", [False, NATIVE])
+def test_stale_list_inside_a_step_is_redone(use_c):
     """A rod that jumps farther than the skin inside one step makes the step run again with a
     fresh list (forces stay equal to all pairs)."""
     shape = RodShape(radius=1.5, aspect_ratio=3.25)
     box = (80.0, 80.0, 6.0)
     st = _state(60, box, shape, 5, True)
-    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint(), native_ok=use_c)
     md.step(st)
     # pretend rod 0 had moved 0.15 a0 since the list was built (not stale at the step's start:
     # < skin / 4), then give it 0.3 a0 in this step: 0.45 > skin / 2 inside the step
@@ -89,7 +104,8 @@ def test_stale_list_inside_a_step_is_redone():
     assert torch.allclose(ref.position, st.position, rtol=1e-9, atol=1e-9)
 
 
-def test_rods_moved_in_place_between_steps_are_caught():
+@pytest.mark.parametrize("use_c", [False, NATIVE])
+def test_rods_moved_in_place_between_steps_are_caught(use_c):
     """The list's staleness at a step's start comes from the last step's largest displacement
     while the positions are the tensor that step returned. A rod moved in place in between (which
     that estimate cannot see) onto another one is caught by the step's own displacement check: the
@@ -97,7 +113,7 @@ def test_rods_moved_in_place_between_steps_are_caught():
     shape = RodShape(radius=1.5, aspect_ratio=3.25)
     box = (80.0, 80.0, 6.0)
     st = _state(60, box, shape, 5, True)
-    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    md = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, constraint=MidplaneConstraint(), native_ok=use_c)
     md.step(st)
     builds, redone = md.builds, md.redone
     # rod 0 put in place beside rod 1, parallel, 2.98 apart (inside the WCA range 2R = 3) and
@@ -122,7 +138,8 @@ def test_rods_moved_in_place_between_steps_are_caught():
     assert torch.allclose(ref.force, st.force, rtol=1e-9, atol=1e-6)
 
 
-def test_fused_md_keeps_pair_forces_along_z_with_walls():
+@pytest.mark.parametrize("use_c", [False, NATIVE])
+def test_fused_md_keeps_pair_forces_along_z_with_walls(use_c):
     """With slit walls and 3-d rod axes, the sphere pairs push along z too: the walls' WCA term is
     added to the pair forces' z component, not put in its place (the reference integrator's sum)."""
     shape = RodShape(radius=1.5, aspect_ratio=3.25)
@@ -130,7 +147,7 @@ def test_fused_md_keeps_pair_forces_along_z_with_walls():
     ref = _state(20, box, shape, 3, False)
     fus = ref.clone()
     a = RigidRodIntegrator(0.1, 10, forces=[RodWCA(shape, 1e4, box, walls=True)])
-    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True)
+    b = FusedRodMD(shape, 1e4, box, 0.1, 10, walls=True, native_ok=use_c)
     along_z = 0.0
     for _ in range(10):              # before contacts grow stiff enough for round-off to matter
         a.step(ref)
@@ -162,3 +179,45 @@ def test_substep_loop_forms_agree():
             assert torch.equal(x, y)
         touched += float(a[6]) > 0
     assert touched >= 3               # substeps with WCA contacts were compared
+
+
+@NO_C
+@pytest.mark.parametrize("n, box, walls, conf", [(60, (80.0, 80.0, 6.0), True, "constraint"),
+                                                 (20, (40.0, 40.0, 24.0), True, "none"),
+                                                 (49, (70.0, 70.0, 70.0), False, "none")])
+def test_native_substeps_equal_the_torch_substeps_in_float32(n, box, walls, conf):
+    """The run's type is float32 (the state; the pair terms are float64 on both paths): one step
+    of the substeps in C equals the torch substeps to float32 rounding, contacts included (over
+    many steps the two drift apart as any two roundings of a chaotic many-body system do)."""
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    st = _state(n, box, shape, 3, conf == "constraint")
+    constraint = MidplaneConstraint() if conf == "constraint" else None
+    for k in ("position", "axis", "momentum", "angular_momentum"):
+        setattr(st, k, getattr(st, k).to(torch.float32))
+    mds = [FusedRodMD(shape, 1e4, box, 0.1, 10, walls=walls, constraint=constraint, native_ok=c) for c in (False, True)]
+    states = [st.clone(), st.clone()]
+    for _ in range(60):                         # until a contact: compare the step that has it first
+        for md, s in zip(mds, states):
+            md.step(s)
+        if mds[0].last_min_pair_distance < 3.0:
+            break
+    assert mds[0].last_min_pair_distance < 3.0, "no contact: the test would not test the pair forces"
+    assert mds[1].runs_native(states[1]) and not mds[0].runs_native(states[0])
+    for name in ("position", "axis", "momentum", "angular_momentum", "force", "torque"):
+        x, y = getattr(states[0], name), getattr(states[1], name)
+        assert x.dtype == y.dtype == torch.float32
+        scale = float(x.abs().max().clamp_min(1.0))
+        assert float((x - y).abs().max()) < 1e-4 * scale, name
+    assert abs(mds[0].last_min_pair_distance - mds[1].last_min_pair_distance) < 1e-5
+
+
+@NO_C
+def test_native_substeps_refuse_a_pair_outside_the_spheres():
+    shape = RodShape(radius=1.5, aspect_ratio=3.25)
+    st = _state(4, (40.0, 40.0, 6.0), shape, 3, True)
+    md = FusedRodMD(shape, 1e4, (40.0, 40.0, 6.0), 0.1, 10, walls=True, constraint=MidplaneConstraint())
+    md.step(st)
+    S = md._x_ref.shape[0]
+    with pytest.raises(ValueError, match="pair index"):
+        native.rod_md(st.clone(), md._offsets, torch.tensor([0]), torch.tensor([S]), md._x_ref, 10, 0.01, 1e4,
+                      1.5, (40.0, 40.0, 6.0), md.periodic, True, True)
