@@ -19,6 +19,7 @@ from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import cell_angular_velocity, inertia_about_com, inertia_rows, solve_inertia, solve_rows
 from engine.core.kernel_registry import kernel
+from engine import native
 
 
 @kernel
@@ -236,8 +237,11 @@ def restore_kinetic_energy(v, idx, cs, K, rs, nK, sr, q, vold, omega_kick, ws):
     _restore_scale)."""
     # per cell: angular momentum of the old velocities about the corner, their sum, sum |v'|^2
     sums = torch.zeros(7, K, dtype=v.dtype, device=v.device)
-    ws.k.extended_restore_sums(list(sums.unbind(0)), cs, idx, v[0], v[1], v[2], rs[0], rs[1], rs[2],
-                               vold[0], vold[1], vold[2])
+    if native.rows_take(v[0], v[1], v[2], rs[0], rs[1], rs[2], vold[0], vold[1], vold[2], sums):
+        native.extended_restore_sums(sums, cs, idx, v, rs, vold)      # in C on CPUs (cell_sums.c)
+    else:
+        ws.k.extended_restore_sums(list(sums.unbind(0)), cs, idx, v[0], v[1], v[2], rs[0], rs[1], rs[2],
+                                   vold[0], vold[1], vold[2])
     tiny = torch.finfo(v.dtype).eps * 1e3
     g = torch.empty(11, K, dtype=v.dtype, device=v.device)
     ws.k.extended_restore_cell(list(g.unbind(0)), nK, sr[0], sr[1], sr[2], q[0], q[1], q[2], q[3], q[4], q[5],
@@ -312,9 +316,13 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     # particles and the normal momentum of half A, and of w_n
     inA = ws.get("ext_inA", (M,))
     wn = ws.get("ext_wn", (M,))
-    ws.k.extended_sides(inA, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e, xcn)
     s2 = ws.zeros("ext_s2", (3, C))
-    ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
+    on_cpu = native.rows_take(r[0], r[1], r[2], v[0], v[1], v[2], inA, wn, *e, xcn)
+    if on_cpu:        # one pass in C on CPUs (engine.native, cell_sums.c)
+        native.extended_sides(s2, b.cell, r, v, inA, wn, e, xcn)
+    else:
+        ws.k.extended_sides(inA, wn, b.cell, r[0], r[1], r[2], v[0], v[1], v[2], e, xcn)
+        ws.k.extended_side_sums(list(s2.unbind(0)), b.cell, inA, wn)
     b.grid.fold(s2)
     nA, WA, W = s2.unbind(0)
     chi, chi_phys, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], b.grid.physical_mask(dev).view(torch.uint8),
@@ -348,7 +356,10 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
         if kT != mass:
             mb.mul_(math.sqrt(kT / mass))
     s3 = torch.zeros(17 if angular_momentum else 2, K, dtype=dtype, device=dev)
-    ws.k.extended_sums(list(s3.unbind(0)), cs, ins, wns, mb, rs[0], rs[1], rs[2], angular_momentum)
+    if on_cpu and angular_momentum:
+        native.extended_sums(s3, cs, ins, wns, mb, rs)
+    else:
+        ws.k.extended_sums(list(s3.unbind(0)), cs, ins, wns, mb, rs[0], rs[1], rs[2], angular_momentum)
     nK, nAK = cnt.index_select(0, cells), nA.index_select(0, cells)
     hA, hB = ws.k.extended_kicks(gA.index_select(0, cells), gB.index_select(0, cells), nK, nAK, s3[0], s3[1])
     eK = [t.index_select(0, cells) for t in e]
@@ -379,6 +390,10 @@ class CollideExtended(Operation):
     def __init__(self, scene, sizes):
         super().__init__(scene, sizes)
         self.p = ExtendedParameters.of(scene.fluid)
+
+    def how(self):
+        return ("the halves' and the colliding cells' sums in C on the CPU (engine/native/cell_sums.c), "
+                "the per-cell work and the draws as torch kernels" if native.runs_for(self.scene) else "")
 
     def what(self):
         p = self.p

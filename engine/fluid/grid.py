@@ -145,8 +145,11 @@ def bin_particles(x: torch.Tensor, shift: torch.Tensor, grid: Grid, ws,
     try:
         ws.k.bin_cells(x[0], x[1], x[2], shift[0], shift[1], shift[2], r[0], r[1], r[2], cell,
                        m[0], m[1], m[2], nx, nx * ny)
-        ws.k.count_cells(counts, [] if sr is None else list(sr.unbind(0)), cell, r[0], r[1], r[2])
-    except (RuntimeError, IndexError):   # an index out of range: a NaN/Inf position
+        if native.rows_take(r[0], r[1], r[2], counts):     # in C on CPUs (engine.native, cell_sums.c)
+            native.count_cells(counts, sr, cell, r)
+        else:
+            ws.k.count_cells(counts, [] if sr is None else list(sr.unbind(0)), cell, r[0], r[1], r[2])
+    except (RuntimeError, IndexError, ValueError):   # an index out of range: a NaN/Inf position
         raise SimulationError("a particle position is NaN/Inf or outside the box when binning "
                               "(likely cause: NaN velocities from dt too large or an extreme force)") from None
     le_index = None
@@ -192,6 +195,11 @@ class BinCells(Operation):
     needs them, Rule.position_sums; Lees-Edwards images when sheared). Buffers: the cell index
     (N+G, int64), positions in the cell (3, N+G), counts (C)."""
     name = "bin_cells"
+
+    def how(self):
+        return ("the cell counts" + (" and position sums" if rules.get(self.scene.fluid.rule).position_sums else "")
+                + " in C on the CPU (engine/native/cell_sums.c), the binning as a torch kernel"
+                if native.runs_for(self.scene) else "")
 
     def what(self):
         return "cell index and position inside the cell" + (", Lees-Edwards images" if self.s.le else "")

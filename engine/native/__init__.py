@@ -16,6 +16,10 @@ said once.
   the particles (cell_sums.c), for engine.fluid.at.collide_at and at_a.collide_at_a; torch: the
   fused kernels of the same names there.
   The same arithmetic, the sums in particle order: equal to the rounding of the type.
+- `count_cells`, `extended_sides`, `extended_sums`, `extended_restore_sums`: the binning's count
+  (with the position sums) and the extended rule's particle sums (cell_sums.c), for
+  engine.fluid.grid.bin_particles and engine.fluid.extended; torch: the kernels of the same names
+  there. Counts exact, sums to the rounding of the type.
 - `rod_md(...)`: the rods' K MD substeps of one step (rod_md.c), for engine.rods.md.FusedRodMD
   without one-body forces; torch: md_substep there. The same formulas, the force sums in pair
   order: equal to the rounding of the sums.
@@ -31,6 +35,9 @@ import torch
 
 _LIB = None
 _TRIED = False
+# cell_sums.c's passes of the signature (M, cell, k row and table pointers, C): name -> k
+_CELL_PASSES = {"at_sums": 7, "at_finish": 7, "at_a_sums": 10, "at_a_finish": 18, "count_cells": 1,
+                "count_cells_sr": 5, "extended_sides": 13, "extended_sums": 7}
 
 
 def library():
@@ -48,16 +55,15 @@ def library():
                 lib.mpcd_cell_order.restype = ctypes.c_int64
                 lib.mpcd_cell_order.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64,
                                                 ctypes.c_void_p, ctypes.c_void_p]
-                for f in (lib.mpcd_at_sums_f32, lib.mpcd_at_sums_f64, lib.mpcd_at_finish_f32,
-                          lib.mpcd_at_finish_f64):
+                for name, k in _CELL_PASSES.items():      # (M, cell, k pointers, C)
+                    for suffix in ("f32", "f64"):
+                        f = getattr(lib, f"mpcd_{name}_{suffix}")
+                        f.restype = ctypes.c_int64
+                        f.argtypes = [ctypes.c_int64, ctypes.c_void_p] + [ctypes.c_void_p] * k + [ctypes.c_int64]
+                for f in (lib.mpcd_extended_restore_sums_f32, lib.mpcd_extended_restore_sums_f64):
                     f.restype = ctypes.c_int64
-                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 8 + [ctypes.c_int64]
-                for f in (lib.mpcd_at_a_sums_f32, lib.mpcd_at_a_sums_f64):
-                    f.restype = ctypes.c_int64
-                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 11 + [ctypes.c_int64]
-                for f in (lib.mpcd_at_a_finish_f32, lib.mpcd_at_a_finish_f64):
-                    f.restype = ctypes.c_int64
-                    f.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 19 + [ctypes.c_int64]
+                    f.argtypes = ([ctypes.c_int64] + [ctypes.c_void_p] * 2 + [ctypes.c_int64]
+                                  + [ctypes.c_void_p] * 10 + [ctypes.c_int64])
                 for f in (lib.mpcd_rods_containing_f32, lib.mpcd_rods_containing_f64):
                     f.restype = ctypes.c_int64
                     f.argtypes = ([ctypes.c_void_p] * 3 + [ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64]
@@ -212,16 +218,61 @@ def _cell_pass(name, cell, rows, table, C):
     particle rows (M values each, the cell index's length), `table` the per-cell tensors with
     the number of C-long rows each must hold (contiguous), the type that of the first row."""
     lib = library()
-    f = getattr(lib, f"mpcd_{name}_{'f32' if rows[0].dtype == torch.float32 else 'f64'}")
+    dtype = rows[0].dtype if rows else table[0][0].dtype
+    f = getattr(lib, f"mpcd_{name}_{'f32' if dtype == torch.float32 else 'f64'}")
     M = cell.shape[0]
     _same_length(M, *rows)
+    for t in rows:
+        if t.dtype != dtype or not t.is_contiguous():
+            raise ValueError(f"engine.native: a particle row of {t.dtype} where contiguous {dtype} was expected")
     for t, k in table:
-        if not t.is_contiguous() or t.dtype != rows[0].dtype or t.shape[-1] != C or t.numel() != k * C:
+        if not t.is_contiguous() or t.dtype != dtype or t.shape[-1] != C or t.numel() != k * C:
             raise ValueError(f"engine.native: a cell table of {tuple(t.shape)} {t.dtype} where {k} "
-                             f"contiguous rows of {C} cells in {rows[0].dtype} were expected")
+                             f"contiguous rows of {C} cells in {dtype} were expected")
     cell = cell.contiguous()
     if f(M, cell.data_ptr(), *(t.data_ptr() for t in rows), *(t.data_ptr() for t, _ in table), C) != 0:
         raise ValueError(f"{name}: a cell index outside [0, {C})")
+
+
+def count_cells(counts, sr, cell, r):
+    """The binning's per-cell count (engine.fluid.grid.count_cells): counts (C,) += 1 per
+    particle, and where sr (3, C) is given, sr += r (r: 3 rows of M); both added to."""
+    if sr is None:
+        _cell_pass("count_cells", cell, [], [(counts, 1)], counts.shape[0])
+    else:
+        _cell_pass("count_cells_sr", cell, list(r), [(counts, 1), (sr, 3)], counts.shape[0])
+
+
+def extended_sides(out, cell, r, v, inA, wn, e, xcn):
+    """The extended rule's halves and their sums (engine.fluid.extended: extended_sides and
+    extended_side_sums in one pass): inA, wn (M,) written; out (3, C) += [inA, inA w_n, w_n];
+    e (3 rows of C) the cells' plane normals, xcn (C,) their offsets."""
+    _cell_pass("extended_sides", cell, [*r, *v, inA, wn], [*((t, 1) for t in e), (xcn, 1), (out, 3)],
+               out.shape[1])
+
+
+def extended_sums(out, cs, ins, wns, mb, rs):
+    """The colliding cells' 17 sums of the extended rule with the angular-momentum correction
+    (engine.fluid.extended.extended_sums): out (17, K) added to, cs (m,) the particles' slots."""
+    _cell_pass("extended_sums", cs, [ins, wns, mb, *rs], [(out, 17)], out.shape[1])
+
+
+def extended_restore_sums(out, cs, idx, v, rs, vold):
+    """The kinetic-energy restoration's 7 sums (engine.fluid.extended.extended_restore_sums):
+    out (7, K) added to; cs, idx (m,) the slots and indices of the colliding particles; v: 3 rows
+    of N (read at idx); rs, vold: 3 rows of m."""
+    lib = library()
+    dtype = out.dtype
+    f = lib.mpcd_extended_restore_sums_f32 if dtype == torch.float32 else lib.mpcd_extended_restore_sums_f64
+    m, K, N = cs.shape[0], out.shape[1], v[0].shape[0]
+    _same_length(m, idx, *rs, *vold)
+    _same_length(N, *v)
+    rows = [*v, *rs, *vold]
+    if not out.is_contiguous() or out.shape[0] != 7 or any(t.dtype != dtype or not t.is_contiguous() for t in rows):
+        raise ValueError("extended_restore_sums: contiguous rows and a (7, K) table of one type expected")
+    cs, idx = cs.contiguous(), idx.contiguous()
+    if f(m, cs.data_ptr(), idx.data_ptr(), N, *(t.data_ptr() for t in rows), out.data_ptr(), K) != 0:
+        raise ValueError(f"extended_restore_sums: a slot outside [0, {K}) or an index outside [0, {N})")
 
 
 def at_a_sums(out, cell, r, v, dv):

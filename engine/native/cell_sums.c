@@ -1,7 +1,10 @@
-/* MPCD-AT's and MPCD-AT+a's two passes over the particles (engine.fluid.at, eq. (3.3), thesis
- * L2790; engine.fluid.at_a, thesis L2797) in C: the per-cell sums (AT: the velocities less their
- * thermal draws; AT+a also the positions, their products and the angular momenta), and the new
- * velocities from the per-cell table. The same
+/* The per-cell sums over the particles in C: the binning's count (and position sums, for the
+ * rules that ask for them; engine.fluid.grid.count_cells), MPCD-AT's and MPCD-AT+a's two passes
+ * (engine.fluid.at, eq. (3.3), thesis L2790; engine.fluid.at_a, thesis L2797: the per-cell sums
+ * (AT: the velocities less their thermal draws; AT+a also the positions, their products and the
+ * angular momenta), and the new velocities from the per-cell table), and the extended rule's
+ * particle sums (engine.fluid.extended, paper I eqs. (2)-(9): the halves and normal velocities
+ * with their sums, the colliding cells' 17 sums, the kinetic-energy restoration's 7). The same
  * arithmetic in the same type as the fused torch kernels, the sums in particle order: torch's
  * compiled index_add is an atomic add per particle and value (a compare-and-swap loop in float),
  * which here is a plain add (benchmarks/results/native_at_a_epyc_s25.md). */
@@ -81,3 +84,87 @@ DEFINE_AT(float, f32)
 DEFINE_AT(double, f64)
 DEFINE_AT_A(float, f32)
 DEFINE_AT_A(double, f64)
+
+#define DEFINE_COUNT(T, SUFFIX)                                                                            \
+/* counts (C, added to) += 1 per particle of its cell. Returns 0, or -1 for a cell outside [0, C). */  \
+MPCD_CLONES int64_t mpcd_count_cells_##SUFFIX(int64_t M, const int64_t *cell, T *counts, int64_t C) {      \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        counts[c] += (T)1;                                                                                 \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}                                                                                                          \
+/* counts (C) += 1 and sr (3 rows of C) += r per particle of its cell (both added to). */            \
+MPCD_CLONES int64_t mpcd_count_cells_sr_##SUFFIX(int64_t M, const int64_t *cell, const T *r0, const T *r1, \
+        const T *r2, T *counts, T *sr, int64_t C) {                                                        \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        counts[c] += (T)1; sr[c] += r0[i]; sr[C + c] += r1[i]; sr[2 * C + c] += r2[i];                     \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}
+
+#define DEFINE_EXTENDED(T, SUFFIX)                                                                         \
+/* The extended rule's halves (kernels extended_sides and extended_side_sums in one pass): per        \
+ * particle w_n = e . v and inA = 1 where e . r > e . x_xi (e, xcn: the cell's plane normal and       \
+ * offset), and per cell out (3 rows of C, added to) += [inA, inA w_n, w_n]. */                     \
+MPCD_CLONES int64_t mpcd_extended_sides_##SUFFIX(int64_t M, const int64_t *cell, const T *r0, const T *r1, \
+        const T *r2, const T *v0, const T *v1, const T *v2, T *inA, T *wn, const T *e0, const T *e1,       \
+        const T *e2, const T *xcn, T *out, int64_t C) {                                                    \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        const T n0 = e0[c], n1 = e1[c], n2 = e2[c];                                                        \
+        const T p = n0 * r0[i] + n1 * r1[i] + n2 * r2[i];                                                  \
+        const T a = p > xcn[c] ? (T)1 : (T)0;                                                              \
+        const T w = n0 * v0[i] + n1 * v1[i] + n2 * v2[i];                                                  \
+        inA[i] = a; wn[i] = w;                                                                             \
+        out[c] += a; out[C + c] += a * w; out[2 * C + c] += w;                                             \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}                                                                                                          \
+/* The colliding cells' sums with the angular-momentum correction (kernel extended_sums, angular):   \
+ * out (17 rows of K, added to) += [inA mb, mb, r (3), r_i r_j (xx, yy, zz, xy, xz, yz), inA r (3),   \
+ * r (mb - w_n) (3)] per particle of slot cs. */                                                     \
+MPCD_CLONES int64_t mpcd_extended_sums_##SUFFIX(int64_t m, const int64_t *cs, const T *ins, const T *wns,   \
+        const T *mb, const T *s0, const T *s1, const T *s2, T *out, int64_t K) {                           \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < m; ++i) {                                                                      \
+        const int64_t c = cs[i];                                                                           \
+        if ((uint64_t)c >= (uint64_t)K) { bad = 1; continue; }                                             \
+        const T a = ins[i], b = mb[i], q = b - wns[i], x = s0[i], y = s1[i], z = s2[i];                    \
+        T *o = out + c;                                                                                    \
+        o[0] += a * b; o[K] += b; o[2 * K] += x; o[3 * K] += y; o[4 * K] += z;                             \
+        o[5 * K] += x * x; o[6 * K] += y * y; o[7 * K] += z * z; o[8 * K] += x * y; o[9 * K] += x * z;     \
+        o[10 * K] += y * z; o[11 * K] += a * x; o[12 * K] += a * y; o[13 * K] += a * z;                    \
+        o[14 * K] += x * q; o[15 * K] += y * q; o[16 * K] += z * q;                                        \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}                                                                                                          \
+/* The kinetic-energy restoration's sums (kernel extended_restore_sums): out (7 rows of K, added to)  \
+ * += [r x v_old (3), v_old (3), |v'|^2] per particle idx[i] of slot cs[i] (v' = v at idx[i], of N). */\
+MPCD_CLONES int64_t mpcd_extended_restore_sums_##SUFFIX(int64_t m, const int64_t *cs, const int64_t *idx,   \
+        int64_t N, const T *v0, const T *v1, const T *v2, const T *s0, const T *s1, const T *s2,             \
+        const T *b0, const T *b1, const T *b2, T *out, int64_t K) {                                        \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < m; ++i) {                                                                      \
+        const int64_t c = cs[i], j = idx[i];                                                               \
+        if ((uint64_t)c >= (uint64_t)K || (uint64_t)j >= (uint64_t)N) { bad = 1; continue; }               \
+        const T x = s0[i], y = s1[i], z = s2[i], p = b0[i], q = b1[i], w = b2[i];                          \
+        const T n0 = v0[j], n1 = v1[j], n2 = v2[j];                                                        \
+        T *o = out + c;                                                                                    \
+        o[0] += y * w - z * q; o[K] += z * p - x * w; o[2 * K] += x * q - y * p;                           \
+        o[3 * K] += p; o[4 * K] += q; o[5 * K] += w; o[6 * K] += n0 * n0 + n1 * n1 + n2 * n2;              \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}
+
+DEFINE_COUNT(float, f32)
+DEFINE_COUNT(double, f64)
+DEFINE_EXTENDED(float, f32)
+DEFINE_EXTENDED(double, f64)
