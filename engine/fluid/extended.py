@@ -328,26 +328,37 @@ def collide_extended(v, b: Binning, gen, ws: Workspace, c: float = 0.01, probabi
     chi, chi_phys, gA, gB = ws.k.extended_cell(cnt, nA, WA, W, u[1], b.grid.physical_mask(dev).view(torch.uint8),
                                                float(c), probability == "bounded")
     collides = chi.view(torch.bool)
-    # only the particles of colliding cells change (a small fraction of all at the papers' c)
-    # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
-    # compiled float-to-flag loop and a float nonzero; measured)
-    flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
-    torch.index_select(chi, 0, b.cell, out=flag)
-    idx = torch.nonzero(flag).squeeze(1)
-    m = idx.numel()
-    if m == 0:
-        return collides
     # the colliding cells get slots 0..K-1 (a periodic image shares its cell's slot), so that
     # the per-cell work below runs over K ~ <chi> C cells and needs no fold
-    cells = torch.nonzero(chi_phys).squeeze(1)
+    def slots():
+        cells = torch.nonzero(chi_phys).squeeze(1)
+        slot = ws.get("ext_slot", (C,), dtype=torch.int64)
+        slot.index_copy_(0, cells, torch.arange(cells.numel(), device=dev))
+        b.grid.mirror(slot)
+        return cells, slot
+    # only the particles of colliding cells change (a small fraction of all at the papers' c)
+    if on_cpu:        # counted and gathered in C (engine.native.extended_colliding, cell_sums.c)
+        cells, slot = slots()
+        idx, cs, ins, wns, rs = native.extended_colliding(b.cell, chi, slot, inA, wn, r)
+        m = idx.numel()
+        if m == 0:
+            return collides
+    else:
+        # (a uint8 gather and nonzero: 1.5 + 3 ms for 2.6e6 particles, against 6 + 5.5 ms for a
+        # compiled float-to-flag loop and a float nonzero; measured)
+        flag = ws.get("ext_flag", (M,), dtype=torch.uint8)
+        torch.index_select(chi, 0, b.cell, out=flag)
+        idx = torch.nonzero(flag).squeeze(1)
+        m = idx.numel()
+        if m == 0:
+            return collides
+        cells, slot = slots()
+        cs = torch.empty(m, dtype=torch.int64, device=dev)
+        ins, wns = (torch.empty(m, dtype=dtype, device=dev) for _ in range(2))
+        rs = torch.empty(3, m, dtype=dtype, device=dev)
+        ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, slot, inA, wn, r[0], r[1], r[2])
     K = cells.numel()
-    slot = ws.get("ext_slot", (C,), dtype=torch.int64)
-    slot.index_copy_(0, cells, torch.arange(K, device=dev))
-    b.grid.mirror(slot)
-    cs = torch.empty(m, dtype=torch.int64, device=dev)
-    ins, wns, mb = (torch.empty(m, dtype=dtype, device=dev) for _ in range(3))
-    rs = torch.empty(3, m, dtype=dtype, device=dev)
-    ws.k.extended_gather(cs, ins, wns, rs[0], rs[1], rs[2], idx, b.cell, slot, inA, wn, r[0], r[1], r[2])
+    mb = torch.empty(m, dtype=dtype, device=dev)
     # eq. (8): Maxwell-Boltzmann normal draws for the colliding particles
     if ws.counter_rng is not None:
         ws.k.normal_row(mb, ws.counter_rng.next_key(), math.sqrt(kT / mass))
@@ -406,8 +417,9 @@ class CollideExtended(Operation):
         C, M = self.s.C, self.s.M
         out = {"ext_u": ("cell draws (2, C)", (2, C), None), "ext_e": ("cell plane normals and offsets (4, C)", (4, C), None),
                "ext_inA": ("half flags (N+G)", (M,), None), "ext_wn": ("normal velocities (N+G)", (M,), None),
-               "ext_s2": ("half sums (3, C)", (3, C), None), "ext_flag": ("colliding flags (N+G) uint8", (M,), torch.uint8),
-               "ext_slot": ("cell slots (C) int64", (C,), torch.int64)}
+               "ext_s2": ("half sums (3, C)", (3, C), None), "ext_slot": ("cell slots (C) int64", (C,), torch.int64)}
+        if not native.runs_for(self.scene):      # the C pass finds the colliding particles without flags
+            out["ext_flag"] = ("colliding flags (N+G) uint8", (M,), torch.uint8)
         if self.s.le:       # no position sums from the binning under Lees-Edwards shear
             out["ext_s1"] = ("cell position sums (3, C)", (3, C), None)
         return out

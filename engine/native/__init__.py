@@ -16,7 +16,7 @@ said once.
   the particles (cell_sums.c), for engine.fluid.at.collide_at and at_a.collide_at_a; torch: the
   fused kernels of the same names there.
   The same arithmetic, the sums in particle order: equal to the rounding of the type.
-- `count_cells`, `extended_sides`, `extended_sums`, `extended_restore_sums`: the binning's count
+- `count_cells`, `extended_sides`, `extended_colliding`, `extended_sums`, `extended_restore_sums`: the binning's count
   (with the position sums) and the extended rule's particle sums (cell_sums.c), for
   engine.fluid.grid.bin_particles and engine.fluid.extended; torch: the kernels of the same names
   there. Counts exact, sums to the rounding of the type.
@@ -37,7 +37,8 @@ _LIB = None
 _TRIED = False
 # cell_sums.c's passes of the signature (M, cell, k row and table pointers, C): name -> k
 _CELL_PASSES = {"at_sums": 7, "at_finish": 7, "at_a_sums": 10, "at_a_finish": 18, "count_cells": 1,
-                "count_cells_sr": 5, "extended_sides": 13, "extended_sums": 7}
+                "count_cells_sr": 5, "extended_sides": 13, "extended_sums": 7, "extended_count": 1,
+                "extended_select": 14}
 
 
 def library():
@@ -249,6 +250,35 @@ def extended_sides(out, cell, r, v, inA, wn, e, xcn):
     e (3 rows of C) the cells' plane normals, xcn (C,) their offsets."""
     _cell_pass("extended_sides", cell, [*r, *v, inA, wn], [*((t, 1) for t in e), (xcn, 1), (out, 3)],
                out.shape[1])
+
+
+def extended_colliding(cell, chi, slot, inA, wn, r):
+    """The particles of the extended rule's colliding cells (chi (C,) uint8 nonzero), in
+    particle order, gathered with their cell's slot (slot (C,) int64), half flag, w_n and r:
+    (idx, cs, ins, wns, rs), as torch.nonzero of the cells' flags gathered by cell, then
+    extended.extended_gather. One pass to count them, one to gather."""
+    lib = library()
+    dtype = inA.dtype
+    sfx = "f32" if dtype == torch.float32 else "f64"
+    M, C = cell.shape[0], chi.shape[0]
+    _same_length(M, inA, wn, *r)
+    _same_length(C, slot)
+    if chi.dtype != torch.uint8 or slot.dtype != torch.int64 or any(
+            t.dtype != dtype or not t.is_contiguous() for t in (inA, wn, *r)):
+        raise ValueError("extended_colliding: uint8 cell flags, int64 slots and contiguous rows of one type expected")
+    cell, chi, slot = cell.contiguous(), chi.contiguous(), slot.contiguous()
+    m = getattr(lib, f"mpcd_extended_count_{sfx}")(M, cell.data_ptr(), chi.data_ptr(), C)
+    if m < 0:
+        raise ValueError(f"extended_colliding: a cell index outside [0, {C})")
+    idx, cs = torch.empty(m, dtype=torch.int64), torch.empty(m, dtype=torch.int64)
+    ins, wns, rs = torch.empty(m, dtype=dtype), torch.empty(m, dtype=dtype), torch.empty(3, m, dtype=dtype)
+    got = getattr(lib, f"mpcd_extended_select_{sfx}")(
+        M, cell.data_ptr(), chi.data_ptr(), slot.data_ptr(), inA.data_ptr(), wn.data_ptr(),
+        *(t.data_ptr() for t in r), idx.data_ptr(), cs.data_ptr(), ins.data_ptr(), wns.data_ptr(),
+        rs[0].data_ptr(), rs[1].data_ptr(), rs[2].data_ptr(), C)
+    if got != m:
+        raise ValueError(f"extended_colliding: a cell index outside [0, {C})")
+    return idx, cs, ins, wns, rs
 
 
 def extended_sums(out, cs, ins, wns, mb, rs):

@@ -164,6 +164,39 @@ MPCD_CLONES int64_t mpcd_extended_restore_sums_##SUFFIX(int64_t m, const int64_t
     return bad ? -1 : 0;                                                                                   \
 }
 
+#define DEFINE_EXTENDED_SELECT(T, SUFFIX)                                                                  \
+/* The particles of colliding cells (chi[cell] != 0), counted: returns their number, or -1 for a      \
+ * cell outside [0, C). */                                                                          \
+MPCD_CLONES int64_t mpcd_extended_count_##SUFFIX(int64_t M, const int64_t *cell, const uint8_t *chi,       \
+        int64_t C) {                                                                                       \
+    int64_t m = 0, bad = 0;                                                                                \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        m += chi[c] != 0;                                                                                  \
+    }                                                                                                      \
+    return bad ? -1 : m;                                                                                   \
+}                                                                                                          \
+/* ... and gathered, in particle order (torch.nonzero's, then kernel extended_gather): their index,  \
+ * their cell's slot, half flag, w_n and r, into arrays of at least the counted length. Returns the   \
+ * number written, or -1 for a cell outside [0, C). */                                               \
+MPCD_CLONES int64_t mpcd_extended_select_##SUFFIX(int64_t M, const int64_t *cell, const uint8_t *chi,      \
+        const int64_t *slot, const T *inA, const T *wn, const T *r0, const T *r1, const T *r2,             \
+        int64_t *idx, int64_t *cs, T *ins, T *wns, T *s0, T *s1, T *s2, int64_t C) {                        \
+    int64_t m = 0, bad = 0;                                                                                \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        if (!chi[c]) continue;                                                                             \
+        idx[m] = i; cs[m] = slot[c]; ins[m] = inA[i]; wns[m] = wn[i];                                      \
+        s0[m] = r0[i]; s1[m] = r1[i]; s2[m] = r2[i];                                                       \
+        ++m;                                                                                               \
+    }                                                                                                      \
+    return bad ? -1 : m;                                                                                   \
+}
+
+DEFINE_EXTENDED_SELECT(float, f32)
+DEFINE_EXTENDED_SELECT(double, f64)
 DEFINE_COUNT(float, f32)
 DEFINE_COUNT(double, f64)
 DEFINE_EXTENDED(float, f32)

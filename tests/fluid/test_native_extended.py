@@ -113,3 +113,26 @@ def test_an_extended_collision_is_the_same_through_either_path(dtype, monkeypatc
     assert torch.equal(out["native"][0], out["torch"][0]) and int(out["native"][0].sum()) > 10
     assert not torch.equal(out["native"][1], v0)
     assert torch.allclose(out["native"][1], out["torch"][1], rtol=0, atol=50 * _tol(getattr(torch, dtype)))
+
+
+def test_native_colliding_particles_equal_nonzero_and_the_gather(sim):
+    """The colliding cells' particles found and gathered in C: the indices of torch.nonzero over
+    the cells' flags gathered by cell, and the same slot, half, w_n and r (copies: exact)."""
+    b, k, dt = sim.bins, sim.ws.k, sim.v_all.dtype
+    C, M = b.n_cells, b.cell.numel()
+    g = torch.Generator().manual_seed(6)
+    chi = (torch.rand(C, generator=g) < 0.3).to(torch.uint8)
+    slot = torch.randint(0, 50, (C,), generator=g)
+    inA = (torch.rand(M, generator=g) < 0.5).to(dt)
+    wn = torch.randn(M, generator=g, dtype=dt)
+    idx, cs, ins, wns, rs = native.extended_colliding(b.cell, chi, slot, inA, wn, list(b.r))
+    ti = torch.nonzero(chi.index_select(0, b.cell)).squeeze(1)
+    assert torch.equal(idx, ti) and 0.1 * M < idx.numel() < 0.5 * M
+    tc, tA, tw = torch.empty(ti.numel(), dtype=torch.int64), torch.empty(ti.numel(), dtype=dt), torch.empty(ti.numel(), dtype=dt)
+    tr = torch.empty(3, ti.numel(), dtype=dt)
+    k.extended_gather(tc, tA, tw, tr[0], tr[1], tr[2], ti, b.cell, slot, inA, wn, *b.r)
+    assert torch.equal(cs, tc) and torch.equal(ins, tA) and torch.equal(wns, tw) and torch.equal(rs, tr)
+    bad = b.cell.clone()
+    bad[3] = C
+    with pytest.raises(ValueError, match="outside"):
+        native.extended_colliding(bad, chi, slot, inA, wn, list(b.r))
