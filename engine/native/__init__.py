@@ -21,7 +21,8 @@ said once.
   engine.fluid.grid.bin_particles and engine.fluid.extended; torch: the kernels of the same names
   there. Counts exact, sums to the rounding of the type.
 - `rod_md(...)`: the rods' K MD substeps of one step (rod_md.c), for engine.rods.md.FusedRodMD
-  without one-body forces; torch: md_substep there. The same formulas, the force sums in pair
+  without one-body forces; torch: md_substep there. `rod_ghost_impulse`: the rod ghosts'
+  momentum to their rods (rod_md.c), for engine.rods.coupling.ghost_momentum_to_rods. The same formulas, the force sums in pair
   order: equal to the rounding of the sums.
 """
 from __future__ import annotations
@@ -76,6 +77,10 @@ def library():
                                   + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 4
                                   + [ctypes.c_double] * 10 + [ctypes.c_void_p, ctypes.c_int64]
                                   + [ctypes.c_double] * 6 + [ctypes.c_void_p] * 5)
+                for f in (lib.mpcd_rod_ghost_impulse_f32, lib.mpcd_rod_ghost_impulse_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = ([ctypes.c_int64] + [ctypes.c_void_p] * 12 + [ctypes.c_int64]
+                                  + [ctypes.c_double] * 7)
                 for f in (lib.mpcd_rod_md_f32, lib.mpcd_rod_md_f64):
                     f.restype = ctypes.c_int64
                     f.argtypes = ([ctypes.c_int64] * 2 + [ctypes.c_void_p] * 9 + [ctypes.c_int64, ctypes.c_void_p,
@@ -372,3 +377,23 @@ def rod_md(state, offsets, i, j, x_ref, K, h, epsilon, radius, box, periodic, wa
     if got < 0:
         raise ValueError(f"rod_md: a pair index outside the {S} spheres")
     return float(out[0]), float(out[1]), float(out[2])
+
+
+def rod_ghost_impulse(out, x, v_before, v_after, rod, pos, mass, box, periodic):
+    """The rod ghosts' momentum and angular momentum change to their rods (rod_md.c; the torch
+    kernel engine.rods.coupling.rod_ghost_impulse): out (6, R) added to; x, v_before, v_after:
+    3 rows of G (one type, contiguous rows); rod (G,) int64; pos (R, 3)."""
+    lib = library()
+    dtype = out.dtype
+    f = lib.mpcd_rod_ghost_impulse_f32 if dtype == torch.float32 else lib.mpcd_rod_ghost_impulse_f64
+    G, R = rod.shape[0], out.shape[1]
+    rows = [*x, *v_before, *v_after]
+    _same_length(G, *rows)
+    if out.shape[0] != 6 or not out.is_contiguous() or any(t.dtype != dtype or not t.is_contiguous() for t in rows):
+        raise ValueError("rod_ghost_impulse: contiguous ghost rows and a (6, R) table of one type expected")
+    p = pos.to(dtype).contiguous()
+    rod = rod.to(torch.int64).contiguous()
+    flags = [1.0 if q else 0.0 for q in periodic]
+    if f(G, rod.data_ptr(), *(t.data_ptr() for t in rows), p.data_ptr(), out.data_ptr(), R, float(mass),
+         *(float(b) for b in box), *flags) != 0:
+        raise ValueError(f"rod_ghost_impulse: a rod index outside [0, {R})")

@@ -132,3 +132,32 @@ MPCD_CLONES int64_t mpcd_rod_md_##SUFFIX(int64_t R, int64_t n, T *pos, T *ax, T 
 
 DEFINE_ROD_MD(float, f32, sqrtf, cosf, sinf)
 DEFINE_ROD_MD(double, f64, sqrt, cos, sin)
+
+/* The momentum and angular momentum the rod ghosts gained in the collision (eq. (3.16), thesis
+ * L3275: handed to their rods; engine.rods.coupling.ghost_momentum_to_rods, the torch form the
+ * kernel rod_ghost_impulse there): per ghost g of rod rod[g], p = m (v_after - v_before) and the
+ * arm d = x - r_rod (minimum image where m_i != 0), summed into out (6 rows of R, added to):
+ * P (3), d x p (3). pos: the rods' centres (R, 3). Returns 0, or -1 for a rod outside [0, R). */
+#define DEFINE_GHOST_IMPULSE(T, SUFFIX, ROUND)                                                             \
+MPCD_CLONES int64_t mpcd_rod_ghost_impulse_##SUFFIX(int64_t G, const int64_t *rod, const T *x0,             \
+        const T *x1, const T *x2, const T *b0, const T *b1, const T *b2, const T *a0, const T *a1,          \
+        const T *a2, const T *pos, T *out, int64_t R, double mass, double L0, double L1, double L2,        \
+        double m0, double m1, double m2) {                                                                 \
+    for (int64_t g = 0; g < G; ++g) if (rod[g] < 0 || rod[g] >= R) return -1;                             \
+    const T ms = (T)mass;                                                                                  \
+    const T mL0 = (T)(m0 * L0), mL1 = (T)(m1 * L1), mL2 = (T)(m2 * L2);                                    \
+    const T i0 = (T)(1.0 / L0), i1 = (T)(1.0 / L1), i2 = (T)(1.0 / L2);                                    \
+    for (int64_t g = 0; g < G; ++g) {                                                                      \
+        const int64_t r = rod[g];                                                                          \
+        T d0 = x0[g] - pos[3 * r], d1 = x1[g] - pos[3 * r + 1], d2 = x2[g] - pos[3 * r + 2];               \
+        d0 = d0 - mL0 * ROUND(d0 * i0); d1 = d1 - mL1 * ROUND(d1 * i1); d2 = d2 - mL2 * ROUND(d2 * i2);    \
+        const T p0 = ms * (a0[g] - b0[g]), p1 = ms * (a1[g] - b1[g]), p2 = ms * (a2[g] - b2[g]);           \
+        out[r] += p0; out[R + r] += p1; out[2 * R + r] += p2;                                              \
+        out[3 * R + r] += d1 * p2 - d2 * p1; out[4 * R + r] += d2 * p0 - d0 * p2;                          \
+        out[5 * R + r] += d0 * p1 - d1 * p0;                                                               \
+    }                                                                                                      \
+    return 0;                                                                                              \
+}
+
+DEFINE_GHOST_IMPULSE(float, f32, nearbyintf)
+DEFINE_GHOST_IMPULSE(double, f64, nearbyint)

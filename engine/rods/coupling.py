@@ -450,6 +450,9 @@ def ghost_momentum_to_rods(x_g, v_before, v_after, rod, mass, rods, box, periodi
     kern = kernels or EAGER
     Rn = rods.position.shape[0]
     out = torch.zeros(6, Rn, dtype=v_after.dtype, device=v_after.device)
+    if native.rows_take(*x_g, *v_before, *v_after, out):      # in C on CPUs (engine.native, rod_md.c)
+        native.rod_ghost_impulse(out, list(x_g), list(v_before), list(v_after), rod, rods.position, mass, box, periodic)
+        return out[0:3].T.contiguous(), out[3:6].T.contiguous()
     flags = [1.0 if p else 0.0 for p in periodic]
     kern.rod_ghost_impulse(list(out.unbind(0)), x_g[0], x_g[1], x_g[2], v_before[0], v_before[1], v_before[2],
                            v_after[0], v_after[1], v_after[2], rod, list(rods.position.T.to(x_g.dtype)),
@@ -619,6 +622,9 @@ class RodGhostMomentum(Operation):
     """Hand the rod ghosts' momentum and angular momentum change in the collision to their rods
     (thesis L3275; fluid + rod momentum conserved). No buffers beyond the ghosts'."""
     name = "rod_ghost_momentum"
+
+    def how(self):
+        return "the sums in C on the CPU (engine/native/rod_md.c), a torch kernel on a GPU" if native.runs_for(self.scene) else ""
 
     def what(self):
         return "momentum and angular momentum of the rod ghosts' collision handed to the rods (thesis L3275)"

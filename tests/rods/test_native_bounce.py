@@ -91,3 +91,30 @@ def test_native_membership_equals_the_torch_search(dtype, scene, subset):
     b = C._particles_in_rods(x, sim.rods, c.shape, c.box, c.periodic, c.occupancy, near)
     assert a[0].numel() > 0
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("periodic", [(True, True, False), (True, True, True)])
+def test_native_ghost_impulse_equals_the_torch_kernel(dtype, periodic):
+    """The rod ghosts' momentum to their rods (rod_md.c) against the torch kernel
+    (coupling.rod_ghost_impulse): the same sums to the rounding of the type, ghosts across the
+    periodic boundary included; a rod index outside the rods is refused."""
+    from engine.core.kernel_registry import EAGER
+    g = torch.Generator().manual_seed(11)
+    R, G, box = 7, 3000, (20.0, 16.0, 6.0)
+    pos = torch.rand(R, 3, generator=g, dtype=torch.float64) * torch.tensor(box, dtype=torch.float64)
+    rod = torch.randint(0, R, (G,), generator=g)
+    x = ((pos[rod].T.to(dtype) + 2.0 * torch.randn(3, G, generator=g, dtype=dtype)) % torch.tensor(box, dtype=dtype).view(3, 1)).contiguous()
+    b, a = torch.randn(3, G, generator=g, dtype=dtype), torch.randn(3, G, generator=g, dtype=dtype)
+    out = torch.zeros(6, R, dtype=dtype)
+    native.rod_ghost_impulse(out, list(x), list(b), list(a), rod, pos, 1.5, box, periodic)
+    ref = torch.zeros(6, R, dtype=dtype)
+    flags = [1.0 if p else 0.0 for p in periodic]
+    EAGER.rod_ghost_impulse(list(ref.unbind(0)), x[0], x[1], x[2], b[0], b[1], b[2], a[0], a[1], a[2], rod,
+                            list(pos.T.to(dtype)), 1.5, *box, *flags)
+    tol = 1e-4 if dtype == torch.float32 else 1e-10
+    assert float((out - ref).abs().max()) < tol * float(ref.abs().max())
+    assert float(ref[3:].abs().max()) > 1.0           # torques: the arms matter
+    with pytest.raises(ValueError, match="outside"):
+        native.rod_ghost_impulse(torch.zeros(6, R, dtype=dtype), list(x), list(b), list(a), rod + R, pos, 1.5, box,
+                                 periodic)
