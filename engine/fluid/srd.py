@@ -16,6 +16,7 @@ from engine.core.workspace import Workspace
 from engine.fluid.grid import Binning
 from engine.fluid.cells import (_inv_counts, cross)
 from engine.core.kernel_registry import kernel
+from engine import native
 
 
 @kernel
@@ -48,7 +49,11 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     C, M = b.n_cells, v.shape[1]
     dt_, dev = v.dtype, v.device
     u = ws.zeros("srd_u", (3, C))
-    ws.k.scatter_rows(list(u.unbind(0)), b.cell, list(v.unbind(0)))
+    on_cpu = native.rows_take(v[0], v[1], v[2], u)       # the two passes in C on CPUs (cell_sums.c)
+    if on_cpu:
+        native.srd_sums(u, b.cell, list(v.unbind(0)))
+    else:
+        ws.k.scatter_rows(list(u.unbind(0)), b.cell, list(v.unbind(0)))
     b.grid.fold(u)
     u.mul_(_inv_counts(b, dt_))
     axis = ws.get("srd_axis", (3, C))
@@ -59,6 +64,9 @@ def collide_srd(v, b: Binning, gen, ws: Workspace, angle_deg: float, thermostat:
     ws.k.unit_rows(axis[0], axis[1], axis[2])    # row by row: a strided norm over dim 0 is far slower
     b.grid.mirror(axis)
     ca, sa = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    if not thermostat and on_cpu and axis.is_contiguous():
+        native.srd_rotate(list(v.unbind(0)), b.cell, u, axis, ca, sa)
+        return None
     if not thermostat:
         ws.k.srd_rotate(v[0], v[1], v[2], b.cell, list(u.unbind(0)), list(axis.unbind(0)), ca, sa)
         return None
@@ -100,6 +108,12 @@ class CollideSRD(Operation):
     def __init__(self, scene, sizes):
         super().__init__(scene, sizes)
         self.p = SRDParameters.of(scene.fluid)
+
+    def how(self):
+        if not native.runs_for(self.scene):
+            return ""
+        return ("the cell sums" + ("" if self.p.srd_thermostat else " and the rotation")
+                + " in C on the CPU (engine/native/cell_sums.c), the axes as a torch kernel")
 
     def what(self):
         return "SRD rotation of relative velocities, eq. (3.2) thesis L2712" + (

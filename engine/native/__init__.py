@@ -16,6 +16,8 @@ said once.
   the particles (cell_sums.c), for engine.fluid.at.collide_at and at_a.collide_at_a; torch: the
   fused kernels of the same names there.
   The same arithmetic, the sums in particle order: equal to the rounding of the type.
+- `srd_sums`, `srd_rotate`: SRD's two passes (cell_sums.c), for engine.fluid.srd; torch: the
+  kernels scatter_rows and srd_rotate there. Rotation: the same arithmetic; sums to the rounding.
 - `count_cells`, `extended_sides`, `extended_colliding`, `extended_sums`, `extended_restore_sums`: the binning's count
   (with the position sums) and the extended rule's particle sums (cell_sums.c), for
   engine.fluid.grid.bin_particles and engine.fluid.extended; torch: the kernels of the same names
@@ -39,7 +41,7 @@ _TRIED = False
 # cell_sums.c's passes of the signature (M, cell, k row and table pointers, C): name -> k
 _CELL_PASSES = {"at_sums": 7, "at_finish": 7, "at_a_sums": 10, "at_a_finish": 18, "count_cells": 1,
                 "count_cells_sr": 5, "extended_sides": 13, "extended_sums": 7, "extended_count": 1,
-                "extended_select": 14}
+                "extended_select": 14, "srd_sums": 4}
 
 
 def library():
@@ -77,6 +79,10 @@ def library():
                                   + [ctypes.c_void_p] * 3 + [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 4
                                   + [ctypes.c_double] * 10 + [ctypes.c_void_p, ctypes.c_int64]
                                   + [ctypes.c_double] * 6 + [ctypes.c_void_p] * 5)
+                for f in (lib.mpcd_srd_rotate_f32, lib.mpcd_srd_rotate_f64):
+                    f.restype = ctypes.c_int64
+                    f.argtypes = ([ctypes.c_int64] + [ctypes.c_void_p] * 6 + [ctypes.c_int64]
+                                  + [ctypes.c_double] * 3)
                 for f in (lib.mpcd_rod_ghost_impulse_f32, lib.mpcd_rod_ghost_impulse_f64):
                     f.restype = ctypes.c_int64
                     f.argtypes = ([ctypes.c_int64] + [ctypes.c_void_p] * 12 + [ctypes.c_int64]
@@ -247,6 +253,31 @@ def count_cells(counts, sr, cell, r):
         _cell_pass("count_cells", cell, [], [(counts, 1)], counts.shape[0])
     else:
         _cell_pass("count_cells_sr", cell, list(r), [(counts, 1), (sr, 3)], counts.shape[0])
+
+
+def srd_sums(out, cell, v):
+    """SRD's per-cell velocity sums (engine.fluid.srd.collide_srd): out (3, C) += v (3 rows of M)."""
+    _cell_pass("srd_sums", cell, list(v), [(out, 3)], out.shape[1])
+
+
+def srd_rotate(v, cell, u, axis, cos_a, sin_a):
+    """SRD's rotation, eq. (3.2) (engine.fluid.srd.srd_rotate): v (3 rows of M, in place) <- u +
+    R(n, alpha)(v - u), u and axis (3, C) contiguous per-cell tables of v's type."""
+    lib = library()
+    dtype = v[0].dtype
+    f = lib.mpcd_srd_rotate_f32 if dtype == torch.float32 else lib.mpcd_srd_rotate_f64
+    M, C = cell.shape[0], u.shape[1]
+    _same_length(M, *v)
+    for t in (u, axis):
+        if t.shape != (3, C) or not t.is_contiguous() or t.dtype != dtype:
+            raise ValueError(f"srd_rotate: a cell table of {tuple(t.shape)} {t.dtype} where contiguous (3, {C}) "
+                             f"{dtype} was expected")
+    if any(t.dtype != dtype or not t.is_contiguous() for t in v):
+        raise ValueError("srd_rotate: contiguous velocity rows of one type expected")
+    cell = cell.contiguous()
+    if f(M, cell.data_ptr(), *(t.data_ptr() for t in v), u.data_ptr(), axis.data_ptr(), C, float(cos_a),
+         float(sin_a), 1.0 - float(cos_a)) != 0:
+        raise ValueError(f"srd_rotate: a cell index outside [0, {C})")
 
 
 def extended_sides(out, cell, r, v, inA, wn, e, xcn):

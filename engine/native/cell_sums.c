@@ -4,7 +4,8 @@
  * (AT: the velocities less their thermal draws; AT+a also the positions, their products and the
  * angular momenta), and the new velocities from the per-cell table), and the extended rule's
  * particle sums (engine.fluid.extended, paper I eqs. (2)-(9): the halves and normal velocities
- * with their sums, the colliding cells' 17 sums, the kinetic-energy restoration's 7). The same
+ * with their sums, the colliding cells' 17 sums, the kinetic-energy restoration's 7), and SRD's
+ * two passes (engine.fluid.srd, eq. (3.2): the cells' velocity sums, the rotation). The same
  * arithmetic in the same type as the fused torch kernels, the sums in particle order: torch's
  * compiled index_add is an atomic add per particle and value (a compare-and-swap loop in float),
  * which here is a plain add (benchmarks/results/native_at_a_epyc_s25.md). */
@@ -195,6 +196,41 @@ MPCD_CLONES int64_t mpcd_extended_select_##SUFFIX(int64_t M, const int64_t *cell
     return bad ? -1 : m;                                                                                   \
 }
 
+#define DEFINE_SRD(T, SUFFIX)                                                                              \
+/* SRD's cell sums of the velocities (kernel scatter_rows of engine.fluid.srd.collide_srd): out (3    \
+ * rows of C, added to) += v. Returns 0, or -1 for a cell outside [0, C). */                          \
+MPCD_CLONES int64_t mpcd_srd_sums_##SUFFIX(int64_t M, const int64_t *cell, const T *v0, const T *v1,        \
+        const T *v2, T *out, int64_t C) {                                                                  \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        out[c] += v0[i]; out[C + c] += v1[i]; out[2 * C + c] += v2[i];                                     \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}                                                                                                          \
+/* SRD, eq. (3.2) (kernel srd_rotate): v <- u + R(n, alpha)(v - u) by Rodrigues' formula, u and n     \
+ * per-cell tables (3 rows of C each), cs = cos(alpha), sn = sin(alpha), c1 = 1 - cos(alpha). Returns \
+ * 0, or -1 for a cell outside [0, C) (that particle unchanged). */                                   \
+MPCD_CLONES int64_t mpcd_srd_rotate_##SUFFIX(int64_t M, const int64_t *cell, T *v0, T *v1, T *v2,           \
+        const T *u, const T *n, int64_t C, double cs, double sn, double c1) {                              \
+    const T ca = (T)cs, sa = (T)sn, ka = (T)c1;                                                            \
+    int64_t bad = 0;                                                                                       \
+    for (int64_t i = 0; i < M; ++i) {                                                                      \
+        const int64_t c = cell[i];                                                                         \
+        if ((uint64_t)c >= (uint64_t)C) { bad = 1; continue; }                                             \
+        const T u0 = u[c], u1 = u[C + c], u2 = u[2 * C + c], n0 = n[c], n1 = n[C + c], n2 = n[2 * C + c];  \
+        const T w0 = v0[i] - u0, w1 = v1[i] - u1, w2 = v2[i] - u2;                                         \
+        const T d = (n0 * w0 + n1 * w1 + n2 * w2) * ka;                                                    \
+        v0[i] = u0 + w0 * ca + (n1 * w2 - n2 * w1) * sa + n0 * d;                                          \
+        v1[i] = u1 + w1 * ca + (n2 * w0 - n0 * w2) * sa + n1 * d;                                          \
+        v2[i] = u2 + w2 * ca + (n0 * w1 - n1 * w0) * sa + n2 * d;                                          \
+    }                                                                                                      \
+    return bad ? -1 : 0;                                                                                   \
+}
+
+DEFINE_SRD(float, f32)
+DEFINE_SRD(double, f64)
 DEFINE_EXTENDED_SELECT(float, f32)
 DEFINE_EXTENDED_SELECT(double, f64)
 DEFINE_COUNT(float, f32)
