@@ -355,7 +355,6 @@ class FusedRodMD:
                         float(state.mass), float(state.I_perp), self.epsilon, self.shape.radius, self.box,
                         self.periodic, self.walls, self.constraint is not None, self.forces)
 
-
     def _run_native(self, state):
         """The K substeps in C (engine.native.rod_md) on a copy of the state (a step may be redone
         from its start), returned as the torch substeps return them."""
