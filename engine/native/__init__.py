@@ -233,6 +233,8 @@ def _cell_pass(name, cell, rows, table, C):
     dtype = rows[0].dtype if rows else table[0][0].dtype
     f = getattr(lib, f"mpcd_{name}_{'f32' if dtype == torch.float32 else 'f64'}")
     M = cell.shape[0]
+    if cell.dtype != torch.int64 or cell.dim() != 1:
+        raise ValueError(f"engine.native: a cell index of {cell.dtype} {tuple(cell.shape)} where a 1-D int64 was expected")
     _same_length(M, *rows)
     for t in rows:
         if t.dtype != dtype or not t.is_contiguous():
@@ -299,9 +301,10 @@ def extended_colliding(cell, chi, slot, inA, wn, r):
     M, C = cell.shape[0], chi.shape[0]
     _same_length(M, inA, wn, *r)
     _same_length(C, slot)
-    if chi.dtype != torch.uint8 or slot.dtype != torch.int64 or any(
+    if chi.dtype != torch.uint8 or slot.dtype != torch.int64 or cell.dtype != torch.int64 or any(
             t.dtype != dtype or not t.is_contiguous() for t in (inA, wn, *r)):
-        raise ValueError("extended_colliding: uint8 cell flags, int64 slots and contiguous rows of one type expected")
+        raise ValueError("extended_colliding: an int64 cell index, uint8 cell flags, int64 slots and contiguous rows "
+                         "of one type expected")
     cell, chi, slot = cell.contiguous(), chi.contiguous(), slot.contiguous()
     m = getattr(lib, f"mpcd_extended_count_{sfx}")(M, cell.data_ptr(), chi.data_ptr(), C)
     if m < 0:
