@@ -91,25 +91,13 @@ def test_native_extended_cell_sums_equal_the_torch_kernels(sim):
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-def test_an_extended_collision_is_the_same_through_either_path(dtype, monkeypatch):
+def test_an_extended_collision_is_the_same_through_either_path(dtype, both_paths):
     """One whole collision (angular-momentum correction, kT restored) from the same binning and
     random state: the C passes and the torch kernels give the same colliding cells and the same
     velocities to the rounding of the type."""
     sim = _sim(dtype, steps=3)
-    b, ws = sim.bins, sim.ws
     v0 = sim.v_all.clone()
-    state = sim.gen.get_state()
-    calls = ws.counter_rng.calls if ws.counter_rng is not None else None
-    out = {}
-    for path in ("native", "torch"):
-        v = v0.clone()
-        sim.gen.set_state(state)
-        if calls is not None:
-            ws.counter_rng.calls = calls
-        if path == "torch":
-            monkeypatch.setattr(native, "rows_take", lambda *a: False)
-        chi = X.collide_extended(v, b, sim.gen, ws)
-        out[path] = (chi.clone(), v)
+    out = both_paths(sim, lambda v: X.collide_extended(v, sim.bins, sim.gen, sim.ws).clone())
     assert torch.equal(out["native"][0], out["torch"][0]) and int(out["native"][0].sum()) > 10
     assert not torch.equal(out["native"][1], v0)
     assert torch.allclose(out["native"][1], out["torch"][1], rtol=0, atol=50 * _tol(getattr(torch, dtype)))

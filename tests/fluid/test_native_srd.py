@@ -48,22 +48,10 @@ def test_native_srd_passes_equal_the_torch_kernels(dtype):
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-def test_an_srd_collision_is_the_same_through_either_path(dtype, monkeypatch):
+def test_an_srd_collision_is_the_same_through_either_path(dtype, both_paths):
     sim = _sim(dtype)
-    b, ws = sim.bins, sim.ws
     v0 = sim.v_all.clone()
-    state = sim.gen.get_state()
-    calls = ws.counter_rng.calls if ws.counter_rng is not None else None
-    out = {}
-    for path in ("native", "torch"):
-        v = v0.clone()
-        sim.gen.set_state(state)
-        if calls is not None:
-            ws.counter_rng.calls = calls
-        if path == "torch":
-            monkeypatch.setattr(native, "rows_take", lambda *a: False)
-        S.collide_srd(v, b, sim.gen, ws, 130.0)
-        out[path] = v
+    out = {k: v for k, (_, v) in both_paths(sim, lambda v: S.collide_srd(v, sim.bins, sim.gen, sim.ws, 130.0)).items()}
     assert not torch.equal(out["native"], v0)
     tol = 1e-5 if dtype == "float32" else 1e-12
     assert torch.allclose(out["native"], out["torch"], rtol=0, atol=tol)
